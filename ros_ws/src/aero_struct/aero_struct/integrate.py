@@ -1,0 +1,191 @@
+"""Time marching of x' = F(x): BDF2 with modified Newton, and Heun's scheme.
+
+BDF2 (fixed step h):   x_{n+1} - (4/3) x_n + (1/3) x_{n-1} = (2/3) h F(x_{n+1}).
+It starts with one step of the implicit trapezoidal rule
+x_1 - x_0 = (h/2) (F(x_0) + F(x_1)), which is second order like BDF2.  Each step is
+solved by modified Newton: the matrix I - gamma h J is factorised once and kept
+while Newton converges; it is refactorised at the current iterate when the
+iteration stalls (contraction worse than 0.5, or more than max_iter iterations).
+
+Heun (explicit trapezoid): x* = x_n + h F(x_n), x_{n+1} = x_n + (h/2)(F(x_n) + F(x*)).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+
+class MarchError(RuntimeError):
+    """The march could not continue (Newton failure or a non-finite state)."""
+
+
+@dataclass
+class MarchResult:
+    t: np.ndarray
+    y: np.ndarray  # recorded outputs, one row per time level
+    x: np.ndarray  # final state x_N
+    x_prev: np.ndarray | None  # x_{N-1}: with x it restarts BDF2 exactly
+    stats: dict = field(default_factory=dict)
+
+
+class DenseFactor:
+    """Inverse of a small dense Newton matrix I - gamma h J.
+
+    That matrix is within O(h) of the identity, so its explicit inverse (from an LU
+    factorisation) is as accurate as the triangular solves and costs one mat-vec.
+    """
+
+    def __init__(self, A: np.ndarray):
+        self._inv = sla.lu_solve(sla.lu_factor(A, check_finite=False), np.eye(A.shape[0], dtype=A.dtype))
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return self._inv @ b
+
+
+class SparseFactor:
+    """SuperLU of a sparse matrix (options as for scipy.sparse.linalg.splu)."""
+
+    def __init__(self, A, **options):
+        self._lu = spla.splu(sp.csc_matrix(A), **options)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return self._lu.solve(b)
+
+
+def default_factor(A):
+    return SparseFactor(A) if sp.issparse(A) else DenseFactor(A)
+
+
+def _identity_like(J):
+    return sp.identity(J.shape[0], format="csc", dtype=J.dtype) if sp.issparse(J) else np.eye(J.shape[0])
+
+
+def march_bdf2(
+    F: Callable[[np.ndarray, float], np.ndarray],
+    jac: Callable[[np.ndarray], np.ndarray],
+    x0: np.ndarray,
+    dt: float,
+    n_steps: int,
+    *,
+    t0: float = 0.0,
+    x_prev: np.ndarray | None = None,
+    record: Callable[[np.ndarray], np.ndarray] | None = None,
+    factor: Callable = default_factor,
+    rtol: float = 1e-10,
+    atol: float = 1e-13,
+    max_iter: int = 8,
+    progress: Callable[[int, float, dict], None] | None = None,
+    progress_every: int = 0,
+) -> MarchResult:
+    """March n_steps of BDF2 from x0 at t0 (x_prev = x at t0 - dt continues a BDF2 run)."""
+    rec = record if record is not None else (lambda x: x)
+    x = np.array(x0, dtype=float)
+    first = np.asarray(rec(x))
+    Y = np.empty((n_steps + 1,) + first.shape)
+    Y[0] = first
+    t = t0 + dt * np.arange(n_steps + 1)
+    stats = {"newton_iterations": 0, "factorisations": 0, "steps": n_steps}
+    wall0 = time.perf_counter()
+    ident = None
+    lu = None
+    lu_gamma = None
+
+    def newton(y, rhs, gamma, tn):
+        """Solve y - gamma F(y) = rhs by modified Newton from the guess y.
+
+        Accepts when the update |d|, or the remaining error rho/(1 - rho) |d| estimated
+        from the contraction rho observed in this solve (Hairer & Wanner), is below
+        atol + rtol |y|.
+        """
+        nonlocal lu, lu_gamma, ident
+        tol = atol + rtol * np.abs(y).max()
+        refactored = False
+        while True:
+            if lu is None or lu_gamma != gamma:
+                J = jac(y)
+                if ident is None:
+                    ident = _identity_like(J)
+                lu = factor(ident - gamma * J)
+                lu_gamma = gamma
+                stats["factorisations"] += 1
+                refactored = True
+            yk = y.copy()
+            prev = None
+            nd = np.inf
+            for _ in range(max_iter):
+                d = lu.solve(yk - gamma * F(yk, tn) - rhs)
+                yk -= d
+                stats["newton_iterations"] += 1
+                nd = np.abs(d).max()
+                if not np.isfinite(nd):
+                    break
+                if nd <= tol:
+                    return yk
+                if prev is not None:
+                    rho = nd / prev
+                    if rho > 0.5:
+                        break
+                    if rho / (1.0 - rho) * nd <= tol:
+                        return yk
+                prev = nd
+            if refactored:
+                raise MarchError(f"Newton did not converge at tau = {tn:.6g} (last update {nd:.3g})")
+            if np.all(np.isfinite(yk)):
+                y = yk
+            lu = None  # stalled: refactorise at the current iterate and retry once
+
+    start = 1
+    if x_prev is None:
+        # Trapezoidal start: x1 - (h/2) F(x1) = x0 + (h/2) F(x0).
+        x_new = newton(x + dt * F(x, t[0]), x + 0.5 * dt * F(x, t[0]), 0.5 * dt, t[1])
+        x_prev, x = x, x_new
+        Y[1] = rec(x)
+        start = 2
+    else:
+        x_prev = np.array(x_prev, dtype=float)
+    gamma = 2.0 * dt / 3.0
+    for n in range(start, n_steps + 1):
+        guess = 2.0 * x - x_prev
+        x_new = newton(guess, (4.0 * x - x_prev) / 3.0, gamma, t[n])
+        if not np.all(np.isfinite(x_new)):
+            raise MarchError(f"the state became non-finite at tau = {t[n]:.6g}")
+        x_prev, x = x, x_new
+        Y[n] = rec(x)
+        if progress is not None and progress_every and n % progress_every == 0:
+            progress(n, t[n], stats)
+    stats["wall_s"] = time.perf_counter() - wall0
+    return MarchResult(t=t, y=Y, x=x, x_prev=x_prev, stats=stats)
+
+
+def march_heun(
+    F: Callable[[np.ndarray, float], np.ndarray],
+    x0: np.ndarray,
+    dt: float,
+    n_steps: int,
+    *,
+    t0: float = 0.0,
+    record: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> MarchResult:
+    """March n_steps of Heun's explicit trapezoid from x0 at t0."""
+    rec = record if record is not None else (lambda x: x)
+    x = np.array(x0, dtype=float)
+    first = np.asarray(rec(x))
+    Y = np.empty((n_steps + 1,) + first.shape)
+    Y[0] = first
+    t = t0 + dt * np.arange(n_steps + 1)
+    wall0 = time.perf_counter()
+    half = 0.5 * dt
+    for n in range(1, n_steps + 1):
+        f0 = F(x, t[n - 1])
+        f1 = F(x + dt * f0, t[n])
+        x = x + half * (f0 + f1)
+        Y[n] = rec(x)
+    if not np.all(np.isfinite(x)):
+        raise MarchError("the state became non-finite (Heun is explicit: reduce dt)")
+    return MarchResult(t=t, y=Y, x=x, x_prev=None, stats={"steps": n_steps, "wall_s": time.perf_counter() - wall0})

@@ -1,0 +1,171 @@
+"""Eigen-analysis of the coupled Jacobian and the linear flutter boundary.
+
+The flutter target is the least stable oscillatory eigenvalue of A = dF/dx at the
+equilibrium: the largest real part among eigenvalues with |Im| > 1e-3
+(research/strip_theory.md A.9).  The boundary is bracketed by a scan in U* and
+refined by the Illinois rule (regula falsi that halves the retained end's value).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import scipy.linalg as sla
+
+from .coupled import CoupledSystem
+
+#: Eigenvalues with |Im| above this are oscillatory (per unit tau).
+IMAG_MIN = 1e-3
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One eigenvalue (one of a conjugate pair, Im >= 0) with its mechanism.
+
+    shares: share of plunge, pitch and flap in the structural part of the right
+    eigenvector, |q_i|^2 / sum |q|^2 (q' = lambda q, so q' adds nothing); zero for a
+    mode with no structural motion.
+    participation: scale-free participation of the structural (q, q'), aerodynamic
+    (w) and electrical (v) states, sum over the group of |psi_i^* phi_i| / sum over all
+    (psi the left eigenvector); kind is the group that participates most.
+    """
+
+    eigenvalue: complex
+    type: str
+    kind: str
+    shares: tuple[float, float, float]
+    participation: dict[str, float]
+
+    def as_dict(self) -> dict:
+        return {
+            "real": float(self.eigenvalue.real),
+            "imag": float(self.eigenvalue.imag),
+            "type": self.type,
+            "kind": self.kind,
+            "share_plunge": self.shares[0],
+            "share_pitch": self.shares[1],
+            "share_flap": self.shares[2],
+            "participation": self.participation,
+        }
+
+
+def modes(system: CoupledSystem, A: np.ndarray | None = None) -> list[Mode]:
+    """All modes of the coupled Jacobian at equilibrium, least stable first."""
+    if A is None:
+        A = system.A if system.A is not None else system.jacobian(system.equilibrium())
+    lam, left, right = sla.eig(A, left=True, right=True)
+    out = []
+    for k in np.flatnonzero(lam.imag >= 0.0):
+        phi = right[:, k]
+        part = np.abs(left[:, k].conj() * phi)
+        part /= part.sum()
+        groups = {
+            "structural": float(part[0:6].sum()),
+            "aerodynamic": float(part[system.iw].sum()),
+            "electrical": float(part[system.iv]),
+        }
+        q2 = np.abs(phi[0:3]) ** 2
+        shares = tuple(float(s) for s in (q2 / q2.sum() if q2.sum() > 1e-20 else np.zeros(3)))
+        out.append(
+            Mode(
+                eigenvalue=complex(lam[k]),
+                type="pair" if lam[k].imag != 0.0 else "real",
+                kind=max(groups, key=groups.get),
+                shares=shares,
+                participation=groups,
+            )
+        )
+    out.sort(key=lambda m: -m.eigenvalue.real)
+    return out
+
+
+def leading_oscillatory(eigenvalues: np.ndarray, imag_min: float = IMAG_MIN) -> complex:
+    """The least stable eigenvalue with Im > imag_min (the flutter target)."""
+    osc = eigenvalues[eigenvalues.imag > imag_min]
+    if osc.size == 0:
+        raise ValueError("the spectrum has no oscillatory eigenvalue")
+    return complex(osc[np.argmax(osc.real)])
+
+
+@dataclass(frozen=True)
+class FlutterResult:
+    ustar_f: float | None
+    omega_f: float | None
+    eigenvalue: complex | None
+    spectra: int
+    u_range: tuple[float, float]
+    message: str = ""
+
+    def as_dict(self) -> dict:
+        return {
+            "ustar_f": self.ustar_f,
+            "omega_f": self.omega_f,
+            "spectra": self.spectra,
+            "u_range": list(self.u_range),
+            "message": self.message,
+        }
+
+
+def flutter_boundary(
+    system_at: Callable[[float], CoupledSystem],
+    u_lo: float = 3.0,
+    u_hi: float = 12.0,
+    du: float = 0.1,
+    tol: float = 1e-10,
+    max_iter: int = 200,
+) -> FlutterResult:
+    """Lowest U* in [u_lo, u_hi] at which the least stable oscillatory mode crosses Re = 0.
+
+    Scan in steps du for the first sign change of g(U*) = Re(leading oscillatory
+    eigenvalue), then the Illinois rule until successive estimates differ by < tol.
+    """
+    count = 0
+
+    def g(u: float) -> tuple[float, complex]:
+        nonlocal count
+        count += 1
+        sys = system_at(u)
+        lam = leading_oscillatory(np.linalg.eigvals(sys.A if sys.A is not None else sys.jacobian(sys.equilibrium())))
+        return lam.real, lam
+
+    n = int(round((u_hi - u_lo) / du))
+    grid = np.linspace(u_lo, u_hi, n + 1)
+    a = grid[0]
+    fa, _ = g(a)
+    if fa > 0.0:
+        return FlutterResult(None, None, None, count, (u_lo, u_hi), f"already unstable at U* = {u_lo:g}")
+    b = fb = None
+    for u in grid[1:]:
+        fu, _ = g(u)
+        if fu > 0.0:
+            b, fb = u, fu
+            break
+        a, fa = u, fu
+    if b is None:
+        return FlutterResult(None, None, None, count, (u_lo, u_hi), f"no flutter for U* in [{u_lo:g}, {u_hi:g}]")
+
+    side = 0
+    c_old = None
+    c = a
+    for _ in range(max_iter):
+        if fa == 0.0:
+            c = a
+            break
+        c = (a * fb - b * fa) / (fb - fa)
+        fc, _ = g(c)
+        if fc == 0.0 or (c_old is not None and abs(c - c_old) < tol) or (b - a) < tol:
+            break
+        c_old = c
+        if fc * fb > 0.0:
+            b, fb = c, fc
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        else:
+            a, fa = c, fc
+            if side == +1:
+                fb *= 0.5
+            side = +1
+    _, lam = g(c)
+    return FlutterResult(float(c), float(lam.imag), lam, count, (u_lo, u_hi))

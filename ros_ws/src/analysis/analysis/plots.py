@@ -1,0 +1,31 @@
+"""Figures as PNG (matplotlib, Agg backend: no display needed)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def plot_response(t: np.ndarray, alpha: np.ndarray, xi: np.ndarray, v: np.ndarray, path: str | Path,
+                  title: str = "", window: tuple[float, float] | None = None) -> Path:
+    """alpha, xi and v against tau, from rest to the cycle; the measured span shaded."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for ax, y, label in zip(axes, (alpha, xi, v), (r"$\alpha$ [rad]", r"$\xi = h/b$", r"$v$")):
+        ax.plot(t, y, lw=0.6, color="C0")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if window is not None:
+            ax.axvspan(*window, color="C1", alpha=0.12, lw=0)
+    axes[-1].set_xlabel(r"$\tau = Ut/b$")
+    if title:
+        axes[0].set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,92 @@
+"""The studies behind the command line: build a case, find its flutter boundary,
+march it onto its limit cycle and measure it.  No printing and no ROS here."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from aero_struct import ALPHA0, CoupledSystem, InputError, SectionParams, StripTheory, Transducer
+from aero_struct.integrate import MarchResult, march_bdf2, march_heun
+from aero_struct.params import check_finite
+from aero_struct.stability import FlutterResult, flutter_boundary
+
+from .cycles import CycleMeasure, measure_cycle
+
+AERO_MODELS = ("strip",)
+SCHEMES = ("bdf2", "heun")
+#: Largest march the command line accepts (steps); 3000 tau at dt 0.05 is 60 000.
+MAX_STEPS = 10_000_000
+
+
+def make_aero(name: str, section: SectionParams):
+    """The aerodynamic model called `name` for this section."""
+    if name == "strip":
+        return StripTheory(section)
+    raise InputError(f"unknown aerodynamic model {name!r}; choose one of {', '.join(AERO_MODELS)}")
+
+
+def system_factory(aero: str, section: SectionParams, transducer: Transducer) -> Callable[[float], CoupledSystem]:
+    """U* -> coupled system, sharing one aerodynamic model (it does not depend on U*)."""
+    model = make_aero(aero, section)
+    return lambda ustar: CoupledSystem(section, transducer, model, ustar)
+
+
+def flutter(aero: str, section: SectionParams, transducer: Transducer,
+            u_range: tuple[float, float] = (3.0, 12.0), du: float = 0.1) -> FlutterResult:
+    lo, hi = (check_finite("U* range", u) for u in u_range)
+    if not 0.0 < lo < hi:
+        raise InputError(f"the U* range must satisfy 0 < low < high, got {lo:g} {hi:g}")
+    return flutter_boundary(system_factory(aero, section, transducer), lo, hi, du)
+
+
+@dataclass
+class LcoRun:
+    measure: CycleMeasure
+    t: np.ndarray
+    q: np.ndarray  # (N, 3): xi, alpha, delta
+    v: np.ndarray
+    power: np.ndarray
+    march: MarchResult
+
+
+def march_steps(dt: float, t_end: float, window: float) -> int:
+    """Validate dt, t_end and window; return the number of steps."""
+    dt = check_finite("dt", dt)
+    t_end = check_finite("t-end", t_end)
+    window = check_finite("window", window)
+    if dt <= 0.0:
+        raise InputError(f"dt must be > 0, got {dt:g}")
+    if t_end <= 0.0:
+        raise InputError(f"t-end must be > 0, got {t_end:g}")
+    n = int(round(t_end / dt))
+    if n < 1 or not math.isclose(n * dt, t_end, rel_tol=1e-9):
+        raise InputError(f"t-end {t_end:g} is not a whole number of steps of dt {dt:g}")
+    if n > MAX_STEPS:
+        raise InputError(f"t-end/dt = {n} steps exceeds the limit of {MAX_STEPS}")
+    if not 0.0 < window <= t_end:
+        raise InputError(f"window must satisfy 0 < window <= t-end ({t_end:g}), got {window:g}")
+    return n
+
+
+def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end: float = 3000.0,
+            window: float = 1000.0, alpha0: float = ALPHA0, progress=None, progress_every: int = 0) -> LcoRun:
+    """March from rest with alpha(0) = alpha0 and measure the cycle in the last `window`."""
+    n = march_steps(dt, t_end, window)
+    if scheme not in SCHEMES:
+        raise InputError(f"unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
+    x0 = system.initial_state(check_finite("alpha0", alpha0))
+    cols = np.r_[0:3, system.iv]
+    record = lambda x: x[cols]  # noqa: E731
+    if scheme == "bdf2":
+        res = march_bdf2(system.F, system.jacobian, x0, dt, n, record=record,
+                         progress=progress, progress_every=progress_every)
+    else:
+        res = march_heun(system.F, x0, dt, n, record=record)
+    q, v = res.y[:, 0:3], res.y[:, 3]
+    power = system.power(v)
+    m = measure_cycle(res.t, q[:, 1], q[:, 0], q[:, 2], v, power, window,
+                      system.transducer.common_factor(system.section))
+    return LcoRun(measure=m, t=res.t, q=q, v=v, power=power, march=res)

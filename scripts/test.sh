@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Run the test suite in the project venv (created/updated by scripts/setup_venv.sh).
+#
+#   ./scripts/test.sh              all tests except those marked `slow` (pytest -m "not slow")
+#   ./scripts/test.sh --slow       all tests, slow ones included
+#   ./scripts/test.sh ARGS...      other arguments go to pytest unchanged (e.g. -k, -x, a path).
+#                                  An explicit -m ... given by the caller replaces the default marker filter.
+#
+# ROS isolation: RMW_IMPLEMENTATION is unset (the wheels only ship rmw_fastrtps_cpp; a stray value
+# kills the process). ROS_DOMAIN_ID, unless already set, is 1 + (PID mod 200), i.e. in 1..200, so that
+# concurrent runs on one host rarely share a domain (Fast DDS accepts 0..232). Discovery is limited to
+# localhost, and tests/fastdds_fastdisc.xml shortens Fast DDS participant announcements (avoids the
+# ~2.7 s late-joiner discovery delay). Exit code: pytest's, except "no tests collected" (5) -> 1.
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$ROOT/scripts/setup_venv.sh"
+cd "$ROOT"
+
+unset RMW_IMPLEMENTATION
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $$ % 200 + 1 ))}"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export MPLBACKEND=Agg
+export FASTDDS_DEFAULT_PROFILES_FILE="$ROOT/tests/fastdds_fastdisc.xml"
+
+slow=0
+user_marker=0
+args=()
+for a in "$@"; do
+    case "$a" in
+        --slow) slow=1 ;;
+        -m|-m*) user_marker=1; args+=("$a") ;;
+        *) args+=("$a") ;;
+    esac
+done
+marker=()
+if [[ $slow -eq 0 && $user_marker -eq 0 ]]; then
+    marker=(-m "not slow")
+fi
+
+echo "test.sh: ROS_DOMAIN_ID=$ROS_DOMAIN_ID$([[ $slow -eq 1 ]] && echo ', including slow tests' || true)"
+rc=0
+"$ROOT/.venv/bin/python" -m pytest ${marker[@]+"${marker[@]}"} ${args[@]+"${args[@]}"} || rc=$?
+if [[ $rc -eq 5 ]]; then
+    echo "test.sh: FAILURE: pytest collected no tests (exit 5)" >&2
+    exit 1
+fi
+exit $rc
