@@ -126,3 +126,26 @@ def test_nonphysical_section_parameters_are_rejected(values, word):
 def test_bad_transducer_values_are_rejected(kwargs, word):
     with pytest.raises(InputError, match=word):
         Transducer(**kwargs)
+
+
+class _SparseStrip(StripTheory):
+    """Strip theory presenting sparse blocks, as a flow solver does."""
+
+    linear = False
+
+    def jacobian_blocks(self, w=None, q=None, qd=None):
+        import scipy.sparse as sp
+
+        b = super().jacobian_blocks(w, q, qd)
+        return {k: (sp.csr_matrix(v) if k in ("R_w", "R_q", "f_w") else v) for k, v in b.items()}
+
+
+def test_sparse_assembly_equals_dense():
+    tr = Transducer("pitch", 0.3, 2.0)
+    dense = CoupledSystem(SEC, tr, StripTheory(SEC), 6.8)
+    sparse = CoupledSystem(SEC, tr, _SparseStrip(SEC), 6.8)
+    x = _state(4)
+    J = sparse.jacobian(x)
+    assert J.format == "csc"
+    np.testing.assert_allclose(J.toarray(), dense.jacobian(x), rtol=1e-15, atol=1e-18)
+    np.testing.assert_allclose(sparse.F(x), dense.F(x), rtol=1e-13, atol=1e-16)

@@ -12,6 +12,7 @@ structural matrices plus the terms the aerodynamic model folds into them,
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from .aero_model import AeroModel
 from .params import SectionParams, check_ustar
@@ -90,24 +91,35 @@ class CoupledSystem:
         out[self.iv] = (qd[self.j] if self.j is not None else 0.0) - self.lam * v
         return out
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
-        """dF/dx, analytic, block by block."""
+    def jacobian(self, x: np.ndarray):
+        """dF/dx, analytic, block by block: dense for a small aerodynamic model, scipy.sparse
+        CSC when the model returns a sparse R_w (a flow solver).  Rows/columns (q, q', w, v)."""
         q, qd, w, v = self.split(x)
         b = self.aero.jacobian_blocks(w, q, qd)
-        J = np.zeros((self.n, self.n), dtype=np.result_type(x, float))
-        Kt = self.K - b["f_q"]
-        Kt = Kt.astype(J.dtype)
+        dtype = np.result_type(x, float)
+        Kt = (self.K - b["f_q"]).astype(dtype)
         Kt[1, 1] += 3.0 * self.beta * q[1] ** 2
-        J[0:3, 3:6] = np.eye(3)
-        J[3:6, 0:3] = -self.Minv @ Kt
-        J[3:6, 3:6] = -self.Minv @ (self.C - b["f_qd"])
-        J[3:6, self.iw] = self.Minv @ b["f_w"]
-        J[self.iw, 0:3] = b["R_q"]
-        J[self.iw, 3:6] = b["R_qd"]
-        J[self.iw, self.iw] = b["R_w"]
+        e_v = np.zeros((3, 1), dtype=dtype)
+        row_v = np.zeros((1, 3))
         if self.j is not None:
-            J[3:6, self.iv] = -self.Minv[:, self.j] * self.kappa
-            J[self.iv, 3 + self.j] = 1.0
+            e_v[:, 0] = -self.Minv[:, self.j] * self.kappa
+            row_v[0, self.j] = 1.0
+        blocks = [
+            [None, np.eye(3), None, None],
+            [-self.Minv @ Kt, -self.Minv @ (self.C - b["f_qd"]), self.Minv @ b["f_w"], e_v],
+            [b["R_q"], b["R_qd"], b["R_w"], None],
+            [None, row_v, None, np.array([[-self.lam]])],
+        ]
+        if sp.issparse(b["R_w"]):
+            na = self.aero.n
+            blocks[0][0], blocks[0][2], blocks[0][3] = sp.csr_matrix((3, 3)), sp.csr_matrix((3, na)), sp.csr_matrix((3, 1))
+            blocks[2][3], blocks[3][0], blocks[3][2] = sp.csr_matrix((na, 1)), sp.csr_matrix((1, 3)), sp.csr_matrix((1, na))
+            return sp.bmat(blocks, format="csc", dtype=dtype)
+        J = np.zeros((self.n, self.n), dtype=dtype)
+        J[0:3, 3:6] = np.eye(3)
+        J[3:6, 0:3], J[3:6, 3:6], J[3:6, self.iw], J[3:6, self.iv] = blocks[1][0], blocks[1][1], blocks[1][2], e_v[:, 0]
+        J[self.iw, 0:3], J[self.iw, 3:6], J[self.iw, self.iw] = b["R_q"], b["R_qd"], b["R_w"]
+        J[self.iv, 3:6] = row_v[0]
         J[self.iv, self.iv] = -self.lam
         return J
 
