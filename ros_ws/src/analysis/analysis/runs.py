@@ -47,6 +47,7 @@ class LcoRun:
     measure: CycleMeasure
     t: np.ndarray
     q: np.ndarray  # (N, 3): xi, alpha, delta
+    qd: np.ndarray  # (N, 3): their tau-derivatives
     v: np.ndarray
     power: np.ndarray
     march: MarchResult
@@ -78,15 +79,15 @@ def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end:
     if scheme not in SCHEMES:
         raise InputError(f"unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
     x0 = system.initial_state(check_finite("alpha0", alpha0))
-    cols = np.r_[0:3, system.iv]
+    cols = np.r_[0:6, system.iv]
     record = lambda x: x[cols]  # noqa: E731
     if scheme == "bdf2":
         res = march_bdf2(system.F, system.jacobian, x0, dt, n, record=record,
                          progress=progress, progress_every=progress_every)
     else:
         res = march_heun(system.F, x0, dt, n, record=record)
-    q, v = res.y[:, 0:3], res.y[:, 3]
+    q, qd, v = res.y[:, 0:3], res.y[:, 3:6], res.y[:, 6]
     power = system.power(v)
     m = measure_cycle(res.t, q[:, 1], q[:, 0], q[:, 2], v, power, window,
                       system.transducer.common_factor(system.section))
-    return LcoRun(measure=m, t=res.t, q=q, v=v, power=power, march=res)
+    return LcoRun(measure=m, t=res.t, q=q, qd=qd, v=v, power=power, march=res)

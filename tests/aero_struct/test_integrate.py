@@ -1,0 +1,57 @@
+"""Rung 1, time marching: order of accuracy, exact restart, nonlinear Newton."""
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
+from aero_struct.integrate import MarchError, march_bdf2, march_heun
+
+SEC = SectionParams()
+SYS = CoupledSystem(SEC, Transducer("plunge", 0.2, 1.0), StripTheory(SEC), 6.0)  # below flutter: decays
+T_END = 60.0
+
+
+def _linear_error(scheme, dt):
+    x0 = SYS.initial_state()
+    n = int(round(T_END / dt))
+    F = lambda x, t: SYS.A @ x  # noqa: E731  the linearised model, exact solution by expm
+    if scheme == "bdf2":
+        res = march_bdf2(F, lambda x: SYS.A, x0, dt, n)
+    else:
+        res = march_heun(F, x0, dt, n)
+    return np.max(np.abs(res.x - sla.expm(SYS.A * T_END) @ x0))
+
+
+@pytest.mark.parametrize("scheme", ["bdf2", "heun"])
+def test_second_order_convergence_on_the_linear_model(scheme):
+    e1, e2, e3 = (_linear_error(scheme, dt) for dt in (0.2, 0.1, 0.05))
+    # second order: each halving divides the error by 4 (omega dt <= 0.12 for the flap mode: asymptotic)
+    assert 3.5 < e1 / e2 < 4.5 and 3.5 < e2 / e3 < 4.5
+
+
+def test_bdf2_on_a_strongly_nonlinear_problem():
+    # x' = -x^2, x(0) = 1: x = 1/(1 + t); the Jacobian changes tenfold, Newton must follow it
+    F = lambda x, t: -x**2  # noqa: E731
+    jac = lambda x: np.diag(-2 * x)  # noqa: E731
+    errs = []
+    for dt in (0.2, 0.1):
+        res = march_bdf2(F, jac, np.array([1.0]), dt, int(round(9.0 / dt)))
+        errs.append(abs(res.x[0] - 0.1))
+    assert 3.5 < errs[0] / errs[1] < 4.5
+
+
+def test_restart_from_both_levels_equals_the_continuous_march():
+    x0 = SYS.initial_state(0.05)
+    tight = dict(rtol=1e-15, atol=1e-17)  # Newton to round-off, so where it was factorised cannot matter
+    whole = march_bdf2(SYS.F, SYS.jacobian, x0, 0.2, 400, **tight)
+    first = march_bdf2(SYS.F, SYS.jacobian, x0, 0.2, 200, **tight)
+    second = march_bdf2(SYS.F, SYS.jacobian, first.x, 0.2, 200, t0=first.t[-1], x_prev=first.x_prev, **tight)
+    np.testing.assert_allclose(second.t, whole.t[200:], rtol=1e-14)
+    # what remains is round-off accumulated over 200 steps (measured 3e-13 on states of 0.03)
+    np.testing.assert_allclose(second.y, whole.y[200:], rtol=0, atol=2e-12)
+
+
+def test_non_finite_state_is_reported():
+    F = lambda x, t: x**2  # noqa: E731  blows up at t = 1
+    with pytest.raises(MarchError):
+        march_heun(F, np.array([1.0]), 0.25, 40)

@@ -1,0 +1,89 @@
+"""The aeroharvest command line: the contract of its options, JSON keys and bad-input handling."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from analysis.cli import main
+
+EXE = str(Path(sys.executable).parent / "aeroharvest")
+
+
+def run(*args, timeout=120):
+    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_flutter_json_through_the_console_script():
+    p = run("flutter", "--aero", "strip", "--mount", "none", "--json")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert round(out["ustar_f"], 4) == 6.3246 and round(out["omega_f"], 4) == 0.0846
+    assert out["version"] and out["section"]["mu"] == 100.0 and out["mount"] == "none"
+
+
+def test_lco_json_keys(capsys):
+    code = main(["lco", "--aero", "strip", "--model", "fom", "--ustar", "7.0", "--mount", "plunge", "--chi", "0.2",
+                 "--r", "1.0", "--t-end", "1500", "--window", "500", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("alpha", "xi", "delta", "v", "power", "power_common", "period", "ratio_xi_alpha",
+                "phase_xi_alpha_deg", "status", "version", "section", "scheme", "dt"):
+        assert key in out, key
+    assert out["power_common"] == pytest.approx(out["power"] * 0.04)
+    assert out["section"]["beta_alpha"] == 100.0 and out["dt"] == 0.2
+
+
+def test_set_changes_the_section(capsys):
+    assert main(["flutter", "--set", "omega_delta=1000", "--json"]) == 0
+    assert round(json.loads(capsys.readouterr().out)["ustar_f"], 4) == 6.2851  # the flap-locked 2-DOF section
+
+
+def test_modes_json_lists_the_flutter_pair_and_the_pole(capsys):
+    assert main(["modes", "--ustar", "7.0", "--mount", "plunge", "--chi", "0.2", "--r", "1.0", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    lead = out["modes"][0]
+    assert lead["real"] == pytest.approx(0.020091, abs=1e-6) and lead["imag"] == pytest.approx(0.073765, abs=1e-6)
+    assert out["transducer_decay"] == pytest.approx(-1 / 7.0)
+
+
+BAD = [
+    (["flutter", "--mount", "plunge", "--r", "-1"], "r must be > 0"),
+    (["flutter", "--mount", "plunge", "--r", "0"], "r must be > 0"),
+    (["flutter", "--mount", "plunge", "--chi", "nan"], "finite"),
+    (["flutter", "--mount", "tail"], "invalid choice"),
+    (["flutter", "--set", "nu=3"], "unknown parameter"),
+    (["flutter", "--set", "mu"], "NAME=VALUE"),
+    (["flutter", "--set", "mu=-1"], "mu must be > 0"),
+    (["flutter", "--set", "mu=0"], "mu must be > 0"),
+    (["flutter", "--set", "x_alpha=0.7"], "positive definite"),
+    (["lco", "--ustar", "0"], "U* must be > 0"),
+    (["lco", "--ustar", "-7"], "U* must be > 0"),
+    (["modes", "--ustar", "inf"], "finite"),
+    (["lco", "--window", "4000"], "window"),
+    (["lco", "--dt", "0"], "dt must be > 0"),
+    (["lco", "--t-end", "100.1"], "whole number of steps"),
+    (["lco", "--beta", "50", "--set", "beta_alpha=60"], "disagree"),
+    (["lco", "--scheme", "rk4"], "invalid choice"),
+    (["lco", "--model", "rom"], "invalid choice"),
+    (["flutter", "--u-range", "5", "4"], "U* range"),
+]
+
+
+@pytest.mark.parametrize("argv, words", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_input_exits_2_with_one_line(argv, words, capsys):
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse-level errors
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert words in err
+
+
+def test_bad_input_through_the_console_script():
+    p = run("lco", "--mount", "plunge", "--r", "-1")
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.strip().splitlines() == ["aeroharvest: error: r must be > 0, got -1"]
