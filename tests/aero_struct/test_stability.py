@@ -4,6 +4,8 @@ import pytest
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
 from aero_struct.stability import flutter_boundary, leading_oscillatory, modes
+from aero_struct.strip import WAGNER_EPS, WAGNER_PSI
+from aero_struct.structure import normalisation
 
 SEC = SectionParams()
 AERO = StripTheory(SEC)
@@ -106,7 +108,7 @@ def test_open_circuit_pitch_is_an_added_pitch_stiffness():
     open_circuit = spectrum(Transducer("pitch", chi, 1e9), ustar)
     s = CoupledSystem(SEC, Transducer(), AERO, ustar)
     A = s.A.copy()
-    A[3:6, 1] -= s.Minv[:, 1] * chi / ustar**2  # K_alpha,alpha -> (1 + chi) / U*^2
+    A[3:6, 1] -= s.dyn.Minv[:, 1] * chi / ustar**2  # K_alpha,alpha -> (1 + chi) / U*^2
     assert abs(leading_oscillatory(open_circuit) - leading_oscillatory(np.linalg.eigvals(A))) < 1e-7
 
 
@@ -121,19 +123,15 @@ def _eight_state_matrix(section, transducer, ustar):
     Wagner states): its spectrum must be the 15-state one less the four unobservable -eps_k."""
     aero = StripTheory(section)
     s15 = CoupledSystem(section, transducer, aero, ustar)
-    from aero_struct.strip import WAGNER_EPS, WAGNER_PSI
-    from aero_struct.structure import normalisation
-
     s = 1.0 / (np.pi * section.mu)
     DR = normalisation(section) @ aero.R * s
     sigma = sum(p * e for p, e in zip(WAGNER_PSI, WAGNER_EPS))
-    K8 = s15.K + sigma * np.outer(DR, aero.rq1)  # I_k holds the rq1.q part that the w-form folds into K
-    A = np.zeros((11, 11))  # q, q', I1, I2, g1, g2? no gust: q, q', I1, I2, v -> 9; keep g for the same count
-    A = np.zeros((9, 9))
-    Minv = s15.Minv
+    K8 = s15.dyn.K + sigma * np.outer(DR, aero.rq1)  # I_k holds the rq1.q part that the w-form folds into K
+    A = np.zeros((9, 9))  # q, q', I_1, I_2, v
+    Minv = s15.dyn.Minv
     A[0:3, 3:6] = np.eye(3)
     A[3:6, 0:3] = -Minv @ K8
-    A[3:6, 3:6] = -Minv @ s15.C
+    A[3:6, 3:6] = -Minv @ s15.dyn.C
     for k in range(2):
         A[3:6, 6 + k] = Minv @ DR * WAGNER_PSI[k] * WAGNER_EPS[k]
         A[6 + k, 0:3] = aero.rq0

@@ -25,11 +25,11 @@ def test_assembled_matrices_match_the_reference_values():
     # research/strip_theory.md A.5, printed to 6 decimals (W to 4-5 significant digits).
     s = CoupledSystem(SEC, Transducer(), StripTheory(SEC), 7.0)
     k = np.diag([(0.2 / 7.0) ** 2, 1.0 / 49.0, (3.5 / 7.0) ** 2])
-    np.testing.assert_allclose(s.M, [[1.01, 0.255, 0.012901], [1.02, 1.015, 0.076462],
+    np.testing.assert_allclose(s.dyn.M, [[1.01, 0.255, 0.012901], [1.02, 1.015, 0.076462],
                                      [2.061884, 3.055143, 1.008615]], atol=5e-7)
-    np.testing.assert_allclose(s.C, [[0.01, 0.02, 0.004022], [0, 0.04, 0.013333],
+    np.testing.assert_allclose(s.dyn.C, [[0.01, 0.02, 0.004022], [0, 0.04, 0.013333],
                                      [0.017976, 0.128122, 0.068317]], atol=5e-7)
-    np.testing.assert_allclose(s.K - k, [[0.00216, 0.01216, 0.006537], [0, 0, 0.01654],
+    np.testing.assert_allclose(s.dyn.K - k, [[0.00216, 0.01216, 0.006537], [0, 0, 0.01654],
                                          [0.003883, 0.021859, 0.049862]], atol=5e-7)
     W = StripTheory(SEC)._W
     np.testing.assert_allclose(W[:, 0:6:2], [[6.8318e-6, -1.4332e-4, -9.0029e-5], [0, 0, 0],
@@ -97,7 +97,7 @@ def test_voltage_row_is_the_circuit_equation():
         np.testing.assert_array_equal(s.jacobian(_state())[14], row)
         # and the back-coupling column is -M^-1 kappa e_j with kappa = chi k_j
         k_j = [(0.2 / 7) ** 2, 1 / 49, (3.5 / 7) ** 2][j]
-        np.testing.assert_allclose(s.A[3:6, 14], -s.Minv[:, j] * 0.2 * k_j, rtol=1e-15)
+        np.testing.assert_allclose(s.A[3:6, 14], -s.dyn.Minv[:, j] * 0.2 * k_j, rtol=1e-15)
 
 
 def test_power_is_chi_v_squared_over_r():

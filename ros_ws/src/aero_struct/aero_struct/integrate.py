@@ -3,9 +3,8 @@
 BDF2 (fixed step h):   x_{n+1} - (4/3) x_n + (1/3) x_{n-1} = (2/3) h F(x_{n+1}).
 It starts with one step of the implicit trapezoidal rule
 x_1 - x_0 = (h/2) (F(x_0) + F(x_1)), which is second order like BDF2.  Each step is
-solved by modified Newton: the matrix I - gamma h J is factorised once and kept
-while Newton converges; it is refactorised at the current iterate when the
-iteration stalls (contraction worse than 0.5, or more than max_iter iterations).
+solved by modified Newton (class Newton).  The same BDF2 stepper serves the monolithic
+march and each partition of the co-simulation.
 
 Heun (explicit trapezoid): x* = x_n + h F(x_n), x_{n+1} = x_n + (h/2)(F(x_n) + F(x*)).
 """
@@ -66,6 +65,96 @@ def _identity_like(J):
     return sp.identity(J.shape[0], format="csc", dtype=J.dtype) if sp.issparse(J) else np.eye(J.shape[0])
 
 
+class Newton:
+    """Modified Newton for y - gamma F(y) = rhs, keeping its factorised matrix between solves.
+
+    The matrix I - gamma J is factorised at the first solve and kept while Newton converges;
+    a solve that stalls (contraction worse than 0.5, or max_iter iterations) refactorises at
+    its current iterate and retries once.  A solve is accepted when the update |d|, or the
+    remaining error rho/(1 - rho) |d| estimated from the contraction rho observed in this
+    solve (Hairer & Wanner), is below atol + rtol |y|.
+    """
+
+    def __init__(self, factor: Callable = default_factor, rtol: float = 1e-10, atol: float = 1e-13,
+                 max_iter: int = 8):
+        self.factor, self.rtol, self.atol, self.max_iter = factor, rtol, atol, max_iter
+        self.lu = None
+        self.gamma = None
+        self._ident = None
+        self.stats = {"newton_iterations": 0, "factorisations": 0}
+
+    def solve(self, F, jac, y: np.ndarray, rhs: np.ndarray, gamma: float, t: float) -> np.ndarray:
+        tol = self.atol + self.rtol * np.abs(y).max()
+        refactored = False
+        while True:
+            if self.lu is None or self.gamma != gamma:
+                J = jac(y)
+                if self._ident is None or self._ident.shape != J.shape:
+                    self._ident = _identity_like(J)
+                self.lu = self.factor(self._ident - gamma * J)
+                self.gamma = gamma
+                self.stats["factorisations"] += 1
+                refactored = True
+            yk = y.copy()
+            prev = None
+            nd = np.inf
+            for _ in range(self.max_iter):
+                d = self.lu.solve(yk - gamma * F(yk, t) - rhs)
+                yk -= d
+                self.stats["newton_iterations"] += 1
+                nd = np.abs(d).max()
+                if not np.isfinite(nd):
+                    break
+                if nd <= tol:
+                    return yk
+                if prev is not None:
+                    rho = nd / prev
+                    if rho > 0.5:
+                        break
+                    if rho / (1.0 - rho) * nd <= tol:
+                        return yk
+                prev = nd
+            if refactored:
+                raise MarchError(f"Newton did not converge at tau = {t:.6g} (last update {nd:.3g})")
+            if np.all(np.isfinite(yk)):
+                y = yk
+            self.lu = None
+
+
+class BDF2:
+    """A BDF2 stepper holding the two committed levels x_n, x_{n-1} (x_prev None: not started).
+
+    trial() computes the next level from the committed ones without committing, so it can be
+    repeated within a window (the rollback of a coupling iteration); commit() accepts it.
+    The first step is the trapezoidal rule, which needs F at the old level (F_n).
+    """
+
+    def __init__(self, x0: np.ndarray, dt: float, t0: float = 0.0, x_prev: np.ndarray | None = None,
+                 newton: Newton | None = None):
+        self.x = np.array(x0, dtype=float)
+        self.x_prev = None if x_prev is None else np.array(x_prev, dtype=float)
+        self.dt, self.t = dt, t0
+        self.newton = newton if newton is not None else Newton()
+
+    def trial(self, F, jac, F_n: np.ndarray | None = None) -> np.ndarray:
+        """Level n+1 with x' = F(x, t) at t_{n+1}; F_n = F at level n (first step only)."""
+        h, t1 = self.dt, self.t + self.dt
+        if self.x_prev is None:
+            if F_n is None:
+                F_n = F(self.x, self.t)
+            x_new = self.newton.solve(F, jac, self.x + h * F_n, self.x + 0.5 * h * F_n, 0.5 * h, t1)
+        else:
+            x_new = self.newton.solve(F, jac, 2.0 * self.x - self.x_prev, (4.0 * self.x - self.x_prev) / 3.0,
+                                      2.0 * h / 3.0, t1)
+        if not np.all(np.isfinite(x_new)):
+            raise MarchError(f"the state became non-finite at tau = {t1:.6g}")
+        return x_new
+
+    def commit(self, x_new: np.ndarray) -> None:
+        self.x_prev, self.x = self.x, x_new
+        self.t += self.dt
+
+
 def march_bdf2(
     F: Callable[[np.ndarray, float], np.ndarray],
     jac: Callable[[np.ndarray], np.ndarray],
@@ -85,82 +174,20 @@ def march_bdf2(
 ) -> MarchResult:
     """March n_steps of BDF2 from x0 at t0 (x_prev = x at t0 - dt continues a BDF2 run)."""
     rec = record if record is not None else (lambda x: x)
-    x = np.array(x0, dtype=float)
-    first = np.asarray(rec(x))
+    stepper = BDF2(x0, dt, t0, x_prev, Newton(factor, rtol, atol, max_iter))
+    first = np.asarray(rec(stepper.x))
     Y = np.empty((n_steps + 1,) + first.shape)
     Y[0] = first
     t = t0 + dt * np.arange(n_steps + 1)
-    stats = {"newton_iterations": 0, "factorisations": 0, "steps": n_steps}
+    stats = stepper.newton.stats
     wall0 = time.perf_counter()
-    ident = None
-    lu = None
-    lu_gamma = None
-
-    def newton(y, rhs, gamma, tn):
-        """Solve y - gamma F(y) = rhs by modified Newton from the guess y.
-
-        Accepts when the update |d|, or the remaining error rho/(1 - rho) |d| estimated
-        from the contraction rho observed in this solve (Hairer & Wanner), is below
-        atol + rtol |y|.
-        """
-        nonlocal lu, lu_gamma, ident
-        tol = atol + rtol * np.abs(y).max()
-        refactored = False
-        while True:
-            if lu is None or lu_gamma != gamma:
-                J = jac(y)
-                if ident is None:
-                    ident = _identity_like(J)
-                lu = factor(ident - gamma * J)
-                lu_gamma = gamma
-                stats["factorisations"] += 1
-                refactored = True
-            yk = y.copy()
-            prev = None
-            nd = np.inf
-            for _ in range(max_iter):
-                d = lu.solve(yk - gamma * F(yk, tn) - rhs)
-                yk -= d
-                stats["newton_iterations"] += 1
-                nd = np.abs(d).max()
-                if not np.isfinite(nd):
-                    break
-                if nd <= tol:
-                    return yk
-                if prev is not None:
-                    rho = nd / prev
-                    if rho > 0.5:
-                        break
-                    if rho / (1.0 - rho) * nd <= tol:
-                        return yk
-                prev = nd
-            if refactored:
-                raise MarchError(f"Newton did not converge at tau = {tn:.6g} (last update {nd:.3g})")
-            if np.all(np.isfinite(yk)):
-                y = yk
-            lu = None  # stalled: refactorise at the current iterate and retry once
-
-    start = 1
-    if x_prev is None:
-        # Trapezoidal start: x1 - (h/2) F(x1) = x0 + (h/2) F(x0).
-        x_new = newton(x + dt * F(x, t[0]), x + 0.5 * dt * F(x, t[0]), 0.5 * dt, t[1])
-        x_prev, x = x, x_new
-        Y[1] = rec(x)
-        start = 2
-    else:
-        x_prev = np.array(x_prev, dtype=float)
-    gamma = 2.0 * dt / 3.0
-    for n in range(start, n_steps + 1):
-        guess = 2.0 * x - x_prev
-        x_new = newton(guess, (4.0 * x - x_prev) / 3.0, gamma, t[n])
-        if not np.all(np.isfinite(x_new)):
-            raise MarchError(f"the state became non-finite at tau = {t[n]:.6g}")
-        x_prev, x = x, x_new
-        Y[n] = rec(x)
+    for n in range(1, n_steps + 1):
+        stepper.commit(stepper.trial(F, jac))
+        Y[n] = rec(stepper.x)
         if progress is not None and progress_every and n % progress_every == 0:
             progress(n, t[n], stats)
-    stats["wall_s"] = time.perf_counter() - wall0
-    return MarchResult(t=t, y=Y, x=x, x_prev=x_prev, stats=stats)
+    stats = {**stats, "steps": n_steps, "wall_s": time.perf_counter() - wall0}
+    return MarchResult(t=t, y=Y, x=stepper.x, x_prev=stepper.x_prev, stats=stats)
 
 
 def march_heun(

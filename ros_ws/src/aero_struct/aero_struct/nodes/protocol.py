@@ -1,0 +1,60 @@
+"""The co-simulation protocol shared by every node: topic names, message types, QoS, sim-time stamps.
+
+One time window is one BDF2 step.  structure_node owns the clock (tau, published on /clock) and
+sends Motion(step, iteration) to flow_node, which answers Loads with the same step and iteration.
+Step 0 is the start-up handshake (repeated with increasing iteration until one is answered).
+Every stamp is sim time: header.stamp carries tau in its seconds field.
+"""
+from __future__ import annotations
+
+import math
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+NAMESPACE = "/aeroharvest"
+MOTION = f"{NAMESPACE}/motion"
+LOADS = f"{NAMESPACE}/loads"
+STATE = f"{NAMESPACE}/state"
+FLOW_INFO = f"{NAMESPACE}/flow_info"
+RUN_INFO = f"{NAMESPACE}/run_info"
+EVENTS = f"{NAMESPACE}/events"
+CLOCK = "/clock"
+
+#: topic -> message type name; what the recorder records and replay republishes.
+TOPIC_TYPES = {
+    MOTION: "aeroharvest_msgs/msg/Motion",
+    LOADS: "aeroharvest_msgs/msg/Loads",
+    STATE: "aeroharvest_msgs/msg/CommittedState",
+    FLOW_INFO: "aeroharvest_msgs/msg/FlowInfo",
+    RUN_INFO: "aeroharvest_msgs/msg/RunInfo",
+    EVENTS: "aeroharvest_msgs/msg/Event",
+    CLOCK: "rosgraph_msgs/msg/Clock",
+}
+
+#: Data topics: reliable, keep the last 5000 for a late-joining recorder (transient local).
+DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Run information, flow information and events: latched for late joiners.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: /clock: reliable publisher (compatible with rclpy's best-effort TimeSource subscription).
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+
+def stamp(tau: float):
+    """builtin_interfaces/Time carrying sim time tau."""
+    from builtin_interfaces.msg import Time
+
+    sec = math.floor(tau)
+    nsec = int(round((tau - sec) * 1e9))
+    if nsec >= 1_000_000_000:
+        sec, nsec = sec + 1, nsec - 1_000_000_000
+    return Time(sec=int(sec), nanosec=nsec)
+
+
+def tau_of(t) -> float:
+    """Sim time of a builtin_interfaces/Time (or a decoded dict/object with sec and nanosec)."""
+    sec = t["sec"] if isinstance(t, dict) else t.sec
+    nsec = t["nanosec"] if isinstance(t, dict) else t.nanosec
+    return sec + 1e-9 * nsec
