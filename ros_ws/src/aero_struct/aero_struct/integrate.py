@@ -142,7 +142,8 @@ class BDF2:
         if self.x_prev is None:
             if F_n is None:
                 F_n = F(self.x, self.t)
-            x_new = self.newton.solve(F, jac, self.x + h * F_n, self.x + 0.5 * h * F_n, 0.5 * h, t1)
+            # guess x_n: on a stiff system the explicit guess x_n + h F_n is far off
+            x_new = self.newton.solve(F, jac, self.x, self.x + 0.5 * h * F_n, 0.5 * h, t1)
         else:
             x_new = self.newton.solve(F, jac, 2.0 * self.x - self.x_prev, (4.0 * self.x - self.x_prev) / 3.0,
                                       2.0 * h / 3.0, t1)

@@ -1,0 +1,104 @@
+"""Exact sparse Jacobians of the flow residual and loads by coloured complex step.
+
+The residual of cell (i, j) depends on the 9-cell cross of radius 2 (residual.py).  The lattice
+colouring c(i, j) = (i + 3 j) mod 16 gives no two cells of one colour a common row (no
+difference (a, b) of two stencil offsets has a + 3 b = 0 mod 16, and NI is a multiple of 16 so
+the periodic wrap keeps the lattice), so 16 colours x 4 components = 64 complex-step seeds
+recover R_w exactly:
+
+  dR/dw e_seed = Im R(w + i h e_seed) / h    (h = 1e-30: no subtractive cancellation),
+  R_w[(k, a), (nb, m)] = (Im R(w + i h E_{c(nb), m}) / h)[(k, a)]   for nb in the cross of k.
+
+The motion columns use the mesh built from complex q or q' (geometry.py is analytic):
+  R_q[:, k] = Im R(w, q + i h e_k, q') / h,   R_qd[:, k] = Im R(w, q, q' + i h e_k) / h,
+and likewise f_q for the loads.  f_w is exact by hand: the loads are linear in the wall pressure,
+  df_k / dw_(i,0) = -g_k,i dp/dw,   dp/dw = (gamma - 1) (|u|^2/2, -u, -v, 1).
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from .geometry import Geometry
+from .residual import residual
+from .params import FlowParams
+
+H_CS = 1e-30
+N_COLOURS = 16
+#: the 9-cell cross of radius 2 (di, dj)
+STENCIL = ((0, 0), (1, 0), (-1, 0), (2, 0), (-2, 0), (0, 1), (0, -1), (0, 2), (0, -2))
+
+
+def colours(ni: int, ncj: int) -> np.ndarray:
+    """c(i, j) = (i + 3 j) mod 16, shape (NI, NJc)."""
+    i, j = np.meshgrid(np.arange(ni), np.arange(ncj), indexing="ij")
+    return (i + 3 * j) % N_COLOURS
+
+
+class ColouredJacobian:
+    """CSR structure of R_w (4x4 blocks on the radius-2 cross) and its compressed evaluation."""
+
+    def __init__(self, ni: int, ncj: int, batch: int = 4):
+        if ni % N_COLOURS:
+            raise ValueError(f"NI must be a multiple of {N_COLOURS}")
+        self.ni, self.ncj, self.batch = ni, ncj, batch
+        self.n = 4 * ni * ncj
+        col = colours(ni, ncj)
+        rows, cols, gather = [], [], []
+        I, J = np.meshgrid(np.arange(ni), np.arange(ncj), indexing="ij")
+        a = np.arange(4)[:, None]
+        m = np.arange(4)[None, :]
+        for di, dj in STENCIL:
+            nbj = J + dj
+            ok = (nbj >= 0) & (nbj < ncj)
+            i0, j0 = I[ok], J[ok]
+            ni_, nj_ = (i0 + di) % ni, nbj[ok]
+            k, nb = i0 * ncj + j0, ni_ * ncj + nj_
+            cc = col[ni_, nj_]
+            rows.append((4 * k[:, None, None] + a[None]).repeat(4, axis=2).ravel())
+            cols.append((4 * nb[:, None, None] + m[None]).repeat(4, axis=1).ravel())
+            g = (((cc[:, None, None] * 4 + m[None]) * ni + i0[:, None, None]) * ncj + j0[:, None, None]) * 4 + a[None]
+            gather.append(g.ravel())
+        rows, cols, gather = np.concatenate(rows), np.concatenate(cols), np.concatenate(gather)
+        order = np.lexsort((cols, rows))
+        self._indices = cols[order].astype(np.int32)
+        self._gather = gather[order]
+        self._indptr = np.searchsorted(rows[order], np.arange(self.n + 1)).astype(np.int32)
+        seeds = np.zeros((N_COLOURS * 4, ni, ncj, 4))
+        for c in range(N_COLOURS):
+            for mm in range(4):
+                seeds[c * 4 + mm][..., mm] = (col == c)
+        self._seeds = seeds.reshape(N_COLOURS * 4, self.n)
+
+    @property
+    def nnz(self) -> int:
+        return self._indices.size
+
+    def compressed(self, w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarray:
+        """Im R(w + i h E_s) / h for the 64 seeds, shape (64, n)."""
+        out = np.empty((self._seeds.shape[0], self.n))
+        for s in range(0, self._seeds.shape[0], self.batch):
+            E = self._seeds[s : s + self.batch]
+            out[s : s + self.batch] = residual(w[None, :] + (1j * H_CS) * E, g, fp).imag / H_CS
+        return out
+
+    def assemble(self, C: np.ndarray) -> sp.csr_matrix:
+        """R_w from the compressed columns C (64, n)."""
+        data = C.ravel()[self._gather]
+        return sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
+
+    def flow_jacobian(self, w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
+        return self.assemble(self.compressed(w, g, fp))
+
+
+def loads_w(w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
+    """df/dw of the virtual-work loads (3 x n; nonzero on the first cell layer only)."""
+    ni, ncj = g.V.shape
+    W = w.reshape(ni, ncj, 4)[:, 0, :]
+    rho = W[:, 0]
+    u, v = W[:, 1] / rho, W[:, 2] / rho
+    dp = (fp.gamma - 1.0) * np.stack([0.5 * (u * u + v * v), -u, -v, np.ones_like(u)], axis=-1)  # (NI, 4)
+    vals = -g.wall_g[:, :, None] * dp[None]  # (3, NI, 4)
+    cols = (4 * (np.arange(ni) * ncj)[:, None] + np.arange(4)[None]).ravel()
+    rows = np.repeat(np.arange(3), ni * 4)
+    return sp.csr_matrix((vals.ravel(), (rows, np.tile(cols, 3))), shape=(3, 4 * ni * ncj))

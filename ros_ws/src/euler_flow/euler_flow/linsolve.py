@@ -1,0 +1,111 @@
+"""Sparse LU tuned for the flow Jacobian (research/euler_numerics.md sections 1b and 4c).
+
+The flow unknowns are pre-permuted by a geometric nested dissection of the (NI x NJc) cell grid,
+the structural and electrical unknowns go last, and SuperLU runs with
+
+  splu(P A P^T, permc_spec='NATURAL', diag_pivot_thresh=0.001, options=dict(SymmetricMode=True))
+
+(measured 0.27 s / 7.4 ms per factor / solve on 96x32 against 1.2 s / 16 ms for scipy's
+default).  Never combine a fill-reducing order with scipy's default threshold 1.0 (measured 4 s
+to 73 s).  After each factorisation the relative residual of one random solve is checked; above
+RELRES_MAX it falls back to scipy's default (COLAMD, threshold 1.0), which never collapses.
+
+Nested dissection: two radial separators of two cell columns (the stencil has radius 2) at
+i = 0, 1 and i = NI/2, NI/2 + 1 open the ring into two blocks; each block is bisected
+recursively across its longer index direction by a two-cell-thick separator, separators last.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+#: relative residual of the random check solve above which the tuned LU is replaced.  Healthy
+#: factors give ~1e-12 (real BDF2 matrix) and ~1e-10..1e-8 (complex J - sigma I, whose residual
+#: reflects its conditioning, not the pivoting); a collapsed factor is off by orders more.
+RELRES_MAX = 1e-6
+TUNED_OPTIONS = dict(permc_spec="NATURAL", diag_pivot_thresh=0.001, options=dict(SymmetricMode=True))
+
+
+def _bisect(block: np.ndarray, leaf: int) -> list[np.ndarray]:
+    a, b = block.shape
+    if a * b <= leaf or min(a, b) < 1 or max(a, b) < 5:
+        return [block.ravel()]
+    if a >= b:
+        m = a // 2
+        first, sep, second = block[: m - 1], block[m - 1 : m + 1], block[m + 1 :]
+    else:
+        m = b // 2
+        first, sep, second = block[:, : m - 1], block[:, m - 1 : m + 1], block[:, m + 1 :]
+    return _bisect(first, leaf) + _bisect(second, leaf) + [sep.ravel()]
+
+
+def nested_dissection_cells(ni: int, ncj: int, leaf: int = 32) -> np.ndarray:
+    """Cell order (flat cell ids i NJc + j) of the geometric nested dissection."""
+    ids = np.arange(ni * ncj).reshape(ni, ncj)
+    h = ni // 2
+    parts = _bisect(ids[2:h], leaf) + _bisect(ids[h + 2 :], leaf)
+    parts.append(np.concatenate([ids[0:2].ravel(), ids[h : h + 2].ravel()]))
+    order = np.concatenate(parts)
+    assert np.array_equal(np.sort(order), np.arange(ni * ncj))
+    return order
+
+
+def flow_permutation(ni: int, ncj: int) -> np.ndarray:
+    """Unknown order of the flow block (4 unknowns per cell, kept together)."""
+    cells = nested_dissection_cells(ni, ncj)
+    return (4 * cells[:, None] + np.arange(4)[None]).ravel()
+
+
+def coupled_permutation(flow_perm: np.ndarray, n_before: int = 6, n_after: int = 1) -> np.ndarray:
+    """Order of x = (q, q', w, v): flow by ND first, then the structural and electrical unknowns."""
+    nw = flow_perm.size
+    return np.concatenate([n_before + flow_perm, np.arange(n_before), n_before + nw + np.arange(n_after)])
+
+
+class TunedLU:
+    """LU of a sparse matrix A under the symmetric pre-permutation perm, with .solve(b, trans).
+
+    A x = b is solved as (P A P^T)(P x) = P b; the same factor solves A^T and A^H systems.
+    """
+
+    def __init__(self, A, perm: np.ndarray, check: bool = True):
+        A = sp.csc_matrix(A)
+        self.shape = A.shape
+        self.perm = np.asarray(perm)
+        self.fallback = False
+        Ap = A[self.perm][:, self.perm].tocsc()
+        self._lu = spla.splu(Ap, **TUNED_OPTIONS)
+        self.relres = None
+        if check:
+            rng = np.random.default_rng(0)
+            b = rng.standard_normal(A.shape[0]).astype(A.dtype)
+            x = self.solve(b)
+            self.relres = float(np.linalg.norm(A @ x - b) / np.linalg.norm(b))
+            if not np.isfinite(self.relres) or self.relres > RELRES_MAX:
+                self.fallback = True
+                self._lu = spla.splu(A)
+                x = self._lu.solve(b)
+                self.relres = float(np.linalg.norm(A @ x - b) / np.linalg.norm(b))
+
+    @property
+    def nnz(self) -> int:
+        return self._lu.L.nnz + self._lu.U.nnz
+
+    def solve(self, b: np.ndarray, trans: str = "N") -> np.ndarray:
+        if self.fallback:
+            return self._lu.solve(b, trans=trans)
+        y = self._lu.solve(np.ascontiguousarray(b[self.perm]), trans=trans)
+        out = np.empty_like(y)
+        out[self.perm] = y
+        return out
+
+
+class TunedFactory:
+    """Callable A -> TunedLU(A, perm): pass as ``factor=`` to aero_struct.integrate.march_bdf2."""
+
+    def __init__(self, perm: np.ndarray):
+        self.perm = perm
+
+    def __call__(self, A) -> TunedLU:
+        return TunedLU(A, self.perm)

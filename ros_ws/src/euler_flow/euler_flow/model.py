@@ -1,0 +1,160 @@
+"""The Euler flow model behind the aerodynamic-model contract (aero_struct.aero_model).
+
+  w'  = R(w, q, q')                       (residual.py, on the moving mesh of geometry.py)
+  f_a = D f_vw(w, q) / (pi mu),  D = diag(1, 1/r_alpha^2, 1/r_delta^2)
+
+with f_vw the virtual-work loads (-F_y, M_ea, M_hinge) in units of rho U^2 b and rho U^2 b^2, so
+that f_xi = -C_L/(pi mu), f_alpha = 2 C_M/(pi mu r_alpha^2), f_delta = 2 C_H/(pi mu r_delta^2)
+(DESIGN.md section 4; C_L taken as the vertical force, the work conjugate of the plunge).  The
+model folds nothing into the structural matrices.  Its equilibrium is the steady flow about the
+undeflected section at the model's Mach number, computed once per (mesh, Mach) and cached with
+its Jacobian blocks (cache.py).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict
+
+import numpy as np
+import scipy.sparse as sp
+
+from aero_struct.params import SectionParams
+from aero_struct.structure import normalisation
+
+from . import cache
+from .geometry import Geometry, MeshMotion
+from .jacobian import H_CS, ColouredJacobian, loads_w
+from .linsolve import TunedFactory, coupled_permutation, flow_permutation
+from .params import FlowParams, MeshParams, MotionParams
+from .residual import residual, virtual_work_loads
+from .steady import SteadyOptions, steady_state
+
+VARIABLES = ("rho", "rho_u", "rho_v", "E")
+
+
+class EulerFlow:
+    """Compressible Euler aerodynamics of the section (NACA 0012 O-mesh) at one Mach number.
+
+    ``EulerFlow(section, mach=0.10, mesh='96x32')``; ``mesh`` is a label NIxNJ (NI cells around,
+    NJ node rings) or a MeshParams.  ``factor`` is the tuned sparse LU factory for matrices of
+    the coupled system x = (q, q', w, v), to pass to march_bdf2(..., factor=flow.factor).
+    """
+
+    linear = False
+
+    def __init__(
+        self,
+        section: SectionParams,
+        mach: float = 0.10,
+        mesh: str | MeshParams = "96x32",
+        *,
+        flow: FlowParams | None = None,
+        blend_x: float = 0.1,
+        blend_r: float = 1.0,
+        steady: SteadyOptions = SteadyOptions(),
+        use_cache: bool = True,
+        progress=None,
+    ):
+        self.section = section
+        self.flow = FlowParams(mach=mach) if flow is None else flow
+        self.mesh = mesh if isinstance(mesh, MeshParams) else MeshParams.from_label(mesh)
+        self.motion = MotionParams(a_h=section.a_h, c_hinge=section.c, blend_x=blend_x, blend_r=blend_r)
+        self.mm = MeshMotion(self.mesh, self.motion, self.flow)
+        self.ni, self.ncj = self.mesh.ni, self.mesh.ncj
+        self.n = 4 * self.mesh.n_cells
+        self.cj = ColouredJacobian(self.ni, self.ncj)
+        self.flow_perm = flow_permutation(self.ni, self.ncj)
+        self.factor = TunedFactory(coupled_permutation(self.flow_perm))
+        self.flow_factor = TunedFactory(self.flow_perm)
+        self._scale = np.diag(normalisation(section)) / (math.pi * section.mu)
+        self._geom_key = None
+        self._geom = None
+        self.g0 = self.geometry(np.zeros(3), np.zeros(3))
+        self.steady_options = steady
+        key = cache.cache_key(asdict(self.mesh), asdict(self.flow), asdict(self.motion), asdict(steady))
+        self.cache_key = key
+        data = cache.load(key) if use_cache else None
+        self.from_cache = data is not None
+        if data is None:
+            res = steady_state(self.g0, self.flow, self.cj, self.flow_perm, opts=steady, progress=progress)
+            w_s = res.w
+            C = self.cj.compressed(w_s, self.g0, self.flow)
+            Rq, Rqd, fq = self._motion_columns(w_s, np.zeros(3), np.zeros(3))
+            data = {"w": w_s, "C": C, "R_q": Rq, "R_qd": Rqd, "f_q": fq, "iterations": np.array(res.iterations)}
+            if use_cache:
+                cache.save(key, data)
+        self.w_s = np.array(data["w"])
+        self.steady_iterations = int(data["iterations"])
+        self._blocks0 = self._blocks(self.w_s, self.cj.assemble(data["C"]), data["R_q"], data["R_qd"], data["f_q"], self.g0)
+
+    # -- geometry -----------------------------------------------------------------------------
+    def geometry(self, q, qd) -> Geometry:
+        """Geometry at (q, q'), memoised for the last real (q, q')."""
+        q, qd = np.asarray(q), np.asarray(qd)
+        if np.iscomplexobj(q) or np.iscomplexobj(qd):
+            return self.mm.geometry(q, qd)
+        key = (q.astype(float).tobytes(), qd.astype(float).tobytes())
+        if key != self._geom_key:
+            self._geom = self.mm.geometry(q.astype(float), qd.astype(float))
+            self._geom_key = key
+        return self._geom
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(f"{v}[{i},{j}]" for i in range(self.ni) for j in range(self.ncj) for v in VARIABLES)
+
+    # -- contract ------------------------------------------------------------------------------
+    def structural_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        z = np.zeros((3, 3))
+        return z, z.copy(), z.copy()
+
+    def equilibrium(self) -> np.ndarray:
+        return self.w_s.copy()
+
+    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+        """The steady flow: the flow model has no initial-condition (Wagner) term."""
+        return self.w_s.copy()
+
+    def rhs(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray, tau: float = 0.0) -> np.ndarray:
+        return residual(w, self.geometry(q, qd), self.flow)
+
+    def loads_vw(self, w: np.ndarray, q: np.ndarray, qd=None) -> np.ndarray:
+        """Virtual-work loads (-F_y, M_ea, M_hinge) in rho U^2 b, rho U^2 b^2 (unnormalised)."""
+        return virtual_work_loads(w, self.geometry(q, np.zeros(3) if qd is None else qd), self.flow)
+
+    def loads(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return self._scale * self.loads_vw(w, q, qd)
+
+    def jacobian_blocks(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> dict:
+        """R_w (CSR), R_q, R_qd (dense n x 3), f_w (CSR 3 x n), f_q, f_qd (3 x 3), exact."""
+        q, qd = np.asarray(q, float), np.asarray(qd, float)
+        if not q.any() and not qd.any() and np.array_equal(w, self.w_s):
+            return dict(self._blocks0)
+        g = self.geometry(q, qd)
+        Rw = self.cj.flow_jacobian(w, g, self.flow)
+        Rq, Rqd, fq = self._motion_columns(w, q, qd)
+        return self._blocks(w, Rw, Rq, Rqd, fq, g)
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _motion_columns(self, w, q, qd):
+        """dR/dq, dR/dq' (n x 3) and the unnormalised df_vw/dq (3 x 3) by complex step."""
+        Rq, Rqd, fq = np.empty((self.n, 3)), np.empty((self.n, 3)), np.empty((3, 3))
+        for k in range(3):
+            e = np.zeros(3)
+            e[k] = H_CS
+            g = self.mm.geometry(q + 1j * e, qd)
+            Rq[:, k] = residual(w, g, self.flow).imag / H_CS
+            fq[:, k] = virtual_work_loads(w, g, self.flow).imag / H_CS
+            Rqd[:, k] = residual(w, self.mm.geometry(q, qd + 1j * e), self.flow).imag / H_CS
+        return Rq, Rqd, fq
+
+    def _blocks(self, w, Rw, Rq, Rqd, fq, g):
+        S = sp.diags(self._scale)
+        return {
+            "R_w": Rw,
+            "R_q": Rq,
+            "R_qd": Rqd,
+            "f_w": (S @ loads_w(w, g, self.flow)).tocsr(),
+            "f_q": self._scale[:, None] * fq,
+            "f_qd": np.zeros((3, 3)),
+        }

@@ -1,0 +1,154 @@
+"""Parameters of the Euler flow model (frozen dataclasses, defaults in one place).
+
+Nondimensionalisation (DESIGN.md section 4): density by rho_inf, velocity by U, length by the
+semichord b, so tau = U t / b is also the flow's time, the freestream is
+(rho, u, v) = (1, 1, 0), p_inf = 1 / (gamma M^2) and the sound speed is c_inf = 1 / M.
+
+Mesh label convention (the paper's, see DESIGN.md section 4): ``NIxNJ`` means NI cells around
+the aerofoil and NJ node rings outward, i.e. NJ - 1 cell layers.  ``96x32`` therefore has
+96 x 31 = 2976 cells and the coupled system n = 6 + 4 * 2976 + 1 = 11 911 states.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import asdict, dataclass
+
+from aero_struct.params import InputError, check_finite
+
+#: Lattice colouring (i + 3 j) mod 16 of the Jacobian needs NI to be a multiple of this.
+NI_MULTIPLE = 16
+
+
+@dataclass(frozen=True)
+class MeshParams:
+    """Algebraic O-mesh around a NACA 00xx section with a closed trailing edge.
+
+    ni            cells (= nodes) around the section, a multiple of 16
+    nj            node rings from the wall (j = 0) to the far field (j = nj - 1)
+    radius        far-field circle radius in semichords (40 b = 20 chords)
+    thickness     thickness-to-chord ratio t/c (NACA 0012: 0.12)
+    first_height  first cell height at the wall in b; None gives 0.1024 / nj (0.0032 b on 96x32)
+    """
+
+    ni: int = 96
+    nj: int = 32
+    radius: float = 40.0
+    thickness: float = 0.12
+    first_height: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("ni", "nj"):
+            v = getattr(self, name)
+            if int(v) != v:
+                raise InputError(f"mesh {name} must be an integer, got {v!r}")
+            object.__setattr__(self, name, int(v))
+        if self.ni < NI_MULTIPLE or self.ni % NI_MULTIPLE:
+            raise InputError(f"mesh NI must be a positive multiple of {NI_MULTIPLE}, got {self.ni}")
+        if self.nj < 4:
+            raise InputError(f"mesh NJ (node rings) must be >= 4, got {self.nj}")
+        object.__setattr__(self, "radius", check_finite("radius", self.radius))
+        object.__setattr__(self, "thickness", check_finite("thickness", self.thickness))
+        if self.radius <= 2.0:
+            raise InputError(f"far-field radius must exceed the chord (2 b), got {self.radius:g}")
+        if not 0.0 < self.thickness < 0.5:
+            raise InputError(f"thickness must lie in (0, 0.5), got {self.thickness:g}")
+        if self.first_height is None:
+            object.__setattr__(self, "first_height", 0.1024 / self.nj)
+        h1 = check_finite("first_height", self.first_height)
+        if not 0.0 < h1 < self.radius / (self.nj - 1):
+            raise InputError(f"first_height must lie in (0, radius / (nj - 1)), got {h1:g}")
+        object.__setattr__(self, "first_height", h1)
+
+    @classmethod
+    def from_label(cls, label: str, **kw) -> "MeshParams":
+        """``'96x32'`` -> MeshParams(ni=96, nj=32) (NI cells around, NJ node rings)."""
+        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", str(label))
+        if m is None:
+            raise InputError(f"mesh label must look like NIxNJ (e.g. 96x32), got {label!r}")
+        return cls(ni=int(m.group(1)), nj=int(m.group(2)), **kw)
+
+    @property
+    def label(self) -> str:
+        return f"{self.ni}x{self.nj}"
+
+    @property
+    def ncj(self) -> int:
+        """Cell layers in j (nj - 1)."""
+        return self.nj - 1
+
+    @property
+    def n_cells(self) -> int:
+        return self.ni * (self.nj - 1)
+
+
+@dataclass(frozen=True)
+class FlowParams:
+    """Gas, freestream and smooth-JST constants (research/euler_numerics.md section 5.1, 5.3).
+
+    mach          freestream Mach number
+    gamma         ratio of specific heats
+    k2, k4        JST coefficients (second and fourth difference)
+    smax_delta    delta of the smooth max of the two neighbouring pressure sensors
+    lam_delta     delta of the smooth |V.S - v_g.S| in the face spectral radius (units of U)
+    far_eps       epsilon of the smooth wave selector, as a fraction of c_inf
+    """
+
+    mach: float = 0.10
+    gamma: float = 1.4
+    k2: float = 0.5
+    k4: float = 1.0 / 64.0
+    smax_delta: float = 1e-6
+    lam_delta: float = 1e-2
+    far_eps: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name, v in asdict(self).items():
+            object.__setattr__(self, name, check_finite(name, v))
+        if not 0.0 < self.mach < 1.0:
+            raise InputError(f"Mach number must lie in (0, 1) (subsonic far field), got {self.mach:g}")
+        if self.gamma <= 1.0:
+            raise InputError(f"gamma must be > 1, got {self.gamma:g}")
+        for name in ("k2", "k4", "smax_delta", "lam_delta", "far_eps"):
+            if getattr(self, name) <= 0.0:
+                raise InputError(f"{name} must be > 0, got {getattr(self, name):g}")
+
+    @property
+    def p_inf(self) -> float:
+        """p_inf / (rho_inf U^2) = 1 / (gamma M^2)."""
+        return 1.0 / (self.gamma * self.mach**2)
+
+    @property
+    def c_inf(self) -> float:
+        return 1.0 / self.mach
+
+    @property
+    def w_inf(self) -> tuple[float, float, float, float]:
+        """Conserved freestream (rho, rho u, rho v, E), E = p/(gamma - 1) + rho |u|^2 / 2."""
+        return (1.0, 1.0, 0.0, self.p_inf / (self.gamma - 1.0) + 0.5)
+
+    def prandtl_glauert(self) -> float:
+        """beta = sqrt(1 - M^2)."""
+        return math.sqrt(1.0 - self.mach**2)
+
+
+@dataclass(frozen=True)
+class MotionParams:
+    """Mesh motion: rigid pitch about x_ea = (a_h, 0) and plunge of the whole mesh, plus the flap.
+
+    a_h          elastic axis, semichords aft of mid-chord
+    c_hinge      flap hinge, semichords aft of mid-chord
+    blend_x      half-width (in b) of the smooth chordwise step of the flap weight at the hinge
+    blend_r      distance (in b) from the wall over which the flap weight decays to zero
+    """
+
+    a_h: float = -0.5
+    c_hinge: float = 0.5
+    blend_x: float = 0.1
+    blend_r: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name, v in asdict(self).items():
+            object.__setattr__(self, name, check_finite(name, v))
+        if self.blend_x <= 0.0 or self.blend_r <= 0.0:
+            raise InputError("flap blend widths must be > 0")

@@ -1,0 +1,139 @@
+"""The semi-discrete Euler residual w' = R(w, q, q') and the generalised loads.
+
+Cell-centred finite volumes on the moving O-mesh (geometry.py).  With Phi_f the flux through
+face f along its vector S_f and Vdot the GCL area rate,
+
+  R = -( sum over the outward faces of Phi_f  +  w dV/dtau ) / V,
+
+  Phi = (F(w_L) + F(w_R)) . S / 2  -  (w_L + w_R) vS / 2  -  d,
+  F(w) . S = (rho U_n, rho u U_n + p S_x, rho v U_n + p S_y, (E + p) U_n),   U_n = u S_x + v S_y,
+
+with the smooth JST dissipation (research/euler_numerics.md 5.1), direction by direction,
+  nu_k   = ((p_{k+1} - 2 p_k + p_{k-1}) / (p_{k+1} + 2 p_k + p_{k-1}))^2        (squared sensor)
+  eps2   = k2 smax(nu_L, nu_R),  smax(a, b) = (a + b + sqrt((a - b)^2 + delta^2)) / 2
+  eps4   = k4^2 / (k4 + eps2)                                                 (rational blend)
+  lambda = sqrt((U_n(avg) - vS)^2 + (lam_delta |S|)^2) + c(avg) |S|          (smooth |.|)
+  d      = lambda [eps2 (w_R - w_L) - eps4 (w_RR - 3 w_R + 3 w_L - w_LL)].
+Boundaries: i periodic; at the wall (j-face 0) the exact slip-wall flux
+  Phi_wall = (0, p_w S_x, p_w S_y, p_w vS),   p_w = p of the first cell,
+with no dissipation through the wall, and mirror ghosts (rho, p kept, velocity relative to the
+wall reflected: u_g = u - 2 ((u - x'_f) . n) n) for the dissipation stencils of the cells
+next to it; at the far field the characteristic ghost w_g = w_inf + P (w_int - w_inf) twice.
+The stencil of a cell is the 9-cell cross of radius 2.  There is no abs/max/where on the
+state: R is analytic in (w, q, q') and accepts complex input (complex-step Jacobians).
+
+State layout: w is flat, cell-major, w.reshape(NI, NJ-1, 4)[i, j] = (rho, rho u, rho v, E);
+leading batch axes are allowed (w of shape (..., 4 NI (NJ-1))).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import Geometry
+from .params import FlowParams
+
+
+def primitives(W: np.ndarray, gamma: float) -> np.ndarray:
+    """Stack (rho, rho u, rho v, E, u, v, p, c) from conserved W (4, ...)."""
+    rho, mx, my, E = W[0], W[1], W[2], W[3]
+    u, v = mx / rho, my / rho
+    p = (gamma - 1.0) * (E - 0.5 * (mx * u + my * v))
+    c = np.sqrt(gamma * p / rho)
+    return np.stack([rho, mx, my, E, u, v, p, c])
+
+
+def pressure(W: np.ndarray, gamma: float) -> np.ndarray:
+    """p = (gamma - 1) (E - |rho u|^2 / (2 rho)) from conserved W (4, ...)."""
+    return (gamma - 1.0) * (W[3] - 0.5 * (W[1] * W[1] + W[2] * W[2]) / W[0])
+
+
+def _sensor(pm, p0, pp):
+    r = (pp - 2.0 * p0 + pm) / (pp + 2.0 * p0 + pm)
+    return r * r
+
+
+def _sl(a, start, stop, axis):
+    idx = [slice(None)] * a.ndim
+    idx[axis] = slice(start, stop)
+    return a[tuple(idx)]
+
+
+def _faces(P, nF, axis, Sx, Sy, vS, fp: FlowParams):
+    """Fluxes through nF consecutive faces of the padded stack P (8, ...) along axis.
+
+    Face f = 0..nF-1 has L = P[f+1], R = P[f+2], LL = P[f], RR = P[f+3]; P holds nF + 3 entries.
+    """
+    p = P[6]
+    nu = _sensor(_sl(p, 0, nF + 1, axis), _sl(p, 1, nF + 2, axis), _sl(p, 2, nF + 3, axis))  # at P[1..nF+1]
+    nuL, nuR = _sl(nu, 0, nF, axis), _sl(nu, 1, nF + 1, axis)
+    L, R = _sl(P, 1, nF + 1, axis), _sl(P, 2, nF + 2, axis)
+    LL, RR = _sl(P, 0, nF, axis), _sl(P, 3, nF + 3, axis)
+    UL = L[4] * Sx + L[5] * Sy
+    UR = R[4] * Sx + R[5] * Sy
+    # central flux of the moving face
+    f0 = 0.5 * (L[0] * (UL - vS) + R[0] * (UR - vS))
+    f1 = 0.5 * (L[1] * (UL - vS) + R[1] * (UR - vS) + (L[6] + R[6]) * Sx)
+    f2 = 0.5 * (L[2] * (UL - vS) + R[2] * (UR - vS) + (L[6] + R[6]) * Sy)
+    f3 = 0.5 * (L[3] * (UL - vS) + R[3] * (UR - vS) + L[6] * UL + R[6] * UR)
+    # smooth JST dissipation
+    S2 = Sx * Sx + Sy * Sy
+    Un = 0.5 * (UL + UR) - vS
+    lam = np.sqrt(Un * Un + fp.lam_delta**2 * S2) + 0.5 * (L[7] + R[7]) * np.sqrt(S2)
+    dn = nuL - nuR
+    eps2 = 0.5 * fp.k2 * (nuL + nuR + np.sqrt(dn * dn + fp.smax_delta**2))
+    eps4 = fp.k4 * fp.k4 / (fp.k4 + eps2)
+    a2, a4 = lam * eps2, lam * eps4
+    out = []
+    for m, f in enumerate((f0, f1, f2, f3)):
+        d = a2 * (R[m] - L[m]) - a4 * (RR[m] - 3.0 * R[m] + 3.0 * L[m] - LL[m])
+        out.append(f - d)
+    return np.stack(out)
+
+
+def _mirror(Qc, g: Geometry, gamma):
+    """Slip-wall mirror of the primitive stack Qc (8, ..., NI, 1)."""
+    rho, u, v, p, c = Qc[0], Qc[4], Qc[5], Qc[6], Qc[7]
+    nx, ny = g.wall_n
+    a = (u - g.wall_v[0]) * nx + (v - g.wall_v[1]) * ny
+    ug, vg = u - 2.0 * a * nx, v - 2.0 * a * ny
+    E = p / (gamma - 1.0) + 0.5 * rho * (ug * ug + vg * vg)
+    return np.stack([rho, rho * ug, rho * vg, E, ug, vg, p, c])
+
+
+def residual(w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarray:
+    """R(w; geometry) (module docstring); w of shape (..., n), returns the same shape."""
+    ni, ncj = g.V.shape
+    shape = w.shape
+    W = np.moveaxis(w.reshape(shape[:-1] + (ni, ncj, 4)), -1, 0)  # (4, ..., NI, NJc)
+    gam = fp.gamma
+    Q = primitives(W, gam)
+    # far-field ghost from the last cell layer
+    winf = np.array(fp.w_inf).reshape((4,) + (1,) * (W.ndim - 2))
+    dW = W[..., -1] - winf
+    Wg = winf + np.einsum("iab,b...i->a...i", g.far_P, dW)
+    Qg = primitives(Wg, gam)[..., None]
+    Pj = np.concatenate([_mirror(Q[..., 1:2], g, gam), _mirror(Q[..., 0:1], g, gam), Q, Qg, Qg], axis=-1)
+    Pi = np.concatenate([Q[..., -2:, :], Q, Q[..., :2, :]], axis=-2)
+    Fi = _faces(Pi, ni + 1, -2, g.Six, g.Siy, g.vSi, fp)  # faces i = 0..NI
+    Fj = _faces(Pj[..., 1:], ncj, -1, g.Sjx[:, 1:], g.Sjy[:, 1:], g.vSj[:, 1:], fp)  # faces j = 1..NJc
+    pw = Q[6][..., 0:1]
+    zero = np.zeros_like(pw)
+    Fw = np.stack([zero, pw * g.Sjx[:, 0:1], pw * g.Sjy[:, 0:1], pw * g.vSj[:, 0:1]])
+    Fj = np.concatenate([Fw, Fj], axis=-1)  # faces j = 0..NJc
+    div = Fi[..., 1:, :] - Fi[..., :-1, :] + Fj[..., 1:] - Fj[..., :-1]
+    Rr = -(div + W * g.Vdot) / g.V
+    return np.moveaxis(Rr, 0, -1).reshape(shape)
+
+
+def wall_pressure(w: np.ndarray, ni: int, ncj: int, gamma: float) -> np.ndarray:
+    """p of the first cell layer (the wall pressure of the slip-wall flux), shape (..., NI)."""
+    W = np.moveaxis(w.reshape(w.shape[:-1] + (ni, ncj, 4))[..., 0, :], -1, 0)
+    return pressure(W, gamma)
+
+
+def virtual_work_loads(w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarray:
+    """f_k = -sum_f (p_f - p_inf) S_f . dx_f/dq_k, in units of rho U^2 b (xi) and rho U^2 b^2
+    (alpha, delta), so f = (-F_y, M_ea nose up, hinge moment trailing edge down) (loads.py)."""
+    ni, ncj = g.V.shape
+    pw = wall_pressure(w, ni, ncj, fp.gamma)
+    return -(pw - fp.p_inf) @ g.wall_g.T

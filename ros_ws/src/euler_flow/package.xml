@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>euler_flow</name>
+  <version>0.1.0</version>
+  <description>Compressible 2D Euler flow model (NACA 0012 O-mesh, smooth JST, moving mesh, coloured complex-step Jacobian, tuned sparse LU) presented as an aerodynamic model of the pitch-plunge-flap harvester</description>
+  <maintainer email="aeroharvest@example.com">aeroharvest developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>aero_struct</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,158 @@
+"""Rung 3: the coloured complex-step Jacobian (flow block, motion columns, load rows), the coupled
+Jacobian with the transducer, and the tuned sparse LU."""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from aero_struct import CoupledSystem, SectionParams, Transducer
+from euler_flow import EulerFlow
+from euler_flow.geometry import MeshMotion
+from euler_flow.jacobian import H_CS, ColouredJacobian, loads_w
+from euler_flow.linsolve import TunedLU, flow_permutation
+from euler_flow.params import FlowParams, MeshParams, MotionParams
+from euler_flow.residual import residual, virtual_work_loads
+
+FP = FlowParams(mach=0.10)
+SEC = SectionParams()
+Q = np.array([0.02, 0.03, 0.05])
+QD = np.array([0.01, -0.02, 0.04])
+
+
+def _perturbed_state(mp, seed=0, amp=1e-2):
+    rng = np.random.default_rng(seed)
+    w = np.tile(np.array(FP.w_inf), mp.n_cells)
+    return w * (1.0 + amp * rng.standard_normal(w.size))
+
+
+@pytest.fixture(scope="module")
+def flow16():
+    return EulerFlow(SEC, mach=0.10, mesh="16x6")
+
+
+def test_coloured_equals_dense_complex_step():
+    """16 colours x 4 components recover every column of R_w (no missing or mixed couplings)."""
+    mp = MeshParams.from_label("16x6")
+    g = MeshMotion(mp, MotionParams(), FP).geometry(Q, QD)
+    w = _perturbed_state(mp)
+    J = ColouredJacobian(mp.ni, mp.ncj).flow_jacobian(w, g, FP).toarray()
+    n = w.size
+    dense = np.empty((n, n))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = H_CS
+        dense[:, k] = residual(w + 1j * e, g, FP).imag / H_CS
+    assert np.abs(J - dense).max() <= 1e-15 * np.abs(dense).max()
+
+
+def test_jacobian_vector_against_directional_complex_step_and_central_differences():
+    mp = MeshParams.from_label("32x10")
+    g = MeshMotion(mp, MotionParams(), FP).geometry(Q, QD)
+    w = _perturbed_state(mp, seed=1)
+    J = ColouredJacobian(mp.ni, mp.ncj).flow_jacobian(w, g, FP)
+    rng = np.random.default_rng(2)
+    v = rng.standard_normal(w.size) * np.abs(w)
+    Jv = J @ v
+    cs = residual(w + 1j * H_CS * v, g, FP).imag / H_CS
+    # complex step has no cancellation: agreement to round-off
+    assert np.abs(Jv - cs).max() <= 1e-13 * np.abs(cs).max()
+    h = 1e-6
+    cd = (residual(w + h * v, g, FP) - residual(w - h * v, g, FP)) / (2 * h)
+    # central differences: truncation O(h^2) and cancellation O(eps |R| / h) ~ 1e-8 relative
+    assert np.abs(Jv - cd).max() <= 1e-6 * np.abs(cs).max()
+
+
+def test_motion_columns_and_load_rows_against_central_differences(flow16):
+    fl = flow16
+    w = fl.w_s * (1.0 + 1e-3 * np.random.default_rng(3).standard_normal(fl.n))
+    b = fl.jacobian_blocks(w, Q, QD)
+    h = 1e-6
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = h
+        dRq = (fl.rhs(w, Q + e, QD) - fl.rhs(w, Q - e, QD)) / (2 * h)
+        dRqd = (fl.rhs(w, Q, QD + e) - fl.rhs(w, Q, QD - e)) / (2 * h)
+        dfq = (fl.loads(w, Q + e, QD) - fl.loads(w, Q - e, QD)) / (2 * h)
+        assert np.abs(b["R_q"][:, k] - dRq).max() <= 1e-6 * max(np.abs(dRq).max(), 1.0)
+        assert np.abs(b["R_qd"][:, k] - dRqd).max() <= 1e-6 * max(np.abs(dRqd).max(), 1.0)
+        assert np.abs(b["f_q"][:, k] - dfq).max() <= 1e-6 * max(np.abs(dfq).max(), 1e-6)
+    v = np.random.default_rng(4).standard_normal(fl.n) * np.abs(w)
+    dfw = (fl.loads(w + h * v, Q, QD) - fl.loads(w - h * v, Q, QD)) / (2 * h)
+    assert np.abs(b["f_w"] @ v - dfw).max() <= 1e-7 * np.abs(dfw).max()
+    # the loads do not depend on q'
+    assert not b["f_qd"].any()
+    assert np.array_equal(fl.loads(w, Q, QD), fl.loads(w, Q, 0 * QD))
+
+
+def test_load_rows_exact_against_complex_step():
+    mp = MeshParams.from_label("16x6")
+    g = MeshMotion(mp, MotionParams(), FP).geometry(Q, QD)
+    w = _perturbed_state(mp, seed=5)
+    v = np.random.default_rng(6).standard_normal(w.size)
+    cs = virtual_work_loads(w + 1j * H_CS * v, g, FP).imag / H_CS
+    assert np.abs(loads_w(w, g, FP) @ v - cs).max() <= 1e-14 * np.abs(cs).max()
+
+
+@pytest.mark.parametrize("mount", ["plunge", "pitch", "flap"])
+def test_coupled_jacobian_against_central_differences(flow16, mount):
+    """CoupledSystem.jacobian (sparse CSC from the Euler blocks) against central differences of F,
+    every column: q, q', w and the transducer's v."""
+    S = CoupledSystem(SEC, Transducer(mount, 0.2, 1.0), flow16, 7.0)
+    rng = np.random.default_rng(7)
+    x = S.equilibrium()
+    x[:6] = 0.01 * rng.standard_normal(6)
+    x[S.iw] *= 1.0 + 1e-3 * rng.standard_normal(flow16.n)
+    x[S.iv] = 0.02
+    J = S.jacobian(x)
+    assert sp.issparse(J) and J.shape == (S.n, S.n)
+    J = J.toarray()
+    D = np.empty_like(J)
+    for k in range(S.n):
+        h = 1e-6 * max(1.0, abs(x[k]))
+        e = np.zeros(S.n)
+        e[k] = h
+        D[:, k] = (S.F(x + e) - S.F(x - e)) / (2 * h)
+    scale = np.abs(D).max()
+    assert np.abs(J - D).max() <= 1e-8 * scale
+    # the transducer row and column are linear: exact to round-off
+    assert np.abs(J[:, S.iv] - D[:, S.iv]).max() <= 1e-9 * max(np.abs(D[:, S.iv]).max(), 1.0)
+    assert np.abs(J[S.iv] - D[S.iv]).max() <= 1e-9
+
+
+def test_chi_zero_adds_exactly_the_electrical_pole(flow16):
+    """With chi = 0 the dense spectrum is the baseline spectrum plus -1/(U* r), mode for mode."""
+    u, r = 7.0, 1.0
+    base = np.linalg.eigvals(CoupledSystem(SEC, Transducer(), flow16, u).jacobian(CoupledSystem(SEC, Transducer(), flow16, u).equilibrium()).toarray())
+    S = CoupledSystem(SEC, Transducer("plunge", 0.0, r), flow16, u)
+    with_t = np.linalg.eigvals(S.jacobian(S.equilibrium()).toarray())
+    # baseline carries the decoupled dummy pole v' = -v; replace it by -1/(U* r)
+    base = np.delete(base, np.argmin(np.abs(base + 1.0)))
+    expect = np.sort_complex(np.append(base, -1.0 / (u * r)))
+    got = np.sort_complex(with_t)
+    scale = np.abs(got).max()
+    assert np.abs(np.sort_complex(got) - expect).max() <= 1e-10 * scale
+    assert np.min(np.abs(with_t + 1.0 / (u * r))) <= 1e-12
+
+
+def test_tuned_lu_solves_and_transposes():
+    mp = MeshParams.from_label("32x10")
+    g = MeshMotion(mp, MotionParams(), FP).geometry(Q, QD)
+    w = _perturbed_state(mp, seed=8)
+    J = ColouredJacobian(mp.ni, mp.ncj).flow_jacobian(w, g, FP)
+    perm = flow_permutation(mp.ni, mp.ncj)
+    assert np.array_equal(np.sort(perm), np.arange(w.size))
+    rng = np.random.default_rng(9)
+    A = (sp.identity(w.size) * (1.5 / 0.2) - J).tocsc()
+    lu = TunedLU(A, perm)
+    assert not lu.fallback and lu.relres < 1e-10
+    b = rng.standard_normal(w.size)
+    assert np.linalg.norm(A @ lu.solve(b) - b) <= 1e-10 * np.linalg.norm(b)
+    Ac = (J - 0.08j * sp.identity(w.size)).tocsc()
+    luc = TunedLU(Ac, perm)
+    bc = b + 1j * rng.standard_normal(w.size)
+    # J - sigma I is ill-conditioned (1/vol row scaling over decades, eigenvalues near sigma):
+    # backward-stable solves give relative residuals ~ eps cond, measured 1e-8 here
+    rn = np.linalg.norm(Ac @ luc.solve(bc) - bc) / np.linalg.norm(bc)
+    assert rn <= 1e-6
+    xh = luc.solve(bc, trans="H")
+    rh = np.linalg.norm(Ac.conj().T @ xh - bc) / np.linalg.norm(bc)
+    assert rh <= 1e-6

@@ -1,0 +1,128 @@
+"""Rung 2 (steady flow): convergence, zero lift at zero incidence, lift slope against thin-aerofoil
+theory with the Prandtl-Glauert and thickness corrections, the sign of every load against strip
+theory, and the on-disk cache."""
+import math
+
+import numpy as np
+import pytest
+
+from aero_struct import SectionParams, StripTheory
+from aero_struct.structure import normalisation
+from euler_flow import EulerFlow
+from euler_flow.params import FlowParams
+
+SEC = SectionParams()
+
+
+def theory_lift_slope(mach, t=0.12):
+    """2 pi (1 + 0.77 t/c) / sqrt(1 - M^2): inviscid NACA 00xx, Prandtl-Glauert corrected."""
+    return 2 * math.pi * (1 + 0.77 * t) / math.sqrt(1 - mach**2)
+
+
+def linear_load_slopes(fl):
+    """d f_vw / d alpha of the steady flow at alpha = 0: f_w dw/dalpha + f_q, R_w dw/dalpha = -R_alpha."""
+    b = fl.jacobian_blocks(fl.w_s, np.zeros(3), np.zeros(3))
+    dw = -fl.flow_factor(b["R_w"].tocsc()).solve(b["R_q"][:, 1])
+    return (b["f_w"] @ dw + b["f_q"][:, 1]) / fl._scale
+
+
+def drag(fl):
+    """F_x = -sum (p - p_inf) S_x over the wall (spurious drag coefficient per chord)."""
+    from euler_flow.residual import wall_pressure
+
+    g = fl.g0
+    pw = wall_pressure(fl.w_s, fl.ni, fl.ncj, fl.flow.gamma)
+    return float(-((pw - fl.flow.p_inf) * g.Sjx[:, 0]).sum())
+
+
+@pytest.fixture(scope="module")
+def flow64():
+    return EulerFlow(SEC, mach=0.10, mesh="64x24")
+
+
+def test_zero_lift_at_zero_incidence(flow64):
+    f = flow64.loads_vw(flow64.w_s, np.zeros(3))
+    # symmetric section, symmetric mesh, converged to ||V R|| <= 1e-12 ||V R_0||: loads vanish to round-off
+    # against the pressure scale p_inf = 71.4 over the chord
+    assert np.abs(f).max() < 1e-11
+    assert flow64.rhs(flow64.w_s, np.zeros(3), np.zeros(3)).dtype == float
+
+
+def test_steady_state_converged(flow64):
+    fl = flow64
+    R = fl.rhs(fl.w_s, np.zeros(3), np.zeros(3))
+    Vc = np.repeat(fl.g0.V.ravel(), 4)
+    # net cell flux against the flux scale p_inf |S| (|S| <= 6 at the far field)
+    assert np.abs(Vc * R).max() < 1e-9
+    assert fl.steady_iterations < 15  # Newton converges quadratically from the freestream
+
+
+def test_lift_slope_against_thin_aerofoil_theory(flow64):
+    """64x24, M = 0.1: C_L_alpha = 6.843 against 6.898 from 2 pi (1 + 0.77 t/c)/sqrt(1 - M^2).
+
+    The thickness factor 1 + 0.77 t/c is itself an approximation (about 1 %); the discretisation
+    error of 64x24 is below 1 % and falls on refinement (32x10: 6.60, 64x24: 6.84, 96x32: 6.89).
+    """
+    cla = -linear_load_slopes(flow64)[0]
+    assert cla == pytest.approx(theory_lift_slope(0.10), rel=0.015)
+    assert abs(drag(flow64)) < 0.01  # spurious (numerical) drag of the scalar dissipation at M = 0.1
+
+
+def test_nonlinear_incidence_matches_linear_slope():
+    """A steady state converged on a mesh pitched by 0.005 rad gives the linearised load slopes."""
+    fl = EulerFlow(SEC, mach=0.10, mesh="32x10")
+    from euler_flow.steady import steady_state
+
+    a = 0.005
+    g = fl.mm.geometry(np.array([0.0, a, 0.0]), np.zeros(3))
+    res = steady_state(g, fl.flow, fl.cj, fl.flow_perm, w0=fl.w_s)
+    from euler_flow.residual import virtual_work_loads
+
+    f = virtual_work_loads(res.w, g, fl.flow) / a
+    lin = linear_load_slopes(fl)
+    # the loads are odd in alpha at zero incidence: the difference is O(alpha^2) relative
+    assert np.allclose(f, lin, rtol=1e-3, atol=1e-3 * abs(lin[0]))
+
+
+def test_load_signs_against_strip_theory(flow64):
+    """Slow pitch: Euler and strip theory agree on the sign of the plunge (lift up: f_xi < 0) and
+    hinge (trailing edge pushed up: f_delta < 0) loads; the lift ratio is the thickness and
+    compressibility factor (1 + 0.77 t/c)/sqrt(1 - M^2) = 1.098 to discretisation error."""
+    euler = linear_load_slopes(flow64) * np.diag(normalisation(SEC)) / (math.pi * SEC.mu)
+    st = StripTheory(SEC)
+    q = np.array([0.0, 1.0, 0.0])
+    wag = np.zeros(st.n)
+    for k, e in enumerate((0.0455, 0.3)):
+        wag[k:6:2] = q / e  # steady Wagner states
+    strip = -st.structural_terms()[2] @ q + st.loads(wag, q, 0 * q)
+    assert np.sign(euler[0]) == np.sign(strip[0]) == -1
+    assert np.sign(euler[2]) == np.sign(strip[2]) == -1
+    assert euler[0] / strip[0] == pytest.approx((1 + 0.77 * 0.12) / math.sqrt(1 - 0.01), rel=0.015)
+    # normalisation: f_xi = -C_L/(pi mu) with C_L per rho U^2 b
+    assert strip[0] == pytest.approx(-2 * math.pi / (math.pi * SEC.mu))
+
+
+def test_cache_round_trip(tmp_path, monkeypatch):
+    monkeypatch.setenv("AEROHARVEST_CACHE", str(tmp_path))
+    a = EulerFlow(SEC, mach=0.2, mesh="16x6")
+    assert not a.from_cache
+    b = EulerFlow(SEC, mach=0.2, mesh="16x6")
+    assert b.from_cache and np.array_equal(a.w_s, b.w_s)
+    ba, bb = a.jacobian_blocks(a.w_s, np.zeros(3), np.zeros(3)), b.jacobian_blocks(b.w_s, np.zeros(3), np.zeros(3))
+    assert (ba["R_w"] != bb["R_w"]).nnz == 0 and np.array_equal(ba["R_q"], bb["R_q"])
+    # another Mach number or another section geometry is another entry
+    assert EulerFlow(SEC, mach=0.3, mesh="16x6").cache_key != a.cache_key
+    assert EulerFlow(SEC.with_values(a_h=-0.4), mach=0.2, mesh="16x6").cache_key != a.cache_key
+    assert len(list((tmp_path / "euler_flow").glob("*.npz"))) == 3
+    # the cached flow block equals a fresh coloured complex-step evaluation at the equilibrium
+    fresh = b.cj.flow_jacobian(b.w_s, b.g0, b.flow)
+    assert (fresh != bb["R_w"]).nnz == 0
+
+
+@pytest.mark.slow
+def test_lift_slope_paper_mesh():
+    """96x32, M = 0.1: C_L_alpha within 0.5 % of 2 pi (1 + 0.77 t/c)/sqrt(1 - M^2) (measured 0.07 %)."""
+    fl = EulerFlow(SEC, mach=0.10, mesh="96x32")
+    cla = -linear_load_slopes(fl)[0]
+    assert cla == pytest.approx(theory_lift_slope(0.10), rel=0.005)
+    assert np.abs(fl.loads_vw(fl.w_s, np.zeros(3))).max() < 1e-11
