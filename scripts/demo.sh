@@ -1,11 +1,18 @@
 #!/usr/bin/env bash
-# The main job: the strip-theory study at the paper's construction point (U* = 7.0, chi = 0.2, r = 1.0):
-# the flutter boundary for each mounting and the plunge-mounted limit cycle, printed as a table,
-# with a PNG of the response in results/.  Sets up .venv first when it is missing.
+# The main job: the distributed co-simulation at the paper's construction point (strip theory,
+# U* = 7.0, plunge mounting, chi = 0.2, r = 1.0, 3000 tau, implicit coupling): structure_node,
+# flow_node and the recorder as separate ROS 2 processes, recorded to MCAP in
+# results/demo_cosim/bag, then the report measured from the recording alone, with the response
+# plot in results/demo_cosim/report.png.  Sets up .venv first when it is missing.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$ROOT/scripts/setup_venv.sh"
 cd "$ROOT"
 unset RMW_IMPLEMENTATION
 export MPLBACKEND=Agg
-exec "$ROOT/.venv/bin/aeroharvest" study --ustar 7.0 --chi 0.2 --r 1.0 --out results "$@"
+RUN=results/demo_cosim
+rm -rf "$RUN"
+.venv/bin/aeroharvest cosim --aero strip --ustar 7.0 --mount plunge --chi 0.2 --r 1.0 --t-end 3000 \
+    --coupling implicit --accel iqn-ils --bag "$RUN"
+echo
+.venv/bin/aeroharvest report "$RUN"

@@ -9,7 +9,7 @@
 # ROS isolation: RMW_IMPLEMENTATION is unset (the wheels only ship rmw_fastrtps_cpp; a stray value
 # kills the process). ROS_DOMAIN_ID, unless already set, is 1 + (PID mod 200), i.e. in 1..200, so that
 # concurrent runs on one host rarely share a domain (Fast DDS accepts 0..232). Discovery is limited to
-# localhost, and tests/fastdds_fastdisc.xml shortens Fast DDS participant announcements (avoids the
+# localhost, and aero_struct/nodes/fastdds_fastdisc.xml shortens Fast DDS participant announcements (avoids the
 # ~2.7 s late-joiner discovery delay). Exit code: pytest's, except "no tests collected" (5) -> 1.
 set -euo pipefail
 
@@ -21,7 +21,7 @@ unset RMW_IMPLEMENTATION
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $$ % 200 + 1 ))}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export MPLBACKEND=Agg
-export FASTDDS_DEFAULT_PROFILES_FILE="$ROOT/tests/fastdds_fastdisc.xml"
+export FASTDDS_DEFAULT_PROFILES_FILE="$ROOT/ros_ws/src/aero_struct/aero_struct/nodes/fastdds_fastdisc.xml"
 
 slow=0
 user_marker=0

@@ -68,6 +68,15 @@ BAD = [
     (["lco", "--scheme", "rk4"], "invalid choice"),
     (["lco", "--model", "rom"], "invalid choice"),
     (["flutter", "--u-range", "5", "4"], "U* range"),
+    (["cosim", "--bag", "/tmp/x", "--tol", "-1"], "tol must be > 0"),
+    (["cosim", "--bag", "/tmp/x", "--max-iterations", "0"], "max_iterations"),
+    (["cosim", "--bag", "/tmp/x", "--domain-id", "300"], "domain id"),
+    (["cosim", "--bag", "/tmp/x", "--coupling", "loose"], "invalid choice"),
+    (["cosim", "--bag", "/tmp/x", "--r", "0"], "r must be > 0"),
+    (["cosim", "--bag", "/tmp/x", "--t-end", "2000", "--window", "2500"], "window"),
+    (["cosim"], "--bag"),
+    (["report", "/nonexistent/run"], "no recording"),
+    (["replay", "/nonexistent/run"], "no recording"),
 ]
 
 
@@ -81,6 +90,24 @@ def test_bad_input_exits_2_with_one_line(argv, words, capsys):
     assert code == 2
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert words in err
+
+
+def test_cosim_refuses_a_used_run_folder(tmp_path, capsys):
+    (tmp_path / "old.txt").write_text("x")
+    assert main(["cosim", "--t-end", "10", "--window", "5", "--bag", str(tmp_path)]) == 2
+    assert "exists and is not empty" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["old.txt"]  # nothing was started or written
+
+
+def test_the_example_parameter_files_load():
+    from aero_struct.nodes.runtime import load_params
+    from aero_struct.nodes.structure_node import StructureConfig
+    from euler_flow.nodes.flow_node import FlowConfig
+
+    root = Path(__file__).resolve().parents[2] / "config"
+    s = StructureConfig.from_dict(load_params(root / "structure_node.yaml", "structure_node"))
+    f = FlowConfig.from_dict(load_params(root / "flow_node.yaml", "flow_node"))
+    assert s == StructureConfig() and f == FlowConfig()  # they document the defaults
 
 
 def test_bad_input_through_the_console_script():

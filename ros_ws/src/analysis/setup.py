@@ -5,7 +5,7 @@ package_name = 'analysis'
 setup(
     name=package_name,
     version='0.1.0',
-    packages=[package_name],
+    packages=[package_name, package_name + '.nodes'],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -19,6 +19,7 @@ setup(
     entry_points={
         'console_scripts': [
             'aeroharvest = analysis.cli:main',
+            'aeroharvest-recorder = analysis.nodes.recorder:main',
         ],
     },
 )

@@ -21,12 +21,13 @@ from pathlib import Path
 
 import aero_struct
 from aero_struct import ALPHA0, MOUNTS, InputError, SectionParams, Transducer
+from aero_struct.cosim import ACCELERATIONS, COUPLINGS
 from aero_struct.integrate import MarchError
 from aero_struct.params import check_ustar
 from aero_struct.stability import modes as eigen_modes
 
 from . import __version__
-from .runs import AERO_MODELS, SCHEMES, flutter, run_lco, system_factory
+from .runs import AERO_MODELS, SCHEMES, flutter, march_steps, run_lco, system_factory
 
 PAPER = {"ustar": 7.0, "mount": "plunge", "chi": 0.2, "r": 1.0, "beta": 100.0}
 SET_NAMES = tuple(f.name for f in fields(SectionParams))
@@ -77,7 +78,7 @@ def build_parser() -> Parser:
     top = Parser(prog="aeroharvest", description="Piezoelectric harvesting from the post-flutter limit cycle "
                  "of a pitch-plunge-flap aerofoil.")
     top.add_argument("--version", action="version", version=f"aeroharvest {__version__}")
-    sub = top.add_subparsers(dest="command", required=True, metavar="{flutter,lco,modes,study}")
+    sub = top.add_subparsers(dest="command", required=True, metavar="{flutter,lco,modes,cosim,report,replay,study}")
 
     p = sub.add_parser("flutter", help="linear flutter boundary")
     _common(p, ustar=False)
@@ -97,7 +98,33 @@ def build_parser() -> Parser:
     p = sub.add_parser("modes", help="eigenvalues of the coupled Jacobian with their mechanism")
     _common(p, ustar=True)
 
-    p = sub.add_parser("study", help="the strip-theory study at the construction point (the demo)")
+    p = sub.add_parser("cosim", help="distributed co-simulation over ROS 2 (structure, flow, recorder)")
+    _common(p, ustar=True, lco=True)
+    p.add_argument("--dt", type=finite, default=0.2, help="window = BDF2 step in tau (default 0.2)")
+    p.add_argument("--t-end", type=finite, default=3000.0, help="length of the run (default 3000)")
+    p.add_argument("--window", type=finite, default=1000.0, help="measured tail for the summary (default 1000)")
+    p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
+    p.add_argument("--coupling", choices=COUPLINGS, default="implicit")
+    p.add_argument("--accel", choices=ACCELERATIONS, default="iqn-ils", help="interface acceleration (implicit)")
+    p.add_argument("--tol", type=finite, default=1e-10, help="interface residual tolerance (default 1e-10)")
+    p.add_argument("--max-iterations", type=int, default=50, help="coupling iterations per window (default 50)")
+    p.add_argument("--peer-timeout", type=finite, default=10.0, help="seconds a node waits for its peer (default 10)")
+    p.add_argument("--bag", required=True, metavar="DIR", help="run folder: params/, logs/, bag/, run.json")
+    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's, else random)")
+
+    p = sub.add_parser("report", help="limit cycle, power and coupling statistics from a recording")
+    p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim, or its bag/ directory")
+    p.add_argument("--window", type=finite, default=None, help="measured tail (default 1000, or the whole run)")
+    p.add_argument("--plot", metavar="PNG", default=None, help="response PNG (default DIR/report.png)")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("replay", help="republish a recording with /clock in sim time")
+    p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim, or its bag/ directory")
+    p.add_argument("--rate", type=finite, default=None, help="sim time (tau) per wall second (default: as fast as possible)")
+    p.add_argument("--topics", nargs="+", default=None, help="only these topics (default all)")
+    p.add_argument("--domain-id", type=int, default=None)
+
+    p = sub.add_parser("study", help="the strip-theory study at the construction point")
     p.add_argument("--ustar", type=finite, default=PAPER["ustar"])
     p.add_argument("--chi", type=finite, default=PAPER["chi"])
     p.add_argument("--r", type=finite, default=PAPER["r"])
@@ -179,12 +206,8 @@ def cmd_lco(args) -> int:
     print(f"limit cycle ({args.aero} {args.model}, U* = {args.ustar:g}, {transducer.mount}, chi {transducer.chi:g}, "
           f"r {transducer.r:g}, beta {section.beta_alpha:g}, {args.scheme} dt {args.dt:g}, {args.t_end:g} tau, "
           f"last {args.window:g}): {m.status}, {m.cycles} whole cycles")
-    rows = [("alpha [rad]", m.alpha), ("xi", m.xi), ("delta [rad]", m.delta), ("v", m.v),
-            ("<p> own reference", m.power), ("<p> common reference", m.power_common), ("period", m.period),
-            ("xi/alpha amplitude ratio", m.ratio_xi_alpha), ("phase of xi on alpha [deg]", m.phase_xi_alpha_deg),
-            ("max |alpha| over the record", m.alpha_max_record)]
-    for name, val in rows:
-        print(f"  {name:<28s} {val:.6g}")
+    for name, key in LCO_ROWS + (("max |alpha| over the record", "alpha_max_record"),):
+        print(f"  {name:<28s} {getattr(m, key):.6g}")
     print(f"  wall time {wall:.2f} s", file=sys.stderr)
     return 0
 
@@ -210,13 +233,106 @@ def cmd_modes(args) -> int:
     return 0
 
 
+LCO_ROWS = (("alpha [rad]", "alpha"), ("xi", "xi"), ("delta [rad]", "delta"), ("v", "v"),
+            ("<p> own reference", "power"), ("<p> common reference", "power_common"), ("period", "period"),
+            ("xi/alpha amplitude ratio", "ratio_xi_alpha"), ("phase of xi on alpha [deg]", "phase_xi_alpha_deg"))
+
+
+def _print_report(res: dict) -> None:
+    print(f"  windows {res['windows']} of {res['windows_expected']}"
+          f"{'' if res['complete'] else ' (incomplete)'}, gaps {res['gaps']}, coupling iterations mean "
+          f"{res['coupling_iterations_mean']:.3f} max {res['coupling_iterations_max']}, "
+          f"interface residual max {res['interface_residual_max']:.2e}")
+    if "wall_per_window_s" in res:
+        print(f"  wall time per window {1e3 * res['wall_per_window_s']:.3f} ms, "
+              f"round trip median {1e3 * res['round_trip_median_s']:.3f} ms")
+    print(f"  limit cycle over the last {res['window']:g}: {res['status']}, {res['cycles']} whole cycles")
+    for name, key in LCO_ROWS:
+        print(f"  {name:<28s} {res[key]:.6g}")
+
+
+def cmd_cosim(args) -> int:
+    from aero_struct.nodes.runtime import domain_from_env
+    from aero_struct.nodes.structure_node import StructureConfig
+    from euler_flow.nodes.flow_node import FlowConfig
+
+    from .launch import launch
+    from .report import analyse
+
+    section, transducer = _section(args), _transducer(args)
+    check_ustar(args.ustar)
+    march_steps(args.dt, args.t_end, args.window)
+    domain_from_env(args.domain_id)
+    scfg = StructureConfig(ustar=args.ustar, mount=transducer.mount, chi=transducer.chi, r=transducer.r,
+                           section=section.as_dict(), dt=args.dt, t_end=args.t_end, alpha0=args.alpha0,
+                           coupling=args.coupling, accel=args.accel, tol=args.tol,
+                           max_iterations=args.max_iterations, peer_timeout=args.peer_timeout, expect_recorder=True)
+    fcfg = FlowConfig(aero=args.aero, section=section.as_dict(), dt=args.dt, peer_timeout=args.peer_timeout)
+    run_dir = Path(args.bag)
+    if not args.json:
+        print(f"co-simulation ({args.aero}, U* = {args.ustar:g}, {transducer.mount}, chi {transducer.chi:g}, "
+              f"r {transducer.r:g}, {args.coupling} coupling) in {run_dir}", file=sys.stderr, flush=True)
+    record = launch(run_dir, scfg, fcfg, args.domain_id, quiet=args.json, command=sys.argv)
+    if record["status"] != "ok":
+        fail = record["failure"]
+        why = f"{fail['node']}: {fail['cause']}" if fail else record["status"]
+        print(f"aeroharvest: cosim failed: {why} (recording and logs in {run_dir})", file=sys.stderr)
+        return 1
+    res = analyse(run_dir, args.window)
+    res["run"] = {"wall_s": record["wall_s"], "domain_id": record["domain_id"],
+                  "nodes": {k: {"pid": v["pid"], "exit_code": v["exit_code"]} for k, v in record["nodes"].items()}}
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"co-simulation finished in {record['wall_s']:.1f} s; from the recording {run_dir / 'bag'}:")
+        _print_report(res)
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import analyse, bag_dir, plot
+
+    try:
+        bdir = bag_dir(args.dir)
+        res = analyse(bdir, args.window)
+    except (FileNotFoundError, ValueError) as err:
+        raise InputError(str(err)) from None
+    png = Path(args.plot) if args.plot else bdir.parent / "report.png"
+    plot(bdir, png, args.window)
+    res["plot"] = str(png)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"recording {bdir}:")
+        _print_report(res)
+        print(f"  response plot {png}")
+    return 0
+
+
+def cmd_replay(args) -> int:
+    from .report import bag_dir
+
+    try:
+        bdir = bag_dir(args.dir)
+    except FileNotFoundError as err:
+        raise InputError(str(err)) from None
+    if args.rate is not None and args.rate <= 0.0:
+        raise InputError(f"--rate must be > 0, got {args.rate:g}")
+    from .replay import replay
+
+    n = replay(bdir, rate=args.rate, topics=args.topics, domain_id=args.domain_id)
+    print(f"replayed {n} messages from {bdir}", file=sys.stderr)
+    return 0
+
+
 def cmd_study(args) -> int:
     from .study import strip_study
 
     return strip_study(args.ustar, args.chi, args.r, Path(args.out))
 
 
-COMMANDS = {"flutter": cmd_flutter, "lco": cmd_lco, "modes": cmd_modes, "study": cmd_study}
+COMMANDS = {"flutter": cmd_flutter, "lco": cmd_lco, "modes": cmd_modes, "cosim": cmd_cosim, "report": cmd_report,
+            "replay": cmd_replay, "study": cmd_study}
 
 
 def main(argv: list[str] | None = None) -> int:

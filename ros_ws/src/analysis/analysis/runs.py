@@ -8,29 +8,23 @@ from typing import Callable
 
 import numpy as np
 
-from aero_struct import ALPHA0, CoupledSystem, InputError, SectionParams, StripTheory, Transducer
+from aero_struct import ALPHA0, CoupledSystem, InputError, SectionParams, Transducer
 from aero_struct.integrate import MarchResult, march_bdf2, march_heun
 from aero_struct.params import check_finite
 from aero_struct.stability import FlutterResult, flutter_boundary
+from euler_flow.registry import AERO_MODELS, make_aero
 
 from .cycles import CycleMeasure, measure_cycle
 
-AERO_MODELS = ("strip",)
 SCHEMES = ("bdf2", "heun")
 #: Largest march the command line accepts (steps); 3000 tau at dt 0.05 is 60 000.
 MAX_STEPS = 10_000_000
 
 
-def make_aero(name: str, section: SectionParams):
-    """The aerodynamic model called `name` for this section."""
-    if name == "strip":
-        return StripTheory(section)
-    raise InputError(f"unknown aerodynamic model {name!r}; choose one of {', '.join(AERO_MODELS)}")
-
-
-def system_factory(aero: str, section: SectionParams, transducer: Transducer) -> Callable[[float], CoupledSystem]:
+def system_factory(aero: str, section: SectionParams, transducer: Transducer,
+                   **options) -> Callable[[float], CoupledSystem]:
     """U* -> coupled system, sharing one aerodynamic model (it does not depend on U*)."""
-    model = make_aero(aero, section)
+    model = make_aero(aero, section, **options)
     return lambda ustar: CoupledSystem(section, transducer, model, ustar)
 
 

@@ -25,8 +25,8 @@ from aero_struct import InputError, SectionParams, __version__
 from aero_struct.cosim import FlowPartition
 from aero_struct.integrate import MarchError
 from aero_struct.nodes import protocol
-from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeRuntime, Stopped, check_keys, domain_from_env, \
-    git_commit, json_line, load_params, run_node
+from aero_struct.nodes.runtime import (EXIT_OK, Fault, NodeRuntime, Stopped, check_keys, domain_from_env,
+                                       git_commit, json_line, load_params, run_node)
 from aero_struct.params import check_finite
 
 from ..registry import AERO_MODELS, make_aero
@@ -182,10 +182,7 @@ class FlowNode:
                     raise Fault(f"no motion from structure_node for {limit:g} s (after step {self.step})")
                 self.rt.executor.spin_once(timeout_sec=0.05)
         except (Fault, MarchError) as err:
-            if self.rt.context.ok():
-                self.rt.event("fault", self.step, str(err))
-                self.rt.spin_for(0.3)
-            raise Fault(str(err)) from None
+            raise self.rt.fault(str(err), self.step) from None
         except (Stopped, KeyboardInterrupt, ExternalShutdownException):
             raise
         finally:

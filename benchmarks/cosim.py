@@ -1,0 +1,81 @@
+"""Distributed co-simulation timings against the monolithic march, in one run.
+
+Strip theory at the construction point (U* = 7.0, plunge, chi 0.2, r 1.0), 3000 tau at dt 0.2:
+  1. the monolithic BDF2 march (aero_struct.integrate.march_bdf2);
+  2. the same partitions coupled in one process, no ROS (aero_struct.cosim);
+  3. the distributed run over ROS 2: structure_node, flow_node and the recorder as processes.
+Prints the wall time per window of each, the ratios to the monolithic march, and the ROS round
+trip.  Acceptance (issue 3): the 3000-tau distributed run under 60 s.
+
+    .venv/bin/python benchmarks/cosim.py [--t-end T] [--accel iqn-ils]
+"""
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
+from aero_struct.cosim import FlowPartition, StructurePartition, coupled_window, make_accelerator
+from aero_struct.integrate import march_bdf2
+from aero_struct.nodes.structure_node import StructureConfig
+from analysis.launch import launch
+from analysis.report import analyse
+from euler_flow.nodes.flow_node import FlowConfig
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--t-end", type=float, default=3000.0)
+    ap.add_argument("--accel", default="iqn-ils")
+    a = ap.parse_args()
+    sec, tr = SectionParams(), Transducer("plunge", 0.2, 1.0)
+    aero = StripTheory(sec)
+    n = int(round(a.t_end / 0.2))
+
+    s = CoupledSystem(sec, tr, aero, 7.0)
+    t0 = time.perf_counter()
+    march_bdf2(s.F, s.jacobian, s.initial_state(), 0.2, n)
+    mono = (time.perf_counter() - t0) / n
+
+    st = StructurePartition(sec, tr, 7.0, aero.structural_terms(), 0.2, 0.01)
+    fl = FlowPartition(aero, 0.2)
+    st.start(fl.start(st.s[0:3], st.s[3:6]))
+    acc = make_accelerator(a.accel)
+    t0 = time.perf_counter()
+    exchanges = 0
+    for _ in range(n):
+        last = {}
+
+        def exchange(k, q, qd):
+            w, f, _, _ = fl.trial(q, qd)
+            last["w"] = (w, q, qd)
+            return f
+
+        res = coupled_window(st, exchange, "implicit", acc)
+        fl.commit(*last["w"])
+        st.commit(res.s, res.f_flow)
+        exchanges += res.iterations
+    part = (time.perf_counter() - t0) / n
+
+    with tempfile.TemporaryDirectory() as tmp:
+        run = Path(tmp) / "run"
+        scfg = StructureConfig(t_end=a.t_end, accel=a.accel, expect_recorder=True)
+        t0 = time.perf_counter()
+        rec = launch(run, scfg, FlowConfig(), quiet=True)
+        wall = time.perf_counter() - t0
+        if rec["status"] != "ok":
+            raise SystemExit(f"co-simulation failed: {rec['failure']}")
+        r = analyse(run)
+    dist = r["wall_per_window_s"]
+    print(f"{n} windows of 0.2 tau (strip theory, U* = 7, plunge, chi 0.2, r 1, implicit, {a.accel})")
+    print(f"  monolithic BDF2 march         {1e6 * mono:8.1f} us/window   ratio 1")
+    print(f"  partitioned, one process      {1e6 * part:8.1f} us/window   ratio {part / mono:6.1f}   "
+          f"exchanges/window {exchanges / n:.3f}")
+    print(f"  distributed over ROS 2        {1e6 * dist:8.1f} us/window   ratio {dist / mono:6.1f}   "
+          f"exchanges/window {r['coupling_iterations_mean']:.3f}, round trip median "
+          f"{1e3 * r['round_trip_median_s']:.3f} ms")
+    print(f"  distributed run, launch to end {wall:.1f} s (acceptance: under 60 s for 3000 tau)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,165 @@
+"""What every aeroharvest node shares: its own rclpy context and node on an EventsExecutor
+(the fastest lockstep round trip measured here), a one-line fault path, events, the YAML
+parameter file, and the shutdown order that exits cleanly (research/ros2_pip.md)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+
+from ..params import InputError
+from . import protocol
+
+#: Exit codes of the nodes.
+EXIT_OK, EXIT_INPUT, EXIT_FAULT, EXIT_SIGNAL = 0, 2, 3, 130
+
+
+class Fault(RuntimeError):
+    """A protocol or numerical fault that stops the run (message: the one-line cause)."""
+
+    reported = False
+
+
+class PeerTimeout(Fault):
+    """Nothing arrived within the time allowed."""
+
+
+class Stopped(RuntimeError):
+    """Another node ended the run (its fault or end event), or a signal arrived."""
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent,
+                             capture_output=True, text=True, timeout=5)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def load_params(path: str, node: str) -> dict:
+    """The `node:` mapping of a YAML parameter file (or the whole file if it has no such key)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except FileNotFoundError:
+        raise InputError(f"parameter file not found: {path}") from None
+    except yaml.YAMLError as err:
+        raise InputError(f"parameter file {path} is not valid YAML: {str(err).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise InputError(f"parameter file {path} must hold a mapping")
+    data = data.get(node, data)
+    if not isinstance(data, dict):
+        raise InputError(f"parameter file {path}: '{node}' must be a mapping")
+    return data
+
+
+def check_keys(params: dict, known: set[str], where: str) -> None:
+    unknown = sorted(set(params) - known)
+    if unknown:
+        raise InputError(f"{where}: unknown parameter {unknown[0]!r}; known: {', '.join(sorted(known))}")
+
+
+class NodeRuntime:
+    """An rclpy node in its own context, spun by an EventsExecutor from the calling thread."""
+
+    def __init__(self, name: str, domain_id: int | None = None):
+        from aeroharvest_msgs.msg import Event
+
+        self.name = name
+        self.context = rclpy.Context()
+        kwargs = {} if domain_id is None else {"domain_id": int(domain_id)}
+        rclpy.init(context=self.context, **kwargs)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._Event = Event
+        self.events_pub = self.node.create_publisher(Event, protocol.EVENTS, protocol.LATCHED_QOS)
+        self.peer_events: list = []
+        self.node.create_subscription(Event, protocol.EVENTS, self._on_event, protocol.LATCHED_QOS)
+
+    def _on_event(self, msg) -> None:
+        if msg.node != self.name:
+            self.peer_events.append(msg)
+
+    def event(self, kind: str, step: int = 0, detail: str = "", tau: float = 0.0) -> None:
+        msg = self._Event(node=self.name, kind=kind, step=int(step), detail=detail)
+        msg.header.stamp = protocol.stamp(tau)
+        self.events_pub.publish(msg)
+
+    def spin_until(self, predicate, timeout: float, what: str) -> None:
+        """Spin until predicate() is true; Fault after timeout seconds."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                raise PeerTimeout(f"{what} within {timeout:g} s")
+            self.executor.spin_once(timeout_sec=min(remaining, 0.05))
+
+    def spin_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=min(0.05, max(deadline - time.monotonic(), 0.0)))
+
+    def fault(self, detail: str, step: int = 0) -> Fault:
+        """Report a fault at once (stderr line first, so a signal during the announcement cannot
+        hide it), announce it to the peers, and return the Fault to raise."""
+        print(f"{self.name}: fault: {detail}", file=sys.stderr, flush=True)
+        err = Fault(detail)
+        err.reported = True
+        if self.context.ok():
+            self.event("fault", step, detail)
+            self.spin_for(0.3)
+        return err
+
+    def close(self) -> None:
+        """rclpy.shutdown first, then the executor and the node (the order that exits cleanly)."""
+        try:
+            if self.context.ok():
+                rclpy.shutdown(context=self.context)
+        finally:
+            self.executor.shutdown()
+            self.node.destroy_node()
+
+
+def run_node(name: str, body) -> int:
+    """Run body(), turning every outcome into an exit code and, on failure, one line on stderr."""
+    try:
+        return body()
+    except InputError as err:
+        print(f"{name}: error: {err}", file=sys.stderr, flush=True)
+        return EXIT_INPUT
+    except Fault as err:
+        if not err.reported:
+            print(f"{name}: fault: {err}", file=sys.stderr, flush=True)
+        return EXIT_FAULT
+    except Stopped as err:
+        print(f"{name}: stopped: {err}", file=sys.stderr, flush=True)
+        return EXIT_FAULT
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print(f"{name}: stopped by a signal", file=sys.stderr, flush=True)
+        return EXIT_SIGNAL
+
+
+def json_line(obj) -> str:
+    return json.dumps(obj, separators=(",", ":"))
+
+
+def domain_from_env(value) -> int | None:
+    if value is None:
+        return None
+    try:
+        d = int(value)
+    except (TypeError, ValueError):
+        raise InputError(f"domain id must be an integer, got {value!r}") from None
+    if not 0 <= d <= 232:
+        raise InputError(f"domain id must be in 0..232 (Fast DDS), got {d}")
+    return d
+

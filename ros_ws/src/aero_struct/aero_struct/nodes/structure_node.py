@@ -1,0 +1,256 @@
+"""structure_node: the structure and transducer partition; owns the clock.
+
+Per window (one BDF2 step) it sends Motion(step, iteration) to flow_node and waits for the
+Loads of the same step and iteration, iterating (implicit coupling) until the interface
+residual is below `tol`, then commits, publishes CommittedState and /clock (sim time tau).
+Anything unexpected (a silent peer, a wrong step or iteration, a duplicate, a NaN) stops the
+run: a fault event, one line on stderr, exit code 3.
+
+    aeroharvest-structure --params FILE.yaml [--domain-id N]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from rclpy.executors import ExternalShutdownException
+
+from .. import __version__
+from ..cosim import ACCELERATIONS, COUPLINGS, CouplingError, StructurePartition, coupled_window, make_accelerator
+from ..integrate import MarchError
+from ..params import InputError, SectionParams, check_finite, check_ustar
+from ..transducer import Transducer
+from . import protocol
+from .runtime import (EXIT_OK, Fault, NodeRuntime, PeerTimeout, Stopped, check_keys, domain_from_env, git_commit,
+                      json_line, load_params, run_node)
+
+NAME = "structure_node"
+
+
+@dataclass(frozen=True)
+class StructureConfig:
+    ustar: float = 7.0
+    mount: str = "plunge"
+    chi: float = 0.2
+    r: float = 1.0
+    section: dict = field(default_factory=dict)
+    dt: float = 0.2
+    t_end: float = 3000.0
+    alpha0: float = 0.01
+    coupling: str = "implicit"
+    accel: str = "iqn-ils"
+    tol: float = 1e-10
+    max_iterations: int = 50
+    peer_timeout: float = 10.0
+    startup_timeout: float = 60.0
+    expect_recorder: bool = False
+    progress_every: int = 500
+
+    def __post_init__(self) -> None:
+        check_ustar(self.ustar)
+        Transducer(self.mount, self.chi, self.r)
+        SectionParams().with_values(**self.section)
+        for name in ("dt", "t_end", "tol", "peer_timeout", "startup_timeout"):
+            if check_finite(name, getattr(self, name)) <= 0.0:
+                raise InputError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.coupling not in COUPLINGS:
+            raise InputError(f"unknown coupling {self.coupling!r}; choose one of {', '.join(COUPLINGS)}")
+        if self.accel not in ACCELERATIONS:
+            raise InputError(f"unknown acceleration {self.accel!r}; choose one of {', '.join(ACCELERATIONS)}")
+        if int(self.max_iterations) < 1:
+            raise InputError(f"max_iterations must be >= 1, got {self.max_iterations}")
+        n = round(self.t_end / self.dt)
+        if n < 1 or not math.isclose(n * self.dt, self.t_end, rel_tol=1e-9):
+            raise InputError(f"t_end {self.t_end:g} is not a whole number of steps of dt {self.dt:g}")
+
+    @property
+    def n_windows(self) -> int:
+        return int(round(self.t_end / self.dt))
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "StructureConfig":
+        check_keys(d, set(cls.__dataclass_fields__), NAME)
+        return cls(**d)
+
+
+class StructureNode:
+    def __init__(self, cfg: StructureConfig, domain_id: int | None = None):
+        from aeroharvest_msgs.msg import CommittedState, FlowInfo, Loads, Motion, RunInfo
+        from rosgraph_msgs.msg import Clock
+
+        self.cfg = cfg
+        self.section = SectionParams().with_values(**cfg.section)
+        self.transducer = Transducer(cfg.mount, cfg.chi, cfg.r)
+        self.rt = NodeRuntime(NAME, domain_id)
+        node = self.rt.node
+        self._Motion, self._State, self._Clock = Motion, CommittedState, Clock
+        self.motion_pub = node.create_publisher(Motion, protocol.MOTION, protocol.DATA_QOS)
+        self.state_pub = node.create_publisher(CommittedState, protocol.STATE, protocol.DATA_QOS)
+        self.clock_pub = node.create_publisher(Clock, protocol.CLOCK, protocol.CLOCK_QOS)
+        self.info_pub = node.create_publisher(RunInfo, protocol.RUN_INFO, protocol.LATCHED_QOS)
+        self.inbox: list = []
+        self.flow_info = None
+        node.create_subscription(Loads, protocol.LOADS, self.inbox.append, protocol.DATA_QOS)
+        node.create_subscription(FlowInfo, protocol.FLOW_INFO, self._on_flow_info, protocol.LATCHED_QOS)
+        self.seen: set[tuple[int, int]] = set()
+        self.round_trips: list[float] = []
+        info = RunInfo(node=NAME, role="structure", parameters_json=json_line(asdict(cfg)), version=__version__,
+                       git_commit=git_commit())
+        self.info_pub.publish(info)
+
+    def _on_flow_info(self, msg) -> None:
+        self.flow_info = msg
+
+    # -- peers -------------------------------------------------------------------------------
+    def _check_peers(self) -> None:
+        for ev in self.rt.peer_events:
+            if ev.kind == "fault":
+                raise Stopped(f"{ev.node} reported a fault: {ev.detail}")
+
+    def _recorder_ready(self) -> bool:
+        return any(ev.node == "recorder" and ev.kind == "ready" for ev in self.rt.peer_events)
+
+    def _publish_motion(self, step: int, iteration: int, tau: float, q, qd) -> None:
+        msg = self._Motion(step=int(step), iteration=int(iteration), tau=float(tau),
+                           q=np.asarray(q, dtype=float), qd=np.asarray(qd, dtype=float))
+        msg.header.stamp = protocol.stamp(tau)
+        self.motion_pub.publish(msg)
+
+    def _take_loads(self, step: int, iteration: int):
+        """The Loads answering (step, iteration), validated; None while none has arrived."""
+        self._check_peers()
+        while self.inbox:
+            msg = self.inbox.pop(0)
+            key = (msg.step, msg.iteration)
+            if msg.step == 0 and step != 0:
+                continue  # a late answer to an earlier handshake attempt: harmless
+            if key in self.seen:
+                raise Fault(f"loads for step {msg.step} iteration {msg.iteration} received twice (duplicate)")
+            self.seen.add(key)
+            if msg.step != step:
+                raise Fault(f"loads carry step {msg.step} where step {step} was expected")
+            if step == 0:
+                return msg  # any handshake attempt may be the one answered
+            if msg.iteration != iteration:
+                raise Fault(f"loads for step {step} carry iteration {msg.iteration} where {iteration} was expected")
+            f = np.asarray(msg.f, dtype=float)
+            if not np.all(np.isfinite(f)):
+                raise Fault(f"non-finite loads from flow_node at step {step} iteration {iteration}")
+            return msg
+        return None
+
+    def _wait_loads(self, step: int, iteration: int, timeout: float):
+        got = []
+
+        def arrived():
+            m = self._take_loads(step, iteration)
+            if m is not None:
+                got.append(m)
+            return bool(got)
+
+        self.rt.spin_until(arrived, timeout, f"no loads from flow_node for step {step} iteration {iteration}")
+        return got[0]
+
+    # -- the run -----------------------------------------------------------------------------
+    def handshake(self, part: StructurePartition):
+        """Step 0, repeated with increasing iteration until flow_node answers one: the receiving side
+        confirms the link before the first window (a publisher's match alone is no proof)."""
+        cfg = self.cfg
+        if cfg.expect_recorder:
+            self.rt.spin_until(lambda: self._check_peers() or self._recorder_ready(), cfg.startup_timeout,
+                               "the recorder did not report ready")
+        deadline = time.monotonic() + cfg.startup_timeout
+        attempt = 0
+        while True:
+            self._publish_motion(0, attempt, 0.0, part.s[0:3], part.s[3:6])
+            try:
+                return self._wait_loads(0, attempt, 0.5)
+            except PeerTimeout:
+                if time.monotonic() > deadline:
+                    raise Fault(f"flow_node did not answer the start-up handshake within {cfg.startup_timeout:g} s")
+            attempt += 1
+
+    def run(self) -> int:
+        cfg = self.cfg
+        part = None
+        try:
+            self.rt.spin_until(lambda: self._check_peers() or self.flow_info is not None, cfg.startup_timeout,
+                               "flow_node did not announce itself")
+            fi = self.flow_info
+            folded = tuple(np.asarray(m, dtype=float).reshape(3, 3) for m in (fi.mass, fi.damping, fi.stiffness))
+            part = StructurePartition(self.section, self.transducer, cfg.ustar, folded, cfg.dt, cfg.alpha0)
+            reply = self.handshake(part)
+            part.start(np.asarray(reply.f, dtype=float))
+            print(f"{NAME}: coupled to flow_node ({fi.model}, {fi.n_states} states); {cfg.n_windows} windows, "
+                  f"{cfg.coupling} coupling, acceleration {cfg.accel}, tol {cfg.tol:g}", file=sys.stderr, flush=True)
+            acc = make_accelerator(cfg.accel)
+            self._publish_state(part, part.f_n, 0, 0.0)
+            wall0 = time.perf_counter()
+            iterations = []
+            for n in range(1, cfg.n_windows + 1):
+                tau = part.tau + cfg.dt
+
+                def exchange(k, q, qd, n=n, tau=tau):
+                    t0 = time.perf_counter()
+                    self._publish_motion(n, k, tau, q, qd)
+                    msg = self._wait_loads(n, k, cfg.peer_timeout)
+                    self.round_trips.append(time.perf_counter() - t0)
+                    return msg.f
+
+                res = coupled_window(part, exchange, cfg.coupling, acc, cfg.tol, cfg.max_iterations)
+                part.commit(res.s, res.f_flow)
+                iterations.append(res.iterations)
+                self._publish_state(part, res.f, res.iterations, res.residual)
+                line = f"window {n} tau {part.tau:.6g} iterations {res.iterations} residual {res.residual:.3e}"
+                if cfg.progress_every and n % cfg.progress_every == 0:
+                    print(f"{NAME}: {line}", file=sys.stderr, flush=True)
+            wall = time.perf_counter() - wall0
+            rt = np.array(self.round_trips)
+            summary = {"windows": cfg.n_windows, "wall_s": wall, "wall_per_window_s": wall / cfg.n_windows,
+                       "iterations_mean": float(np.mean(iterations)), "iterations_max": int(np.max(iterations)),
+                       "round_trip_median_s": float(np.median(rt)), "round_trip_p99_s": float(np.percentile(rt, 99))}
+            self.rt.event("end", cfg.n_windows, json_line(summary), part.tau)
+            print(f"{NAME}: end: {json_line(summary)}", file=sys.stderr, flush=True)
+            self.rt.spin_for(0.5)  # let the recorder and the flow take the end event
+            return EXIT_OK
+        except (Fault, CouplingError, MarchError) as err:
+            raise self.rt.fault(str(err), part.step if part is not None else 0) from None
+        except (Stopped, KeyboardInterrupt, ExternalShutdownException):
+            raise
+        except Exception as err:  # a defect: stop the peers, keep the traceback
+            self.rt.fault(f"{type(err).__name__}: {err}", part.step if part is not None else 0)
+            raise
+        finally:
+            self.rt.close()
+
+    def _publish_state(self, part: StructurePartition, f, iterations: int, residual: float) -> None:
+        s = part.s
+        msg = self._State(step=part.step, tau=float(part.tau), q=s[0:3].copy(), qd=s[3:6].copy(), v=float(s[6]),
+                          power=float(part.dyn.power(s[6])), f=np.asarray(f, dtype=float),
+                          coupling_iterations=int(iterations), interface_residual=float(residual))
+        msg.header.stamp = protocol.stamp(part.tau)
+        self.state_pub.publish(msg)
+        clock = self._Clock()
+        clock.clock = protocol.stamp(part.tau)
+        self.clock_pub.publish(clock)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="aeroharvest-structure", description=__doc__.split("\n")[0])
+    ap.add_argument("--params", required=True, help="YAML file with a structure_node mapping")
+    ap.add_argument("--domain-id", default=None)
+
+    def body():
+        args = ap.parse_args(argv)
+        cfg = StructureConfig.from_dict(load_params(args.params, NAME))
+        return StructureNode(cfg, domain_from_env(args.domain_id)).run()
+
+    return run_node(NAME, body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

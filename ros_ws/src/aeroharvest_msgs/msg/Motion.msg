@@ -1,0 +1,8 @@
+# Motion of the section sent by structure_node to flow_node: one coupling iteration of one window.
+# header.stamp is the sim time tau at the end of the window (tau = U t / b, in the seconds field).
+std_msgs/Header header
+uint64 step          # index n+1 of the time level being solved; 0 is the start-up handshake
+uint32 iteration     # coupling iteration within the window, from 0
+float64 tau          # sim time at the end of the window
+float64[3] q         # xi, alpha, delta
+float64[3] qd        # their tau-derivatives

@@ -1,0 +1,78 @@
+"""Rung 7 without ROS: a converged implicit window equals the monolithic BDF2 step."""
+import numpy as np
+import pytest
+
+from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
+from aero_struct.cosim import (CouplingError, FlowPartition, StructurePartition, coupled_window,
+                               interface_residual, make_accelerator)
+from aero_struct.integrate import march_bdf2
+
+SEC = SectionParams()
+TR = Transducer("plunge", 0.2, 1.0)
+AERO = StripTheory(SEC)
+DT, N = 0.2, 600  # 120 tau: through the growth, past the start-up
+
+
+def partitioned(coupling, accel, tol=1e-10, max_iterations=50, n=N):
+    st = StructurePartition(SEC, TR, 7.0, AERO.structural_terms(), DT, 0.01)
+    fl = FlowPartition(AERO, DT)
+    st.start(fl.start(st.s[0:3], st.s[3:6]))
+    acc = make_accelerator(accel)
+    states, its = [st.s.copy()], []
+    for _ in range(n):
+        last = {}
+
+        def exchange(k, q, qd):
+            w, f, _, _ = fl.trial(q, qd)
+            last["flow"] = (w, q, qd)
+            return f
+
+        res = coupled_window(st, exchange, coupling, acc, tol, max_iterations)
+        fl.commit(*last["flow"])
+        st.commit(res.s, res.f_flow)
+        states.append(st.s.copy())
+        its.append(res.iterations)
+    return np.array(states), np.array(its)
+
+
+@pytest.fixture(scope="module")
+def monolithic():
+    s = CoupledSystem(SEC, TR, AERO, 7.0)
+    res = march_bdf2(s.F, s.jacobian, s.initial_state(), DT, N)
+    return res.y[:, np.r_[0:6, 14]]
+
+
+@pytest.mark.parametrize("accel", ["none", "aitken", "iqn-ils"])
+def test_implicit_coupling_equals_the_monolithic_march(monolithic, accel):
+    states, its = partitioned("implicit", accel)
+    # both solve the same BDF2 equations: over the first windows they agree to round-off
+    np.testing.assert_allclose(states[:50], monolithic[:50], rtol=0, atol=1e-15)
+    # later the Newton and interface tolerances (1e-10 relative per window) are amplified by the flutter
+    # growth e^(0.02 x 120) ~ 11 over the run: measured 1e-9 on states of 0.12
+    np.testing.assert_allclose(states, monolithic, rtol=0, atol=1e-8)
+    assert its.max() <= 4
+
+
+def test_iqn_ils_reuse_needs_two_exchanges_per_window():
+    _, plain = partitioned("implicit", "none")
+    _, iqn = partitioned("implicit", "iqn-ils")
+    assert plain.mean() > 2.5  # extrapolated loads, then two contractions to 1e-10
+    assert iqn.mean() < 2.1  # the reused quasi-Newton columns make the first update converge
+
+
+def test_explicit_coupling_is_first_order_in_the_load_lag(monolithic):
+    states, its = partitioned("explicit", "none")
+    assert np.all(its == 1)
+    err = np.abs(states - monolithic).max()
+    # the structure uses loads extrapolated from the last two windows: an O(dt^2) load error per window
+    assert 1e-9 < err < 1e-4
+
+
+def test_an_unconverged_window_is_an_error():
+    with pytest.raises(CouplingError, match="did not converge"):
+        partitioned("implicit", "none", tol=1e-30, max_iterations=3, n=5)
+
+
+def test_interface_residual_is_relative_with_a_floor():
+    assert interface_residual(np.array([1.0, 0, 0]), np.array([1.0, 0, 1e-3])) == pytest.approx(1e-3, rel=1e-6)
+    assert interface_residual(np.zeros(3), np.zeros(3)) == 0.0

@@ -1,0 +1,183 @@
+"""Rung 7 on real processes: structure_node, flow_node and the recorder over ROS 2 (Fast DDS),
+against the monolithic BDF2 march, the recording's round trip, replay and every fault."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aero_struct import SectionParams, Transducer
+from aero_struct.nodes.structure_node import StructureConfig
+from analysis import bag
+from analysis.launch import launch
+from analysis.report import analyse
+from analysis.runs import run_lco, system_factory
+from euler_flow.nodes.flow_node import FlowConfig
+
+SEC = SectionParams()
+TR = Transducer("plunge", 0.2, 1.0)
+KEYS = ("alpha", "xi", "v", "power", "period")
+BIN = Path(sys.executable).parent
+BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "100"))
+
+
+def domain(offset: int) -> int:
+    """A domain of its own for each run of this module (1..232), away from the suite's base id."""
+    return 1 + (BASE_DOMAIN + 7 + offset) % 232
+
+
+def configs(t_end=3000.0, coupling="implicit", accel="iqn-ils", peer_timeout=10.0, fault=None):
+    s = StructureConfig(ustar=7.0, mount="plunge", chi=0.2, r=1.0, section=SEC.as_dict(), t_end=t_end,
+                        coupling=coupling, accel=accel, peer_timeout=peer_timeout, expect_recorder=True)
+    f = FlowConfig(aero="strip", section=SEC.as_dict(), peer_timeout=peer_timeout, inject_fault=fault)
+    return s, f
+
+
+@pytest.fixture(scope="module")
+def monolithic():
+    return run_lco(system_factory("strip", SEC, TR)(7.0), "bdf2", 0.2).measure
+
+
+@pytest.fixture(scope="module")
+def implicit_run(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("implicit") / "run"
+    record = launch(run_dir, *configs(), domain_id=domain(0), quiet=True)
+    assert record["status"] == "ok", record
+    return run_dir, record
+
+
+def test_implicit_cosimulation_reproduces_the_monolithic_cycle(implicit_run, monolithic):
+    run_dir, record = implicit_run
+    res = analyse(run_dir)
+    assert res["complete"] and res["gaps"] == 0 and res["windows"] == 15000
+    assert res["status"] == "settled"
+    for key in KEYS:  # the acceptance: 1e-6 relative (measured without ROS: <= 1.6e-7)
+        assert res[key] == pytest.approx(getattr(monolithic, key), rel=1e-6), key
+    assert res["coupling_iterations_max"] <= 4 and res["interface_residual_max"] <= 1e-10
+    for name, node in record["nodes"].items():
+        assert node["exit_code"] == 0 and node["pid"] > 0, name
+    saved = json.loads((run_dir / "run.json").read_text())
+    assert saved["status"] == "ok" and set(saved["nodes"]) == {"recorder", "flow_node", "structure_node"}
+
+
+def test_the_recording_has_one_state_per_window_and_opens_with_rosbags_and_mcap(implicit_run):
+    run_dir, _ = implicit_run
+    bdir = run_dir / "bag"
+    st = bag.committed_states(bdir)
+    np.testing.assert_array_equal(st.step, np.arange(15001))
+    np.testing.assert_allclose(st.tau, 0.2 * st.step, rtol=1e-12)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bdir]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/aeroharvest/state"]
+        states = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
+    assert len(states) == 15001
+    assert states[-1].step == 15000 and states[-1].q[1] == st.q[-1, 1]
+    from mcap.reader import make_reader
+
+    with open(bag.mcap_path(bdir), "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    counts = {summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()}
+    assert counts["/aeroharvest/state"] == 15001
+    assert counts["/aeroharvest/motion"] == counts["/aeroharvest/loads"]  # every exchange recorded
+
+
+def test_explicit_coupling_against_the_monolithic_march(tmp_path, monolithic):
+    record = launch(tmp_path / "run", *configs(coupling="explicit", accel="none"), domain_id=domain(1), quiet=True)
+    assert record["status"] == "ok", record
+    res = analyse(tmp_path / "run")
+    assert res["coupling_iterations_max"] == 1
+    # one exchange per window with extrapolated loads: measured 1.3e-5 (alpha) to 2.5e-4 (power)
+    for key in KEYS:
+        assert res[key] == pytest.approx(getattr(monolithic, key), rel=1e-3), key
+    assert abs(res["power"] / monolithic.power - 1.0) > 1e-6  # and it is not the implicit answer
+
+
+def test_replay_republishes_the_recording_with_sim_time(implicit_run):
+    import rclpy
+    from aeroharvest_msgs.msg import CommittedState
+    from rclpy.experimental import EventsExecutor
+
+    from aero_struct.nodes import protocol
+
+    run_dir, _ = implicit_run
+    dom = domain(2)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=dom)
+    node = rclpy.create_node("replay_listener", context=ctx)
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(node)
+    got = []
+    node.create_subscription(CommittedState, protocol.STATE, got.append, protocol.DATA_QOS)
+    try:
+        proc = subprocess.Popen([str(BIN / "aeroharvest"), "replay", str(run_dir), "--topics", protocol.STATE,
+                                 "--domain-id", str(dom)], stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while len(got) < 15001 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+            if proc.poll() is not None:  # replay finished: take what is still in flight
+                deadline = min(deadline, time.monotonic() + 5.0)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 0, err
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    st = bag.committed_states(run_dir / "bag")
+    assert [m.step for m in got] == list(range(15001))
+    np.testing.assert_array_equal(np.array([m.q for m in got]), st.q)
+    assert protocol.tau_of(got[-1].header.stamp) == pytest.approx(3000.0, abs=1e-9)
+
+
+FAULTS = [
+    ({"kind": "wrong-step", "step": 40}, "structure_node", "step 41 where step 40"),
+    ({"kind": "wrong-iteration", "step": 40}, "structure_node", "iteration 1 where 0"),
+    ({"kind": "duplicate", "step": 40}, "structure_node", "received twice (duplicate)"),
+    ({"kind": "nan", "step": 40}, "structure_node", "non-finite loads"),
+    ({"kind": "silent", "step": 40}, "structure_node", "no loads from flow_node for step 40"),
+]
+
+
+@pytest.mark.parametrize("fault, node, words", FAULTS, ids=[f[0]["kind"] for f in FAULTS])
+def test_faults_stop_the_run_cleanly(tmp_path, fault, node, words):
+    run_dir = tmp_path / "run"
+    record = launch(run_dir, *configs(t_end=100.0, peer_timeout=2.0, fault=fault), domain_id=domain(3), quiet=True)
+    assert record["status"] == "failed"
+    assert record["failure"]["node"] == node and words in record["failure"]["cause"], record["failure"]
+    assert all(n["exit_code"] is not None for n in record["nodes"].values())  # every node has exited
+    st = bag.committed_states(run_dir / "bag")  # readable up to the last committed window
+    np.testing.assert_array_equal(st.step, np.arange(40))
+
+
+def _pids(run_dir: Path) -> list[int]:
+    out = subprocess.run(["pgrep", "-f", str(run_dir)], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split()]
+
+
+def test_killing_the_flow_node_mid_run(tmp_path):
+    run_dir = tmp_path / "run"
+    cmd = [str(BIN / "aeroharvest"), "cosim", "--ustar", "7", "--mount", "plunge", "--chi", "0.2", "--r", "1",
+           "--t-end", "1000", "--window", "500", "--bag", str(run_dir), "--domain-id", str(domain(4))]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = run_dir / "logs" / "structure_node.log"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and "window 500 " not in (log.read_text() if log.exists() else ""):
+        time.sleep(0.05)
+    flow = subprocess.run(["pgrep", "-f", f"aeroharvest-flow --params {run_dir}"], capture_output=True, text=True)
+    os.kill(int(flow.stdout.split()[0]), signal.SIGKILL)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    lines = err.strip().splitlines()
+    assert lines[-1].startswith("aeroharvest: cosim failed: flow_node: killed by signal SIGKILL"), err
+    assert _pids(run_dir) == []  # every process is gone
+    rep = subprocess.run([str(BIN / "aeroharvest"), "report", str(run_dir), "--window", "50", "--json"],
+                         capture_output=True, text=True, timeout=60)
+    assert rep.returncode == 0, rep.stderr
+    res = json.loads(rep.stdout)
+    assert not res["complete"] and res["gaps"] == 0 and res["windows"] >= 500
