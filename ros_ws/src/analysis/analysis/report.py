@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from aero_struct import SectionParams, Transducer
+from aero_struct.cycles import measure_cycle
 from aero_struct.nodes import protocol
 
 from . import bag
-from .cycles import measure_cycle
 
 #: Measured tail of a recording when the run does not say otherwise (the paper's window).
 DEFAULT_WINDOW = 1000.0

@@ -9,12 +9,11 @@ from typing import Callable
 import numpy as np
 
 from aero_struct import ALPHA0, CoupledSystem, InputError, SectionParams, Transducer
+from aero_struct.cycles import CycleMeasure, measure_cycle
 from aero_struct.integrate import MarchResult, march_bdf2, march_heun
 from aero_struct.params import check_finite
 from aero_struct.stability import FlutterResult, flutter_boundary
 from euler_flow.registry import AERO_MODELS, make_aero
-
-from .cycles import CycleMeasure, measure_cycle
 
 SCHEMES = ("bdf2", "heun")
 #: Largest march the command line accepts (steps); 3000 tau at dt 0.05 is 60 000.

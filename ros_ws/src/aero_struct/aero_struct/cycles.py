@@ -88,6 +88,42 @@ def _first_harmonic(t: np.ndarray, y: np.ndarray, omega: float) -> complex:
     return complex(np.trapezoid(y * np.exp(-1j * omega * t), t))
 
 
+def _phase(alpha_span, xi_span, omega: float) -> float:
+    """arg(X_xi / X_alpha) in degrees: positive when xi leads."""
+    return float(np.degrees(np.angle(_first_harmonic(*xi_span, omega) / _first_harmonic(*alpha_span, omega))))
+
+
+@dataclass(frozen=True)
+class OrbitShape:
+    ratio_xi_alpha: float
+    phase_xi_alpha_deg: float
+    alpha: float
+    xi: float
+    period: float
+    cycles: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def orbit_shape(t: np.ndarray, alpha: np.ndarray, xi: np.ndarray, window: float | None = None) -> OrbitShape:
+    """Plunge-to-pitch amplitude ratio and phase over whole cycles in the last `window` (all of the
+    record by default), in the conventions of measure_cycle; NaN with fewer than two crossings."""
+    t, alpha, xi = (np.asarray(a, dtype=float) for a in (t, alpha, xi))
+    if window is not None:
+        sel = t >= t[-1] - window - 1e-9 * max(1.0, abs(t[-1]))
+        t, alpha, xi = t[sel], alpha[sel], xi[sel]
+    c = upward_crossings(t, alpha)
+    if len(c) < 2:
+        nan = float("nan")
+        return OrbitShape(nan, nan, half_peak_to_peak(t, alpha), half_peak_to_peak(t, xi), nan, 0)
+    ta, tb = float(c[0]), float(c[-1])
+    period = (tb - ta) / (len(c) - 1)
+    sa, sx = _span(t, alpha, ta, tb), _span(t, xi, ta, tb)
+    amp_a, amp_x = half_peak_to_peak(*sa), half_peak_to_peak(*sx)
+    return OrbitShape(amp_x / amp_a, _phase(sa, sx, 2.0 * np.pi / period), amp_a, amp_x, period, len(c) - 1)
+
+
 def measure_cycle(
     t: np.ndarray,
     alpha: np.ndarray,
@@ -126,9 +162,7 @@ def measure_cycle(
     amps = {name: half_peak_to_peak(*spans[name]) for name in ("alpha", "xi", "delta", "v")}
     ts, ps = spans["power"]
     mean_power = float(np.trapezoid(ps, ts) / (tb - ta))
-    ta_, a_ = spans["alpha"]
-    tx_, x_ = spans["xi"]
-    phase = float(np.degrees(np.angle(_first_harmonic(tx_, x_, omega) / _first_harmonic(ta_, a_, omega))))
+    phase = _phase(spans["alpha"], spans["xi"], omega)
 
     per_cycle = np.array([half_peak_to_peak(*_span(tw, series["alpha"], crossings[k], crossings[k + 1]))
                           for k in range(n_cycles)])

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from analysis.cycles import measure_cycle, upward_crossings
+from aero_struct.cycles import measure_cycle, upward_crossings
 
 DT = 0.2
 T = np.arange(0.0, 3000.0 + DT / 2, DT)

@@ -1,0 +1,81 @@
+"""Republish a recording over ROS 2 with /clock in sim time.
+
+Messages go out as recorded (serialized bytes, same topics, types and QoS), in recorded order.
+Sim time comes from each message's own stamp (the MCAP publish time the recorder stores); /clock
+is republished as recorded, or made from those stamps when /clock is not among the topics.
+`rate` is sim time (tau) per wall second; without it the replay goes as fast as its subscribers
+acknowledge (it waits for acknowledgement every BATCH messages, so a slower subscriber loses
+nothing).  Replay reads MCAP directly, which makes it deterministic: the same bytes in the same
+order every time.
+"""
+from __future__ import annotations
+
+import importlib
+import time
+from pathlib import Path
+
+from aero_struct import InputError
+from aero_struct.nodes import protocol
+from aero_struct.nodes.runtime import NodeRuntime, domain_from_env
+
+from . import bag
+
+BATCH = 1000
+ACK_TIMEOUT_S = 30.0
+
+
+def message_class(msgtype: str):
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | None = None,
+           domain_id: int | None = None, wait_subscribers_s: float = 3.0) -> int:
+    """Republish the recording at bag_dir; returns the number of messages published."""
+    from rclpy.duration import Duration
+    from rosgraph_msgs.msg import Clock
+
+    recorded = bag.info(bag_dir)["types"]
+    wanted = list(topics) if topics else list(recorded)
+    rt = NodeRuntime("replay", domain_from_env(domain_id))
+    try:
+        node = rt.node
+        pubs = {}
+        for topic in wanted:
+            ty = recorded.get(topic)
+            if ty is None:
+                raise InputError(f"the recording has no topic {topic}; it has {', '.join(sorted(recorded))}")
+            qos = protocol.CLOCK_QOS if topic == protocol.CLOCK else (
+                protocol.LATCHED_QOS if topic in (protocol.RUN_INFO, protocol.FLOW_INFO, protocol.EVENTS)
+                else protocol.DATA_QOS)
+            pubs[topic] = node.create_publisher(message_class(ty), topic, qos)
+        clock_pub = pubs.get(protocol.CLOCK) or node.create_publisher(Clock, protocol.CLOCK, protocol.CLOCK_QOS)
+        synth_clock = protocol.CLOCK not in pubs
+        deadline = time.monotonic() + wait_subscribers_s
+        while time.monotonic() < deadline and not all(p.get_subscription_count() > 0 for p in pubs.values()):
+            rt.executor.spin_once(timeout_sec=0.05)
+        count, last_ns = 0, None
+        wall0 = tau0 = None
+        for m in bag.read_raw(bag_dir, list(pubs)):
+            tau = m.publish_time_ns * 1e-9
+            if rate:
+                if wall0 is None:
+                    wall0, tau0 = time.monotonic(), tau
+                delay = wall0 + (tau - tau0) / rate - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+            if synth_clock and m.publish_time_ns != last_ns:
+                clock = Clock()
+                clock.clock = protocol.stamp(tau)
+                clock_pub.publish(clock)
+                last_ns = m.publish_time_ns
+            pubs[m.topic].publish(m.data)
+            count += 1
+            if count % BATCH == 0:
+                for p in pubs.values():
+                    p.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        for p in pubs.values():
+            p.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        return count
+    finally:
+        rt.close()

@@ -1,0 +1,23 @@
+"""harvester_rom: the nonlinear reduced model of the coupled harvester (no ROS here).
+
+Modules: eigen (biorthonormal right/left eigenvectors, pluggable eigen-solver), selection (mode
+classification by structural share and frequency, the named bases), basis (real form, projection
+of full-model states), tensors (matrix-free reduced quadratic and cubic tensors), model (the
+reduced model, its builder and march), shape (orbit shape: plunge-to-pitch ratio and phase).
+"""
+
+__version__ = "0.1.0"
+
+from .basis import Basis, Outputs, make_basis, outputs, project_history
+from .eigen import Eigenpairs, dense_eigensolver, eigenpairs, flow_eigensolver
+from .model import SCHEMES, ReducedModel, RomRun, build_rom
+from .selection import BASES, ModeInfo, ModeSelectionError, SelectionParams, classify, select, state_weights
+from .shape import OrbitShape, eigenvector_shape, orbit_shape
+from .tensors import DifferenceParams, reduced_tensors
+
+__all__ = [
+    "BASES", "SCHEMES", "Basis", "DifferenceParams", "Eigenpairs", "ModeInfo", "ModeSelectionError", "OrbitShape",
+    "Outputs", "ReducedModel", "RomRun", "SelectionParams", "build_rom", "classify", "dense_eigensolver",
+    "eigenpairs", "eigenvector_shape", "flow_eigensolver", "make_basis", "orbit_shape", "outputs",
+    "project_history", "reduced_tensors", "select", "state_weights",
+]

@@ -1,0 +1,110 @@
+"""The real form of a retained eigenbasis, and projection of full-model states onto it
+(rom_method.md step 3; paper sections 3 and 4.7).
+
+For each retained pair (phi, psi) the reduced coordinates are y = (Re z, Im z) with z = psi^H x,
+and for a retained real mode y = z:
+
+    V = [..., 2 Re phi, -2 Im phi, ..., phi_r, ...]            (n x m),   x - x_e = V y = 2 Re(Phi z),
+    W = [..., Re(psi^H); Im(psi^H), ..., psi_r^H, ...]        (m x n),   y = W (x - x_e),
+
+so W V = I because psi^H phi = 1 and psi^H conj(phi) = 0.  A real mode enters once: the column
+phi_r with the row psi_r^H is the paper's "left vector halved" in the 2 Re(.) form.
+
+Projection of a full-model state history X (rows x(t)) is X_p = x_e + (X - x_e) W^T V^T: what
+the basis can represent of it, the best any reduced model on this basis could do.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aero_struct.coupled import CoupledSystem
+
+from .eigen import Eigenpairs
+from .selection import ModeInfo
+
+
+@dataclass(frozen=True)
+class Basis:
+    """V (n x m), W (m x n), the equilibrium x_e they are taken about, the retained modes
+    (role, ModeInfo) in coordinate order, the coordinate labels and the eigenpairs they come from."""
+
+    V: np.ndarray
+    W: np.ndarray
+    x_eq: np.ndarray
+    modes: tuple[tuple[str, ModeInfo], ...]
+    labels: tuple[str, ...]
+    eig: Eigenpairs
+
+    @property
+    def m(self) -> int:
+        return self.V.shape[1]
+
+    @property
+    def ustar(self) -> float:
+        """The construction velocity of the eigenvectors."""
+        return self.eig.ustar
+
+    def biorthonormality_error(self) -> float:
+        """max |Psi^H Phi - I| over the retained modes with their conjugates."""
+        return self.eig.biorthonormality_error([m.index for _, m in self.modes])
+
+    def real_form_error(self) -> float:
+        """max |W V - I|."""
+        return float(np.abs(self.W @ self.V - np.eye(self.m)).max())
+
+    def coordinates(self, x: np.ndarray) -> np.ndarray:
+        """y = W (x - x_e) for one state or a history (rows); usable as a march's `record`."""
+        return (np.asarray(x) - self.x_eq) @ self.W.T
+
+    def states(self, y: np.ndarray, rows=None) -> np.ndarray:
+        """x = x_e + V y (rows of y), optionally only the entries `rows` of x."""
+        rows = slice(None) if rows is None else rows
+        return self.x_eq[rows] + np.asarray(y) @ self.V[rows].T
+
+    def project(self, X: np.ndarray) -> np.ndarray:
+        """The part of the states X (rows) that the basis represents, x_e + V W (x - x_e)."""
+        return self.states(self.coordinates(X))
+
+
+def make_basis(system: CoupledSystem, eig: Eigenpairs, retained: list[tuple[str, ModeInfo]]) -> Basis:
+    """The real form (module doc) of the retained modes of eig, about system's equilibrium."""
+    cols, rows, labels = [], [], []
+    for role, mode in retained:
+        phi, psi = eig.phi[:, mode.index], eig.psi[:, mode.index]
+        if mode.type == "pair":
+            cols += [2.0 * phi.real, -2.0 * phi.imag]
+            rows += [psi.real, -psi.imag]  # Re(psi^H), Im(psi^H) as rows
+            labels += [f"Re z[{role}]", f"Im z[{role}]"]
+        else:
+            cols.append(phi.real)
+            rows.append(psi.real)
+            labels.append(f"z[{role}]")
+    return Basis(V=np.column_stack(cols), W=np.vstack(rows), x_eq=np.asarray(system.equilibrium(), dtype=float),
+                 modes=tuple(retained), labels=tuple(labels), eig=eig)
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """The recorded quantities of a march or a projection, named as analysis.runs.LcoRun's:
+    q (N, 3) = (xi, alpha, delta), qd their tau-derivatives, v, power = chi v^2 / r."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    v: np.ndarray
+    power: np.ndarray
+
+
+def outputs(system: CoupledSystem, t: np.ndarray, y: np.ndarray, basis: Basis) -> Outputs:
+    """Reconstruction of q, q', v (and the power) from reduced coordinates y (rows)."""
+    s = basis.states(y, np.r_[0:6, system.iv])
+    return Outputs(t=np.asarray(t, dtype=float), q=s[:, 0:3], qd=s[:, 3:6], v=s[:, 6], power=system.power(s[:, 6]))
+
+
+def project_history(system: CoupledSystem, basis: Basis, t: np.ndarray, X: np.ndarray) -> Outputs:
+    """What the basis represents of a full-model history X (rows x(t), all n states):
+    the outputs of x_e + V W (x - x_e).  For a flow model, march with record=basis.coordinates
+    and call ``outputs`` on the recorded y instead of keeping every state."""
+    return outputs(system, t, basis.coordinates(X), basis)

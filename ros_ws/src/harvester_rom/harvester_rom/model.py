@@ -1,0 +1,162 @@
+"""The nonlinear reduced model (NROM) and its builder (paper section 3, rom_method.md steps 4-8).
+
+The eigenvectors come from the Jacobian at a construction velocity U0 (``basis_at``; by default
+the velocity of the march) and that one basis (V, W) serves every U*: the reduced operators are
+formed at the march velocity U* from F(.; U*) on the fixed basis,
+
+    y' = L y + (1/2) B_r(y, y) + (1/6) C_r(y, y, y),     L = W A(U*) V,
+
+the real form of z' = Lambda z + (1/2) B_r(z, z) + (1/6) C_r(z, z, z) with the conjugates carried
+(at U* = U0, L is the block form of the retained Lambda).  B_r and C_r by directional differences
+of F(.; U*) (tensors.py).  The march starts from the projection y0 = W (x0 - x_e) of the full
+model's initial state x0 (alpha(0) = alpha0, the rest at rest) and uses the full model's own
+steppers (Heun, BDF2 with modified Newton); the reconstruction is x = x_e + V y, so q, q' and
+v = x[iv] are read off the retained eigenvectors (no separate circuit integration).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from aero_struct.coupled import ALPHA0, CoupledSystem
+from aero_struct.integrate import MarchResult, march_bdf2, march_heun
+from aero_struct.params import InputError, check_finite
+
+from .basis import Basis, Outputs, make_basis, outputs
+from .eigen import Eigensolver, eigenpairs, equilibrium_jacobian
+from .selection import SelectionParams, classify, select
+from .tensors import DifferenceParams, power_sums, reduced_tensors
+
+SCHEMES = ("heun", "bdf2")
+
+
+@dataclass
+class RomRun:
+    """A reduced march with the fields of analysis.runs.LcoRun (t, q, qd, v, power, march; no
+    measure), plus the reduced coordinates y (N, m)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    v: np.ndarray
+    power: np.ndarray
+    y: np.ndarray
+    march: MarchResult
+
+
+def reduced_linear(system: CoupledSystem, basis: Basis) -> np.ndarray:
+    """L = W A V with A = dF/dx of the system at its equilibrium."""
+    return basis.W @ np.asarray(equilibrium_jacobian(system) @ basis.V)
+
+
+class ReducedModel:
+    """y' = L y + (1/2) B_r(y, y) + (1/6) C_r(y, y, y) on a Basis, at the system's U*."""
+
+    def __init__(self, system: CoupledSystem, basis: Basis, L: np.ndarray, B_r: np.ndarray, C_r: np.ndarray,
+                 build: dict | None = None):
+        self.system, self.basis = system, basis
+        self.L, self.B_r, self.C_r = L, B_r, C_r
+        self.build = dict(build or {})
+        # with z = Q y: y' = [L | P2 | P3] [y; z^2; z^3] (tensors.power_sums)
+        self._Q, P2, P3 = power_sums(B_r, C_r)
+        self._G = np.hstack([L, P2, P3])
+
+    @property
+    def m(self) -> int:
+        return self.basis.m
+
+    @property
+    def ustar(self) -> float:
+        return self.system.ustar
+
+    def rhs(self, y: np.ndarray, tau: float = 0.0) -> np.ndarray:
+        """y' = L y + (1/2) B_r(y, y) + (1/6) C_r(y, y, y), evaluated as L y + P2 z^2 + P3 z^3."""
+        z = self._Q @ y
+        z2 = z * z
+        return self._G @ np.concatenate((y, z2, z2 * z))
+
+    def jacobian(self, y: np.ndarray) -> np.ndarray:
+        """dy'/dy = L + B_r(y, .) + (1/2) C_r(y, y, .) (the tensors are symmetric)."""
+        return self.L + self.B_r @ y + 0.5 * (self.C_r @ y) @ y
+
+    def initial_coordinates(self, alpha0: float = ALPHA0) -> np.ndarray:
+        """y0 = W (x0 - x_e), x0 the full model's initial state with alpha(0) = alpha0."""
+        return self.basis.coordinates(self.system.initial_state(check_finite("alpha0", alpha0)))
+
+    def outputs(self, t: np.ndarray, y: np.ndarray) -> Outputs:
+        return outputs(self.system, t, y, self.basis)
+
+    def march(self, t_end: float = 3000.0, dt: float = 0.05, scheme: str = "heun", alpha0: float = ALPHA0,
+              y0: np.ndarray | None = None) -> RomRun:
+        """March the reduced model to t_end with the full model's stepper and reconstruct."""
+        dt, t_end = check_finite("dt", dt), check_finite("t-end", t_end)
+        n = int(round(t_end / dt)) if dt > 0.0 else 0
+        if dt <= 0.0 or t_end <= 0.0 or n < 1 or not math.isclose(n * dt, t_end, rel_tol=1e-9):
+            raise InputError(f"t-end {t_end:g} must be a positive whole number of steps of dt {dt:g} > 0")
+        y0 = self.initial_coordinates(alpha0) if y0 is None else np.asarray(y0, dtype=float)
+        if scheme == "heun":
+            res = march_heun(self.rhs, y0, dt, n)
+        elif scheme == "bdf2":
+            res = march_bdf2(self.rhs, self.jacobian, y0, dt, n)
+        else:
+            raise InputError(f"unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
+        o = self.outputs(res.t, res.y)
+        return RomRun(t=o.t, q=o.q, qd=o.qd, v=o.v, power=o.power, y=res.y, march=res)
+
+    # -- reporting ------------------------------------------------------------------
+    def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of L (at U* = U0 the retained eigenvalues and their conjugates)."""
+        return np.linalg.eigvals(self.L)
+
+    @property
+    def b_over_c(self) -> float:
+        """max |B_r| / max |C_r| (zero to difference noise for the symmetric section)."""
+        c = np.abs(self.C_r).max()
+        return float(np.abs(self.B_r).max() / c) if c > 0.0 else float("nan")
+
+    def summary(self) -> dict:
+        """The figures of `aeroharvest rom --json`."""
+        return {
+            "ustar": self.ustar,
+            "basis_at": self.basis.ustar,
+            "basis": self.build.get("basis"),
+            "m": self.m,
+            "modes": [{"role": role, **mode.as_dict()} for role, mode in self.basis.modes],
+            "coordinates": list(self.basis.labels),
+            "biorthonormality_error": self.basis.biorthonormality_error(),
+            "real_form_error": self.basis.real_form_error(),
+            "b_over_c": self.b_over_c,
+            "max_abs_B_r": float(np.abs(self.B_r).max()),
+            "max_abs_C_r": float(np.abs(self.C_r).max()),
+            "residual_evaluations": self.build.get("evaluations"),
+            "build_s": self.build.get("build_s"),
+            "h2": self.build.get("h2"),
+            "h3": self.build.get("h3"),
+        }
+
+
+def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: str = "paper",
+              basis_at: float | None = None, *, eigensolver: Eigensolver | None = None,
+              selection: SelectionParams = SelectionParams(), differences: DifferenceParams = DifferenceParams(),
+              weights: np.ndarray | None = None) -> ReducedModel:
+    """The reduced model at the march velocity `ustar` on the named basis of eigenvectors taken at
+    `basis_at` (default: `ustar`).  system_at: U* -> CoupledSystem (same section, transducer and
+    aerodynamic model); eigensolver: system -> (lam, Phi, Psi), default dense (eigen.py);
+    weights: the structural-fraction weights (default selection.state_weights)."""
+    t0 = time.perf_counter()
+    ustar = check_finite("U*", ustar)
+    u0 = ustar if basis_at is None else check_finite("basis-at", basis_at)
+    system = system_at(ustar)
+    construction = system if u0 == ustar else system_at(u0)
+    eig = eigenpairs(construction, eigensolver)
+    retained = select(classify(eig, construction, weights), basis, selection)
+    b = make_basis(construction, eig, retained)
+    L = reduced_linear(system, b)
+    B_r, C_r, evals = reduced_tensors(lambda x: system.F(x, 0.0), b.x_eq, b.V, b.W, differences)
+    build = {"basis": basis, "evaluations": evals, "h2": differences.h2, "h3": differences.h3,
+             "build_s": time.perf_counter() - t0}
+    return ReducedModel(system, b, L, B_r, C_r, build)

@@ -1,0 +1,169 @@
+"""Mode classification and the named bases, by rule and never by index (paper section 3,
+rom_method.md step 2).
+
+For a right eigenvector phi with state weights d (``state_weights``):
+
+    structural fraction  f_s = sum_{i in q, q'} |d_i phi_i|^2 / sum_i |d_i phi_i|^2,
+    share of freedom j   s_j = (|phi_j|^2 + |phi_{j+3}|^2) / sum_k (|phi_k|^2 + |phi_{k+3}|^2),
+    electrical participation  p_v = |conj(psi_v) phi_v| / sum_i |conj(psi_i) phi_i|.
+
+A mode is structural when f_s >= structural_min and flap-dominated when s_delta is its largest
+share.  With omega_F the Im lambda of the least damped structural pair that is not flap-dominated,
+the *eligible* pairs are the structural, not flap-dominated pairs with Im lambda > omega_F / 3
+(this excludes the flow's lag modes, which are real or nearly so).  The named bases:
+
+    paper        the flutter pair and the second pair: the two least damped eligible pairs
+    pairs:N      the N least damped eligible pairs (pairs:2 is paper)
+    +flap        paper and the least damped structural flap-dominated pair
+    +electrical  paper and the electrical mode: the largest p_v, which must exceed
+                 electrical_min (the transducer pole; a shift-invert solver finds it only
+                 with a shift near -1/(U* r): eigen.flow_eigensolver(..., transducer_pole=True))
+    +lag         paper and the plunge lag mode: the least damped real structural mode with
+                 plunge the largest share
+    +all         paper and the three above
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from aero_struct.coupled import CoupledSystem
+from aero_struct.params import InputError
+from aero_struct.strip import WAGNER_EPS, StripTheory
+
+from .eigen import Eigenpairs
+from .shape import eigenvector_shape
+
+BASES = ("paper", "+flap", "+electrical", "+lag", "+all", "pairs:N")
+FREEDOMS = ("plunge", "pitch", "flap")
+
+
+class ModeSelectionError(ValueError):
+    """The spectrum holds no mode that a basis asks for."""
+
+
+@dataclass(frozen=True)
+class SelectionParams:
+    """structural_min: smallest structural fraction of a structural mode; frequency_fraction:
+    an eligible pair oscillates faster than this fraction of the flutter frequency;
+    electrical_min: smallest electrical participation of the electrical mode (strip theory,
+    U* = 7, r = 1: 0.865 for the transducer pole, <= 0.017 for every other mode)."""
+
+    structural_min: float = 0.1
+    frequency_fraction: float = 1.0 / 3.0
+    electrical_min: float = 0.5
+
+
+def state_weights(system: CoupledSystem) -> np.ndarray:
+    """Weights d of the structural fraction: 1 for q, q', v and the Kussner states, eps_k for each
+    Wagner state w_i^(k) of strip theory (unweighted, the Wagner entries dominate: rom_method.md);
+    an aerodynamic model may supply its own as ``norm_weights`` (length aero.n), else 1."""
+    d = np.ones(system.n)
+    own = getattr(system.aero, "norm_weights", None)
+    if own is not None:
+        d[system.iw] = np.asarray(own, dtype=float)
+    elif isinstance(system.aero, StripTheory):
+        d[6:12] = np.tile(WAGNER_EPS, 3)  # w = (w_xi^1, w_xi^2, w_alpha^1, w_alpha^2, w_delta^1, w_delta^2, g1, g2)
+    return d
+
+
+@dataclass(frozen=True)
+class ModeInfo:
+    """One mode (Im lambda >= 0 member of a pair) of an Eigenpairs, column ``index``."""
+
+    index: int
+    eigenvalue: complex
+    type: str  # 'pair' or 'real'
+    structural_fraction: float
+    shares: tuple[float, float, float]  # plunge, pitch, flap
+    electrical: float
+    ratio_xi_alpha: float  # |phi_xi| / |phi_alpha| of the eigenvector
+    phase_xi_alpha_deg: float  # arg(phi_xi / phi_alpha), positive when xi leads
+
+    @property
+    def dominant(self) -> str:
+        return FREEDOMS[int(np.argmax(self.shares))]
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        lam = d.pop("eigenvalue")
+        d.update(real=float(lam.real), imag=float(lam.imag), dominant=self.dominant)
+        d["shares"] = dict(zip(FREEDOMS, self.shares))
+        return d
+
+
+def classify(eig: Eigenpairs, system: CoupledSystem, weights: np.ndarray | None = None) -> list[ModeInfo]:
+    """ModeInfo of every mode of eig (module doc), least damped first."""
+    d = state_weights(system) if weights is None else np.asarray(weights, dtype=float)
+    phi, psi = eig.phi, eig.psi
+    wn = np.abs(d[:, None] * phi) ** 2
+    frac = wn[0:6].sum(axis=0) / wn.sum(axis=0)
+    a2 = np.abs(phi) ** 2
+    sh = a2[0:3] + a2[3:6]
+    sh = sh / np.where(sh.sum(axis=0) > 0.0, sh.sum(axis=0), 1.0)
+    part = np.abs(psi.conj() * phi)
+    elec = part[system.iv] / part.sum(axis=0)
+    out = []
+    for k in range(eig.n_modes):
+        ratio, phase = eigenvector_shape(phi[:, k])
+        out.append(ModeInfo(
+            index=k, eigenvalue=complex(eig.lam[k]), type="real" if eig.is_real[k] else "pair",
+            structural_fraction=float(frac[k]), shares=tuple(float(s) for s in sh[:, k]),
+            electrical=float(elec[k]), ratio_xi_alpha=ratio, phase_xi_alpha_deg=phase,
+        ))
+    out.sort(key=lambda m: -m.eigenvalue.real)
+    return out
+
+
+def eligible_pairs(modes: list[ModeInfo], params: SelectionParams = SelectionParams()) -> list[ModeInfo]:
+    """Structural, not flap-dominated pairs with Im lambda > omega_F * frequency_fraction, least
+    damped first (the first is the flutter pair)."""
+    cand = [m for m in modes if m.type == "pair" and m.structural_fraction >= params.structural_min
+            and m.dominant != "flap"]
+    if not cand:
+        raise ModeSelectionError("no structural pair that is not flap-dominated")
+    omega_f = cand[0].eigenvalue.imag
+    return [m for m in cand if m.eigenvalue.imag > params.frequency_fraction * omega_f]
+
+
+def parse_basis(name: str) -> tuple[int, tuple[str, ...]]:
+    """(number of eligible pairs, added roles) of a basis name (module doc)."""
+    added = {"paper": (), "+flap": ("flap",), "+electrical": ("electrical",), "+lag": ("lag",),
+             "+all": ("flap", "electrical", "lag")}
+    if name in added:
+        return 2, added[name]
+    if name.startswith("pairs:"):
+        try:
+            n = int(name[6:])
+        except ValueError:
+            n = 0
+        if n >= 1:
+            return n, ()
+    raise InputError(f"unknown basis {name!r}; choose one of {', '.join(BASES)} (N >= 1)")
+
+
+def select(modes: list[ModeInfo], basis: str = "paper",
+           params: SelectionParams = SelectionParams()) -> list[tuple[str, ModeInfo]]:
+    """The retained modes of a named basis as (role, mode): roles 'flutter', 'second', 'pair N'
+    (N >= 3), 'flap', 'electrical', 'lag'."""
+    n_pairs, added = parse_basis(basis)
+    elig = eligible_pairs(modes, params)
+    if len(elig) < n_pairs:
+        raise ModeSelectionError(f"basis {basis!r} needs {n_pairs} eligible pairs; the spectrum has {len(elig)}")
+    names = ["flutter", "second"] + [f"pair {k}" for k in range(3, n_pairs + 1)]
+    out = list(zip(names, elig[:n_pairs]))
+    structural = [m for m in modes if m.structural_fraction >= params.structural_min]
+    pick = {
+        "flap": [m for m in structural if m.type == "pair" and m.dominant == "flap"],
+        "electrical": [m for m in sorted(modes, key=lambda m: -m.electrical)[:1] if m.electrical >= params.electrical_min],
+        "lag": [m for m in structural if m.type == "real" and m.dominant == "plunge"],
+    }
+    for role in added:
+        if not pick[role]:
+            hint = " (for a shift-invert solver, add a shift at the transducer pole)" if role == "electrical" else ""
+            raise ModeSelectionError(f"basis {basis!r}: the spectrum has no {role} mode{hint}")
+        if any(m.index == pick[role][0].index for _, m in out):
+            raise ModeSelectionError(f"basis {basis!r}: the {role} mode is already retained")
+        out.append((role, pick[role][0]))
+    return out
