@@ -59,7 +59,7 @@ def main():
 
     with tempfile.TemporaryDirectory() as tmp:
         run = Path(tmp) / "run"
-        scfg = StructureConfig(t_end=a.t_end, accel=a.accel, expect_recorder=True)
+        scfg = StructureConfig(t_end=a.t_end, accel=a.accel, wait_ready=("recorder",))
         t0 = time.perf_counter()
         rec = launch(run, scfg, FlowConfig(), quiet=True)
         wall = time.perf_counter() - t0

@@ -15,5 +15,6 @@ structure_node:
   max_iterations: 50
   peer_timeout: 10.0    # seconds to wait for flow_node's answer
   startup_timeout: 60.0
-  expect_recorder: false  # wait for the recorder's ready event before the first window
+  wait_ready: []        # nodes whose ready event the first window waits for, e.g. [recorder, rom_node]
+  wait_done: []         # nodes whose done event the end of the run waits for, e.g. [rom_node]
   progress_every: 500   # windows between progress lines

@@ -24,6 +24,11 @@ cd "$ROOT"
 VENV="$ROOT/.venv"
 STAMP="$VENV/.aeroharvest-stamp"
 MSGS_PKG=ros_ws/src/aeroharvest_msgs
+# One set-up at a time per checkout (concurrent test runs would otherwise pip-install and build
+# into the same .venv together); a second caller waits, then finds the stamp current.
+mkdir -p "$ROOT/build"
+exec 9>"$ROOT/build/.setup_venv.lock"
+flock 9
 SETUPS=(ros_ws/src/aero_struct/setup.py ros_ws/src/euler_flow/setup.py ros_ws/src/harvester_rom/setup.py ros_ws/src/analysis/setup.py)
 
 pick_python() {

@@ -34,7 +34,7 @@ def domain(offset: int) -> int:
 
 def configs(t_end=3000.0, coupling="implicit", accel="iqn-ils", peer_timeout=10.0, fault=None):
     s = StructureConfig(ustar=7.0, mount="plunge", chi=0.2, r=1.0, section=SEC.as_dict(), t_end=t_end,
-                        coupling=coupling, accel=accel, peer_timeout=peer_timeout, expect_recorder=True)
+                        coupling=coupling, accel=accel, peer_timeout=peer_timeout, wait_ready=("recorder",))
     f = FlowConfig(aero="strip", section=SEC.as_dict(), peer_timeout=peer_timeout, inject_fault=fault)
     return s, f
 

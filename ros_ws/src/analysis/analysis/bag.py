@@ -190,6 +190,114 @@ def sim_stamp_ns(data: bytes) -> int | None:
     return max(0, sec * 1_000_000_000 + nsec)
 
 
+_MAGIC = b"\x89MCAP0\r\n"
+_MSG_HEAD = struct.Struct("<BQHIQQ")   # opcode, record length, channel id, sequence, log time, publish time
+
+
+class _McapStream:
+    """A minimal unchunked MCAP writer: records go straight to the file in call order.
+
+    Messages are packed by hand (about 3 us each with a flush, against about 17 us through
+    ``mcap.writer.Writer``); the other records use the ``mcap`` package's record classes.  The
+    summary (schemas, channels, statistics, metadata index, summary offsets) and footer are
+    written by :meth:`finish`.
+    """
+
+    def __init__(self, f, profile: str, library: str) -> None:
+        from mcap.records import Header
+
+        self.f = f
+        self.schemas: list = []
+        self.channels: list = []
+        self.meta_index: list = []
+        self.counts: dict[int, int] = {}
+        self.message_count = 0
+        self.start = 0
+        self.end = 0
+        f.write(_MAGIC)
+        self._record(Header(profile=profile, library=library))
+
+    def _record(self, record) -> tuple[int, int]:
+        from mcap.data_stream import RecordBuilder
+
+        b = RecordBuilder()
+        record.write(b)
+        data = b.end()
+        offset = self.f.tell()
+        self.f.write(data)
+        return offset, len(data)
+
+    def schema(self, name: str, encoding: str, data: bytes) -> int:
+        from mcap.records import Schema
+
+        s = Schema(id=len(self.schemas) + 1, name=name, encoding=encoding, data=data)
+        self.schemas.append(s)
+        self._record(s)
+        return s.id
+
+    def channel(self, topic: str, encoding: str, schema_id: int, metadata: dict[str, str]) -> int:
+        from mcap.records import Channel
+
+        c = Channel(id=len(self.channels) + 1, topic=topic, message_encoding=encoding, schema_id=schema_id,
+                    metadata=dict(metadata))
+        self.channels.append(c)
+        self.counts[c.id] = 0
+        self._record(c)
+        return c.id
+
+    def metadata(self, name: str, data: dict[str, str]) -> None:
+        from mcap.records import Metadata, MetadataIndex
+
+        offset, length = self._record(Metadata(name=name, metadata=dict(data)))
+        self.meta_index.append(MetadataIndex(offset=offset, length=length, name=name))
+
+    def message(self, channel_id: int, log_time: int, publish_time: int, sequence: int, data: bytes) -> None:
+        self.f.write(_MSG_HEAD.pack(5, 22 + len(data), channel_id, sequence & 0xFFFFFFFF, log_time, publish_time))
+        self.f.write(data)
+        if not self.message_count:
+            self.start = log_time
+        self.end = log_time
+        self.message_count += 1
+        self.counts[channel_id] += 1
+
+    def finish(self) -> None:
+        import zlib
+
+        from mcap.data_stream import RecordBuilder
+        from mcap.opcode import Opcode
+        from mcap.records import DataEnd, Footer, Statistics, SummaryOffset
+
+        self._record(DataEnd(data_section_crc=0))
+        summary_start = self.f.tell()
+        b = RecordBuilder()
+        offsets = []
+
+        def group(opcode, records) -> None:
+            if records:
+                start = b.count
+                for r in records:
+                    r.write(b)
+                offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
+                                             group_length=b.count - start))
+
+        group(Opcode.SCHEMA, self.schemas)
+        group(Opcode.CHANNEL, self.channels)
+        group(Opcode.STATISTICS, [Statistics(
+            message_count=self.message_count, schema_count=len(self.schemas), channel_count=len(self.channels),
+            attachment_count=0, metadata_count=len(self.meta_index), chunk_count=0,
+            message_start_time=self.start, message_end_time=self.end, channel_message_counts=dict(self.counts))])
+        group(Opcode.METADATA_INDEX, self.meta_index)
+        summary_offset_start = summary_start + b.count
+        for o in offsets:
+            o.write(b)
+        summary = b.end()
+        crc = zlib.crc32(summary)
+        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, summary_offset_start), crc)
+        self.f.write(summary)
+        self._record(Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc))
+        self.f.write(_MAGIC)
+
+
 class BagWriter:
     """Writes a rosbag2 directory (version 9) with one unchunked MCAP file.
 
@@ -203,8 +311,6 @@ class BagWriter:
     def __init__(self, bag_dir: str | os.PathLike, topics: Mapping[str, str], *,
                  qos: Mapping[str, list[dict]] | None = None, info: Mapping[str, str] | None = None,
                  flush_every: int = 1, library: str = "aeroharvest") -> None:
-        from mcap.writer import CompressionType, Writer
-
         self.dir = Path(bag_dir)
         if self.dir.exists():
             raise FileExistsError(f"{self.dir} already exists")
@@ -214,9 +320,8 @@ class BagWriter:
         self.info = {str(k): str(v) for k, v in (info or {}).items()}
         self.flush_every = max(1, int(flush_every))
         self._f = open(self.path, "wb")
-        self._w = Writer(self._f, use_chunking=False, compression=CompressionType.NONE)
-        self._w.start(profile="ros2", library=library)
-        self._w.add_metadata(METADATA_RECORD, self.info)
+        self._w = _McapStream(self._f, profile="ros2", library=library)
+        self._w.metadata(METADATA_RECORD, self.info)
         self.topics: dict[str, dict[str, Any]] = {}
         schema_ids: dict[str, int] = {}
         for topic, msgtype in topics.items():
@@ -224,12 +329,12 @@ class BagWriter:
             text, chain = message_definition(msgtype)
             rihs = _type_hash(msgtype)
             if msgtype not in schema_ids:
-                schema_ids[msgtype] = self._w.register_schema(msgtype, "ros2msg", text.encode())
+                schema_ids[msgtype] = self._w.schema(msgtype, "ros2msg", text.encode())
             profiles = list((qos or {}).get(topic, []))
             meta = {"offered_qos_profiles": yaml.safe_dump(profiles, sort_keys=False).strip() if profiles else ""}
             if rihs:
                 meta["topic_type_hash"] = rihs
-            cid = self._w.register_channel(topic, "cdr", schema_ids[msgtype], meta)
+            cid = self._w.channel(topic, "cdr", schema_ids[msgtype], meta)
             stamped = msgtype in _STAMPED_FIRST or (bool(chain) and chain[0] in _STAMPED_FIRST)
             self.topics[topic] = {"type": msgtype, "channel": cid, "count": 0, "qos": profiles,
                                   "hash": rihs, "stamped": stamped}
@@ -253,8 +358,8 @@ class BagWriter:
         if t["type"] == "rosgraph_msgs/msg/Clock":
             self.last_sim_ns = publish_time_ns  # the clock value, for messages without a stamp
         t["count"] += 1
-        self._w.add_message(t["channel"], log_time_ns, data, publish_time_ns,
-                            t["count"] if sequence is None else sequence)
+        self._w.message(t["channel"], log_time_ns, publish_time_ns, t["count"] if sequence is None else sequence,
+                        data)
         self.count += 1
         if self.first_ns is None:
             self.first_ns = log_time_ns
@@ -272,9 +377,9 @@ class BagWriter:
         if self.closed:
             return
         self.closed = True
-        self._w.add_metadata(END_RECORD, {k: str(v) for k, v in end.items()})
+        self._w.metadata(END_RECORD, {k: str(v) for k, v in end.items()})
         meta = self._metadata(status="closed")
-        self._w.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(meta, sort_keys=False)})
+        self._w.metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(meta, sort_keys=False)})
         self._w.finish()
         self._f.close()
         self._write_yaml(status="closed", meta=meta)
@@ -408,27 +513,42 @@ def read_raw(bag_dir: str | os.PathLike, topics: Iterable[str] | None = None,
                              rec.sequence, rec.data)
 
 
+_STORES: dict[tuple[str, bytes], Any] = {}   # (schema name, schema text) -> rosbags typestore
+
+
 class _Decoder:
-    """rosbags typestore built from the ros2msg schemas found in the file."""
+    """rosbags typestores built from the ros2msg schemas found in the file.
+
+    One store per schema (each schema carries its dependencies), cached across files by the
+    schema's name and text: building a store generates and compiles code (milliseconds).
+    """
 
     def __init__(self) -> None:
-        from rosbags.typesys import Stores, get_typestore
+        self.stores: dict[str, Any] = {}
 
-        self.store = get_typestore(Stores.EMPTY)
-        self.known: set[str] = set()
+    @property
+    def known(self) -> set[str]:
+        return set(self.stores)
 
     def add(self, schema: Any) -> None:
-        from rosbags.typesys import get_types_from_msg
-
-        if schema.name in self.known:
+        if schema.name in self.stores:
             return
-        if schema.encoding != "ros2msg":
-            raise BagError(f"schema {schema.name}: encoding {schema.encoding!r} is not supported")
-        self.store.register(get_types_from_msg(schema.data.decode(), schema.name))
-        self.known.add(schema.name)
+        key = (schema.name, bytes(schema.data))
+        store = _STORES.get(key)
+        if store is None:
+            from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+            if schema.encoding != "ros2msg":
+                raise BagError(f"schema {schema.name}: encoding {schema.encoding!r} is not supported")
+            store = get_typestore(Stores.EMPTY)
+            store.register(get_types_from_msg(schema.data.decode(), schema.name))
+            if len(_STORES) > 256:
+                _STORES.clear()
+            _STORES[key] = store
+        self.stores[schema.name] = store
 
     def decode(self, data: bytes, msgtype: str) -> Any:
-        return self.store.deserialize_cdr(data, msgtype)
+        return self.stores[msgtype].deserialize_cdr(data, msgtype)
 
 
 def read_messages(bag_dir: str | os.PathLike, topics: Iterable[str] | None = None
@@ -467,8 +587,10 @@ class CommittedStates:
         return int(self.step.size)
 
 
-def committed_states(bag_dir: str | os.PathLike, msgtype: str = STATE_TYPE) -> CommittedStates:
-    """The CommittedState messages of a recording (whatever their topic), as arrays sorted by step."""
+def committed_states(bag_dir: str | os.PathLike, msgtype: str = STATE_TYPE,
+                     topic: str = "/aeroharvest/state") -> CommittedStates:
+    """The CommittedState messages on `topic` (the full model's; the twin's is
+    /aeroharvest/twin/state), as arrays sorted by step."""
     scan = _Scan()
     dec = _Decoder()
     rows = []
@@ -477,7 +599,7 @@ def committed_states(bag_dir: str | os.PathLike, msgtype: str = STATE_TYPE) -> C
             continue
         ch = scan.channels.get(rec.channel_id)
         schema = scan.schemas.get(ch.schema_id) if ch is not None else None
-        if schema is None or schema.name != msgtype:
+        if schema is None or schema.name != msgtype or ch.topic != topic:
             continue
         dec.add(schema)
         m = dec.decode(rec.data, msgtype)
@@ -531,13 +653,14 @@ def run_metadata(bag_dir: str | os.PathLike) -> dict[str, Any]:
     key of the MCAP ``aeroharvest`` metadata record (falling back to metadata.yaml custom_data),
     with ``parameters`` parsed from JSON.  Works on truncated recordings.
     """
-    data: dict[str, str] = {}
+    data: dict[str, str] | None = None
     try:
         scan, _ = _scan_meta(bag_dir)
-        data = dict(scan.metadata.get(METADATA_RECORD, {}))
+        if METADATA_RECORD in scan.metadata:
+            data = dict(scan.metadata[METADATA_RECORD])
     except BagError:
         pass
-    if not data:
+    if data is None:
         data = {k[len(CUSTOM_PREFIX):]: v for k, v in _yaml_custom(bag_dir).items()
                 if k.startswith(CUSTOM_PREFIX) and k != CUSTOM_PREFIX + "status"}
     if not data:

@@ -27,7 +27,7 @@ from aero_struct.params import check_ustar
 from aero_struct.stability import modes as eigen_modes
 
 from . import __version__
-from .runs import AERO_MODELS, SCHEMES, flutter, march_steps, run_lco, system_factory
+from .runs import AERO_MODELS, SCHEMES, flutter, march_steps, rom_lco, run_lco, system_factory
 
 PAPER = {"ustar": 7.0, "mount": "plunge", "chi": 0.2, "r": 1.0, "beta": 100.0}
 SET_NAMES = tuple(f.name for f in fields(SectionParams))
@@ -74,11 +74,17 @@ def _common(p: argparse.ArgumentParser, ustar: bool, lco: bool = False) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
 
 
+def _basis_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--basis", default="paper", help="reduced basis: paper, +flap, +electrical, +lag, +all, pairs:N")
+    p.add_argument("--basis-at", type=finite, default=None, metavar="U0",
+                   help="U* of the eigenvectors (default: the march velocity); operators at the march U*")
+
+
 def build_parser() -> Parser:
     top = Parser(prog="aeroharvest", description="Piezoelectric harvesting from the post-flutter limit cycle "
                  "of a pitch-plunge-flap aerofoil.")
     top.add_argument("--version", action="version", version=f"aeroharvest {__version__}")
-    sub = top.add_subparsers(dest="command", required=True, metavar="{flutter,lco,modes,cosim,report,replay,study}")
+    sub = top.add_subparsers(dest="command", required=True, metavar="{flutter,lco,modes,rom,project,cosim,compare,report,replay,study}")
 
     p = sub.add_parser("flutter", help="linear flutter boundary")
     _common(p, ustar=False)
@@ -87,13 +93,26 @@ def build_parser() -> Parser:
 
     p = sub.add_parser("lco", help="march onto the limit cycle and measure it")
     _common(p, ustar=True, lco=True)
-    p.add_argument("--model", choices=("fom",), default="fom", help="full model (fom)")
+    p.add_argument("--model", choices=("fom", "rom"), default="fom", help="full model (fom) or reduced model (rom)")
+    _basis_options(p)
     p.add_argument("--scheme", choices=SCHEMES, default="bdf2")
     p.add_argument("--dt", type=finite, default=0.2, help="time step in tau (default 0.2)")
     p.add_argument("--t-end", type=finite, default=3000.0, help="length of the march (default 3000)")
     p.add_argument("--window", type=finite, default=1000.0, help="measured tail of the march (default 1000)")
     p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
     p.add_argument("--plot", metavar="PNG", help="write the response (alpha, xi, v against tau) to this PNG")
+
+    p = sub.add_parser("rom", help="build the reduced model and report its modes and tensors")
+    _common(p, ustar=True, lco=True)
+    _basis_options(p)
+
+    p = sub.add_parser("project", help="project the full model's settled cycle onto a basis (what it can represent)")
+    _common(p, ustar=True, lco=True)
+    _basis_options(p)
+    p.add_argument("--dt", type=finite, default=0.2)
+    p.add_argument("--t-end", type=finite, default=3000.0)
+    p.add_argument("--window", type=finite, default=1000.0)
+    p.add_argument("--alpha0", type=finite, default=ALPHA0)
 
     p = sub.add_parser("modes", help="eigenvalues of the coupled Jacobian with their mechanism")
     _common(p, ustar=True)
@@ -111,6 +130,15 @@ def build_parser() -> Parser:
     p.add_argument("--peer-timeout", type=finite, default=10.0, help="seconds a node waits for its peer (default 10)")
     p.add_argument("--bag", required=True, metavar="DIR", help="run folder: params/, logs/, bag/, run.json")
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's, else random)")
+    p.add_argument("--twin", choices=("off", "free", "assimilate"), default="off",
+                   help="run rom_node, the reduced model, live beside the full model")
+    p.add_argument("--twin-every", type=int, default=10, help="assimilate: re-project every N windows (default 10)")
+    _basis_options(p)
+
+    p = sub.add_parser("compare", help="the twin against the full model, from a recording")
+    p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim --twin, or its bag/ directory")
+    p.add_argument("--window", type=finite, default=None, help="measured tail (default 1000, or the whole run)")
+    p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("report", help="limit cycle, power and coupling statistics from a recording")
     p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim, or its bag/ directory")
@@ -185,10 +213,17 @@ def cmd_flutter(args) -> int:
 
 def cmd_lco(args) -> int:
     section, transducer = _section(args), _transducer(args)
-    system = system_factory(args.aero, section, transducer)(check_ustar(args.ustar))
+    system_at = system_factory(args.aero, section, transducer)
+    system = system_at(check_ustar(args.ustar))
     wall = time.perf_counter()
-    run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
-                  progress=None if args.json else _progress, progress_every=5000)
+    extra = {}
+    if args.model == "rom":
+        rom = _build_rom(args, system_at)
+        run = rom_lco(rom, args.scheme, args.dt, args.t_end, args.window, args.alpha0)
+        extra = {"basis": args.basis, "basis_at": rom.summary()["basis_at"], "rom_modes": rom.m}
+    else:
+        run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
+                      progress=None if args.json else _progress, progress_every=5000)
     wall = time.perf_counter() - wall
     m = run.measure
     if args.plot:
@@ -200,7 +235,7 @@ def cmd_lco(args) -> int:
     if args.json:
         out = {**m.as_dict(), **_case(args, section, transducer), "model": args.model, "scheme": args.scheme,
                "dt": args.dt, "t_end": args.t_end, "window": args.window, "alpha0": args.alpha0,
-               "march": {k: v for k, v in run.march.stats.items()}, "wall_s": wall}
+               "march": {k: v for k, v in run.march.stats.items()}, "wall_s": wall, **extra}
         print(json.dumps(out))
         return 0
     print(f"limit cycle ({args.aero} {args.model}, U* = {args.ustar:g}, {transducer.mount}, chi {transducer.chi:g}, "
@@ -231,6 +266,56 @@ def cmd_modes(args) -> int:
     if transducer.j is not None:
         print(f"  (-1/(U* r) = {-system.lam:+.6f})")
     return 0
+
+
+def _build_rom(args, system_at):
+    from harvester_rom import build_rom
+
+    basis_at = None if args.basis_at is None else check_ustar(args.basis_at)
+    return build_rom(system_at, check_ustar(args.ustar), basis=args.basis, basis_at=basis_at)
+
+
+def cmd_rom(args) -> int:
+    section, transducer = _section(args), _transducer(args)
+    rom = _build_rom(args, system_factory(args.aero, section, transducer))
+    out = {**rom.summary(), **_case(args, section, transducer)}
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"reduced model ({args.aero}, basis {args.basis} at U* = {out['basis_at']:g}, operators at U* = "
+          f"{args.ustar:g}): {out['m']} coordinates, built in {1e3 * out['build_s']:.1f} ms")
+    print(f"  biorthonormality error {out['biorthonormality_error']:.2e}, max|B_r|/max|C_r| {out['b_over_c']:.2e}")
+    print(f"  {'role':<12s} {'eigenvalue':<26s} {'type':<5s} plunge  pitch   flap")
+    for mode in out["modes"]:
+        z = complex(mode["real"], mode["imag"])
+        sh = mode["shares"]
+        print(f"  {mode['role']:<12s} {_fmt_eig(z):<26s} {mode['type']:<5s} {sh['plunge']:.3f}   {sh['pitch']:.3f}"
+              f"   {sh['flap']:.3f}")
+    return 0
+
+
+def cmd_project(args) -> int:
+    from .runs import project_cycle
+
+    section, transducer = _section(args), _transducer(args)
+    system_at = system_factory(args.aero, section, transducer)
+    rom = _build_rom(args, system_at)
+    out = project_cycle(system_at(check_ustar(args.ustar)), rom, args.dt, args.t_end, args.window, args.alpha0)
+    out.update(_case(args, section, transducer), basis=args.basis)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"projection of the full model's cycle onto the basis {args.basis} ({rom.m} coordinates), U* = "
+          f"{args.ustar:g}; differences from the full model in percent")
+    print(f"  {'quantity':<24s} {'full model':>12s} {'projected':>11s} {'reduced march':>14s}")
+    for key in PROJECT_KEYS:
+        name = key + (" (difference, deg)" if key == "phase_xi_alpha_deg" else "")
+        print(f"  {name:<24s} {out['fom'][key]:12.6g} {out['projected_error_percent'][key]:+11.2f} "
+              f"{out['rom_error_percent'][key]:+14.2f}")
+    return 0
+
+
+PROJECT_KEYS = ("alpha", "xi", "delta", "v", "power", "ratio_xi_alpha", "phase_xi_alpha_deg")
 
 
 LCO_ROWS = (("alpha [rad]", "alpha"), ("xi", "xi"), ("delta [rad]", "delta"), ("v", "v"),
@@ -266,13 +351,21 @@ def cmd_cosim(args) -> int:
     scfg = StructureConfig(ustar=args.ustar, mount=transducer.mount, chi=transducer.chi, r=transducer.r,
                            section=section.as_dict(), dt=args.dt, t_end=args.t_end, alpha0=args.alpha0,
                            coupling=args.coupling, accel=args.accel, tol=args.tol,
-                           max_iterations=args.max_iterations, peer_timeout=args.peer_timeout, expect_recorder=True)
+                           max_iterations=args.max_iterations, peer_timeout=args.peer_timeout, wait_ready=("recorder",))
     fcfg = FlowConfig(aero=args.aero, section=section.as_dict(), dt=args.dt, peer_timeout=args.peer_timeout)
+    twin = None
+    if args.twin != "off":
+        from harvester_rom.nodes.rom_node import RomConfig
+
+        twin = RomConfig(aero=args.aero, ustar=args.ustar, mount=transducer.mount, chi=transducer.chi,
+                         r=transducer.r, section=section.as_dict(), dt=args.dt, t_end=args.t_end, alpha0=args.alpha0,
+                         basis=args.basis, basis_at=args.basis_at, mode=args.twin, every=args.twin_every,
+                         peer_timeout=args.peer_timeout)
     run_dir = Path(args.bag)
     if not args.json:
         print(f"co-simulation ({args.aero}, U* = {args.ustar:g}, {transducer.mount}, chi {transducer.chi:g}, "
               f"r {transducer.r:g}, {args.coupling} coupling) in {run_dir}", file=sys.stderr, flush=True)
-    record = launch(run_dir, scfg, fcfg, args.domain_id, quiet=args.json, command=sys.argv)
+    record = launch(run_dir, scfg, fcfg, args.domain_id, quiet=args.json, command=sys.argv, twin=twin)
     if record["status"] != "ok":
         fail = record["failure"]
         why = f"{fail['node']}: {fail['cause']}" if fail else record["status"]
@@ -287,6 +380,29 @@ def cmd_cosim(args) -> int:
         print(f"co-simulation finished in {record['wall_s']:.1f} s; from the recording {run_dir / 'bag'}:")
         _print_report(res)
     return 0
+
+
+def cmd_compare(args) -> int:
+    from .report import bag_dir, compare
+
+    try:
+        res = compare(bag_dir(args.dir), args.window)
+    except (FileNotFoundError, ValueError) as err:
+        raise InputError(str(err)) from None
+    if args.json:
+        print(json.dumps(res))
+        return 0
+    print(f"twin ({res['mode']}, basis {res['basis']}) against the full model, from the recording "
+          f"(last {res['window']:g}; twin windows {res['twin_windows']} of {res['windows']}, max lag "
+          f"{res['max_lag_windows']} windows)")
+    print(f"  {'quantity':<24s} {'full model':>12s} {'twin':>12s} {'difference':>11s}")
+    for key in COMPARE_KEYS:
+        unit = " deg" if key == "phase_xi_alpha_deg" else " %"
+        print(f"  {key:<24s} {res['fom'][key]:12.6g} {res['rom'][key]:12.6g} {res['difference'][key]:+10.2f}{unit}")
+    return 0
+
+
+COMPARE_KEYS = ("alpha", "xi", "delta", "v", "power", "period", "ratio_xi_alpha", "phase_xi_alpha_deg")
 
 
 def cmd_report(args) -> int:
@@ -331,7 +447,8 @@ def cmd_study(args) -> int:
     return strip_study(args.ustar, args.chi, args.r, Path(args.out))
 
 
-COMMANDS = {"flutter": cmd_flutter, "lco": cmd_lco, "modes": cmd_modes, "cosim": cmd_cosim, "report": cmd_report,
+COMMANDS = {"flutter": cmd_flutter, "lco": cmd_lco, "modes": cmd_modes, "rom": cmd_rom, "project": cmd_project,
+            "cosim": cmd_cosim, "compare": cmd_compare, "report": cmd_report,
             "replay": cmd_replay, "study": cmd_study}
 
 

@@ -18,7 +18,7 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import yaml
@@ -28,13 +28,14 @@ from aero_struct.nodes.runtime import domain_from_env
 from aero_struct.nodes.structure_node import StructureConfig
 from aero_struct.params import InputError
 from euler_flow.nodes.flow_node import FlowConfig
+from harvester_rom.nodes.rom_node import RomConfig
 
 from . import __version__
 
-NODES = ("recorder", "flow_node", "structure_node")
+NODES = ("recorder", "rom_node", "flow_node", "structure_node")
 #: Fast DDS profile with quick participant announcements (late joiners are found in ~0.3 s, not ~2.7 s).
 FAST_DISCOVERY = Path(protocol.__file__).with_name("fastdds_fastdisc.xml")
-EXECUTABLES = {"recorder": "aeroharvest-recorder", "flow_node": "aeroharvest-flow",
+EXECUTABLES = {"recorder": "aeroharvest-recorder", "rom_node": "aeroharvest-rom", "flow_node": "aeroharvest-flow",
                "structure_node": "aeroharvest-structure"}
 #: How long the other nodes get to finish after structure_node ended, or to stop after a failure.
 GRACE_S = 20.0
@@ -123,28 +124,36 @@ def primary_failure(nodes: list[NodeProcess]) -> NodeProcess | None:
     return min(pool, key=lambda n: n.t_end or float("inf")) if pool else None
 
 
-def prepare(run_dir: Path, structure: StructureConfig, flow: FlowConfig, run_params: dict) -> dict[str, Path]:
+def _plain(cfg) -> dict:
+    """A config as plain data (tuples as lists) for YAML and JSON."""
+    return json.loads(json.dumps(asdict(cfg)))
+
+
+def prepare(run_dir: Path, configs: dict, run_params: dict) -> dict[str, Path]:
     if run_dir.exists() and any(run_dir.iterdir()):
         raise InputError(f"the run folder {run_dir} exists and is not empty")
     (run_dir / "params").mkdir(parents=True, exist_ok=True)
     (run_dir / "logs").mkdir(exist_ok=True)
-    files = {"structure_node": run_dir / "params" / "structure.yaml", "flow_node": run_dir / "params" / "flow.yaml",
-             "run": run_dir / "params" / "run.json"}
-    files["structure_node"].write_text(yaml.safe_dump({"structure_node": asdict(structure)}, sort_keys=False))
-    files["flow_node"].write_text(yaml.safe_dump({"flow_node": asdict(flow)}, sort_keys=False))
+    files = {"run": run_dir / "params" / "run.json"}
+    for name, cfg in configs.items():
+        files[name] = run_dir / "params" / f"{name.removesuffix('_node')}.yaml"
+        files[name].write_text(yaml.safe_dump({name: _plain(cfg)}, sort_keys=False))
     files["run"].write_text(json.dumps(run_params, indent=2))
     return files
 
 
 def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_id: int | None = None,
-           quiet: bool = False, command: list[str] | None = None) -> dict:
-    """Run the co-simulation; return the run record (also written to run_dir/run.json)."""
+           quiet: bool = False, command: list[str] | None = None, twin: RomConfig | None = None) -> dict:
+    """Run the co-simulation (and the twin, if given); return the run record (also run_dir/run.json).
+    structure_node is made to wait for the recorder (and the twin) before its first window."""
     domain = domain_from_env(domain_id if domain_id is not None else os.environ.get("ROS_DOMAIN_ID"))
     if domain is None:
         domain = random.randint(1, 200)
-    run_params = {"structure_node": asdict(structure), "flow_node": asdict(flow), "version": __version__,
-                  "domain_id": domain}
-    files = prepare(run_dir, structure, flow, run_params)
+    waits = ("recorder",) + (("rom_node",) if twin is not None else ())
+    structure = replace(structure, wait_ready=waits, wait_done=("rom_node",) if twin is not None else ())
+    configs = {"structure_node": structure, "flow_node": flow, **({"rom_node": twin} if twin is not None else {})}
+    run_params = {**{k: _plain(v) for k, v in configs.items()}, "version": __version__, "domain_id": domain}
+    files = prepare(run_dir, configs, run_params)
     env = dict(os.environ)
     env.pop("RMW_IMPLEMENTATION", None)
     env["ROS_DOMAIN_ID"] = str(domain)
@@ -155,17 +164,15 @@ def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_i
         if not quiet and name == "structure_node":
             sys.stderr.write(line)
 
-    cmds = {
-        "recorder": [executable(EXECUTABLES["recorder"]), "--bag", str(run_dir / "bag"),
-                     "--metadata-json", str(files["run"])],
-        "flow_node": [executable(EXECUTABLES["flow_node"]), "--params", str(files["flow_node"])],
-        "structure_node": [executable(EXECUTABLES["structure_node"]), "--params", str(files["structure_node"])],
-    }
+    cmds = {"recorder": [executable(EXECUTABLES["recorder"]), "--bag", str(run_dir / "bag"),
+                         "--metadata-json", str(files["run"])]}
+    for name in configs:
+        cmds[name] = [executable(EXECUTABLES[name]), "--params", str(files[name])]
     t0 = time.time()
     nodes: list[NodeProcess] = []
     interrupted = False
     try:
-        for name in NODES:
+        for name in (n for n in NODES if n in cmds):
             nodes.append(NodeProcess(name, cmds[name], env, run_dir / "logs" / f"{name}.log", echo))
         structure_proc = nodes[-1]
         deadline = None

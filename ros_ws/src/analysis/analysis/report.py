@@ -27,12 +27,12 @@ def bag_dir(path: str | Path) -> Path:
     raise FileNotFoundError(f"no recording at {p}")
 
 
-def run_parameters(bdir: Path) -> dict:
-    """structure_node's parameters from its RunInfo message in the recording."""
+def run_parameters(bdir: Path, node: str = "structure_node") -> dict:
+    """A node's parameters from its RunInfo message in the recording."""
     for topic, _, msg in bag.read_messages(bdir, topics=[protocol.RUN_INFO]):
-        if msg.node == "structure_node":
+        if msg.node == node:
             return json.loads(msg.parameters_json)
-    raise ValueError(f"{bdir}: the recording holds no RunInfo of structure_node")
+    raise ValueError(f"{bdir}: the recording holds no RunInfo of {node}")
 
 
 def end_summary(bdir: Path) -> dict | None:
@@ -88,3 +88,50 @@ def plot(path: str | Path, out_png: str | Path, window: float | None = None) -> 
              f"chi {params['chi']:g}, r {params['r']:g} (from the recording; shaded: measured cycles)")
     span = (res["t_start"], res["t_end"]) if res["cycles"] else None
     return plot_response(st.tau, st.q[:, 1], st.q[:, 0], st.v, out_png, title, span)
+
+
+def compare(path: str | Path, window: float | None = None) -> dict:
+    """The twin against the full model from a recording alone: both cycles measured with the same
+    code over the same window, and the twin's differences (percent; the phase in degrees)."""
+    bdir = bag_dir(path)
+    params = run_parameters(bdir)
+    twin_params = run_parameters(bdir, "rom_node")
+    fom = bag.committed_states(bdir)
+    rom = bag.committed_states(bdir, topic=protocol.TWIN_STATE)
+    if len(rom.step) < 2:
+        raise ValueError(f"{bdir}: the recording holds no twin states (run cosim with --twin)")
+    n = min(len(fom.step), len(rom.step))
+    span = float(fom.tau[n - 1] - fom.tau[0])
+    window = min(DEFAULT_WINDOW, span) if window is None else window
+    factor = Transducer(params["mount"], params["chi"], params["r"]).common_factor(
+        SectionParams().with_values(**params.get("section", {})))
+
+    def meas(st):
+        return measure_cycle(st.tau[:n], st.q[:n, 1], st.q[:n, 0], st.q[:n, 2], st.v[:n], st.power[:n], window,
+                             factor).as_dict()
+
+    f, r = meas(fom), meas(rom)
+    keys = ("alpha", "xi", "delta", "v", "power", "period", "ratio_xi_alpha", "phase_xi_alpha_deg")
+    diff = {k: (r[k] - f[k] if k == "phase_xi_alpha_deg" else 100.0 * (r[k] / f[k] - 1.0)) for k in keys}
+    lags = [int(m.lag_windows) for _, _, m in bag.read_messages(bdir, topics=[protocol.TWIN_METRICS])]
+    return {"fom": f, "rom": r, "difference": diff, "last_cycle": last_cycle(fom, rom, n),
+            "window": window, "windows": int(len(fom.step) - 1),
+            "twin_windows": int(len(rom.step) - 1), "max_lag_windows": max(lags) if lags else None,
+            "mode": twin_params["mode"], "basis": twin_params["basis"],
+            "gaps": int(np.count_nonzero(np.diff(rom.step) != 1))}
+
+
+def last_cycle(fom, rom, n: int) -> dict | None:
+    """The twin's live per-cycle figures at the full model's last completed cycle, recomputed from
+    the recording with the twin's own code (harvester_rom.twin.cycle_comparison): they equal the
+    last TwinMetrics the twin published with a completed cycle."""
+    from harvester_rom.twin import cycle_comparison
+
+    a = fom.q[:n, 1]
+    up = np.flatnonzero((a[:-1] < 0.0) & (a[1:] >= 0.0)) + 1  # the window at which alpha crossed upward
+    if len(up) < 2:
+        return None
+    k, kp = up[-1], up[-2]
+    t = fom.tau[: k + 1]
+    return {"step": int(fom.step[k]), **cycle_comparison(t, a[: k + 1], fom.q[: k + 1, 0], rom.q[: k + 1, 1],
+                                                         rom.q[: k + 1, 0], float(fom.tau[k] - fom.tau[kp]))}

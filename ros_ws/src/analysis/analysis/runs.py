@@ -84,3 +84,44 @@ def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end:
     m = measure_cycle(res.t, q[:, 1], q[:, 0], q[:, 2], v, power, window,
                       system.transducer.common_factor(system.section))
     return LcoRun(measure=m, t=res.t, q=q, qd=qd, v=v, power=power, march=res)
+
+
+def rom_lco(rom, scheme: str = "heun", dt: float = 0.05, t_end: float = 3000.0, window: float = 1000.0,
+            alpha0: float = ALPHA0) -> LcoRun:
+    """March a harvester_rom reduced model and measure its cycle like the full model's."""
+    march_steps(dt, t_end, window)
+    if scheme not in SCHEMES:
+        raise InputError(f"unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
+    run = rom.march(t_end=t_end, dt=dt, scheme=scheme, alpha0=check_finite("alpha0", alpha0))
+    system = rom.system
+    m = measure_cycle(run.t, run.q[:, 1], run.q[:, 0], run.q[:, 2], run.v, run.power, window,
+                      system.transducer.common_factor(system.section))
+    return LcoRun(measure=m, t=run.t, q=run.q, qd=run.qd, v=run.v, power=run.power, march=run.march)
+
+
+def project_cycle(system: CoupledSystem, rom, dt: float = 0.2, t_end: float = 3000.0, window: float = 1000.0,
+                  alpha0: float = ALPHA0) -> dict:
+    """Paper section 4.7: march the full model, project its state history onto the ROM's basis
+    (the best the basis can represent) and march the ROM; both measured like the full model and
+    given as percent differences from it."""
+    from harvester_rom import project_history
+
+    n = march_steps(dt, t_end, window)
+    res = march_bdf2(system.F, system.jacobian, system.initial_state(check_finite("alpha0", alpha0)), dt, n)
+    factor = system.transducer.common_factor(system.section)
+
+    def meas(t, q, v, power):
+        return measure_cycle(t, q[:, 1], q[:, 0], q[:, 2], v, power, window, factor).as_dict()
+
+    fom = meas(res.t, res.y[:, 0:3], res.y[:, system.iv], system.power(res.y[:, system.iv]))
+    pr = project_history(system, rom.basis, res.t, res.y)
+    projected = meas(pr.t, pr.q, pr.v, pr.power)
+    rom_m = rom_lco(rom, "bdf2", dt, t_end, window, alpha0).measure.as_dict()
+    keys = ("alpha", "xi", "delta", "v", "power", "period", "ratio_xi_alpha", "phase_xi_alpha_deg")
+
+    def err(other):
+        return {k: (other[k] - fom[k] if k == "phase_xi_alpha_deg" else 100.0 * (other[k] / fom[k] - 1.0))
+                for k in keys}
+
+    return {"fom": fom, "projected": projected, "rom": rom_m, "projected_error_percent": err(projected),
+            "rom_error_percent": err(rom_m), "note": "phase errors in degrees, the others in percent"}

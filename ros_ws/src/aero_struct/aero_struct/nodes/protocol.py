@@ -19,6 +19,8 @@ FLOW_INFO = f"{NAMESPACE}/flow_info"
 RUN_INFO = f"{NAMESPACE}/run_info"
 EVENTS = f"{NAMESPACE}/events"
 CLOCK = "/clock"
+TWIN_STATE = f"{NAMESPACE}/twin/state"
+TWIN_METRICS = f"{NAMESPACE}/twin/metrics"
 
 #: topic -> message type name; what the recorder records and replay republishes.
 TOPIC_TYPES = {
@@ -29,6 +31,8 @@ TOPIC_TYPES = {
     RUN_INFO: "aeroharvest_msgs/msg/RunInfo",
     EVENTS: "aeroharvest_msgs/msg/Event",
     CLOCK: "rosgraph_msgs/msg/Clock",
+    TWIN_STATE: "aeroharvest_msgs/msg/CommittedState",
+    TWIN_METRICS: "aeroharvest_msgs/msg/TwinMetrics",
 }
 
 #: Data topics: reliable, keep the last 5000 for a late-joining recorder (transient local).

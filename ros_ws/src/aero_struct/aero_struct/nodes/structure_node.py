@@ -47,10 +47,13 @@ class StructureConfig:
     max_iterations: int = 50
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0
-    expect_recorder: bool = False
+    wait_ready: tuple = ()  # nodes whose 'ready' event the first window waits for (e.g. recorder, rom_node)
+    wait_done: tuple = ()  # nodes whose 'done' event the end of the run waits for (the twin)
     progress_every: int = 500
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "wait_ready", tuple(self.wait_ready))
+        object.__setattr__(self, "wait_done", tuple(self.wait_done))
         check_ustar(self.ustar)
         Transducer(self.mount, self.chi, self.r)
         SectionParams().with_values(**self.section)
@@ -111,8 +114,9 @@ class StructureNode:
             if ev.kind == "fault":
                 raise Stopped(f"{ev.node} reported a fault: {ev.detail}")
 
-    def _recorder_ready(self) -> bool:
-        return any(ev.node == "recorder" and ev.kind == "ready" for ev in self.rt.peer_events)
+    def _reported(self, kind: str, names) -> bool:
+        seen = {ev.node for ev in self.rt.peer_events if ev.kind == kind}
+        return all(name in seen for name in names)
 
     def _publish_motion(self, step: int, iteration: int, tau: float, q, qd) -> None:
         msg = self._Motion(step=int(step), iteration=int(iteration), tau=float(tau),
@@ -160,9 +164,9 @@ class StructureNode:
         """Step 0, repeated with increasing iteration until flow_node answers one: the receiving side
         confirms the link before the first window (a publisher's match alone is no proof)."""
         cfg = self.cfg
-        if cfg.expect_recorder:
-            self.rt.spin_until(lambda: self._check_peers() or self._recorder_ready(), cfg.startup_timeout,
-                               "the recorder did not report ready")
+        if cfg.wait_ready:
+            self.rt.spin_until(lambda: self._check_peers() or self._reported("ready", cfg.wait_ready),
+                               cfg.startup_timeout, f"{', '.join(cfg.wait_ready)} did not report ready")
         deadline = time.monotonic() + cfg.startup_timeout
         attempt = 0
         while True:
@@ -209,6 +213,9 @@ class StructureNode:
                 if cfg.progress_every and n % cfg.progress_every == 0:
                     print(f"{NAME}: {line}", file=sys.stderr, flush=True)
             wall = time.perf_counter() - wall0
+            if cfg.wait_done:
+                self.rt.spin_until(lambda: self._check_peers() or self._reported("done", cfg.wait_done),
+                                   cfg.peer_timeout, f"{', '.join(cfg.wait_done)} did not report done")
             rt = np.array(self.round_trips)
             summary = {"windows": cfg.n_windows, "wall_s": wall, "wall_per_window_s": wall / cfg.n_windows,
                        "iterations_mean": float(np.mean(iterations)), "iterations_max": int(np.max(iterations)),

@@ -120,6 +120,24 @@ def publisher_qos(topic: str):
     return P.DATA_QOS
 
 
+def subscription_qos(topic: str):
+    """The recorder's subscription QoS: DATA_QOS (CLOCK_QOS for /clock) with KEEP_ALL history.
+
+    Reliability and durability are the protocol's (so it matches every protocol publisher and gets
+    the transient-local history of a late start); KEEP_ALL instead of KEEP_LAST 5000 means a
+    recorder that falls behind a burst holds the samples (and acknowledges only what it holds)
+    instead of overwriting unread ones: measured, a consumer slowed to 0.5 ms/message lost 58% of
+    30000 messages with KEEP_LAST 5000 and none with KEEP_ALL when the publisher waited for acks.
+    """
+    from rclpy.qos import HistoryPolicy, QoSProfile
+
+    from aero_struct.nodes import protocol as P
+
+    base = P.CLOCK_QOS if topic == P.CLOCK else P.DATA_QOS
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=base.depth, reliability=base.reliability,
+                      durability=base.durability)
+
+
 def qos_to_dict(qos) -> dict:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
@@ -171,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     info = {"parameters": params_json, "version": __version__, "git_commit": commit, "git_dirty": dirty,
             "recorder": PROG, "started_unix_ns": str(time.time_ns()), "host": socket.gethostname(),
             "python": "%d.%d.%d" % sys.version_info[:3], "ros_distro": os.environ.get("ROS_DISTRO", "kilted")}
-    sub_qos = {t: (P.CLOCK_QOS if t == P.CLOCK else P.DATA_QOS) for t in topics}
+    sub_qos = {t: subscription_qos(t) for t in topics}
     try:
         writer = BagWriter(a.bag, topics, qos={t: [qos_to_dict(publisher_qos(t))] for t in topics},
                            info=info, flush_every=a.flush_every, library=f"{PROG} {__version__}")

@@ -1,0 +1,188 @@
+"""rom_node: the reduced model running live beside the full model (the digital twin).
+
+It subscribes to the committed full-model state (/aeroharvest/state), advances its reduced model
+over the same windows (harvester_rom.twin), and publishes its own state on /aeroharvest/twin/state
+(the CommittedState message of the full model) and the live comparison on
+/aeroharvest/twin/metrics.  When it has advanced the last window it reports `done`, which
+structure_node waits for before it ends the run, so the recording holds every twin window.
+It works the same on a replay of a recording.
+
+    aeroharvest-rom --params FILE.yaml [--domain-id N]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from rclpy.executors import ExternalShutdownException
+
+from aero_struct import CoupledSystem, InputError, SectionParams, Transducer, __version__
+from aero_struct.nodes import protocol
+from aero_struct.nodes.runtime import (EXIT_OK, Fault, NodeRuntime, Stopped, check_keys, domain_from_env,
+                                       git_commit, json_line, load_params, run_node)
+from aero_struct.params import check_finite, check_ustar
+from euler_flow.registry import AERO_MODELS, make_aero
+
+from ..model import build_rom
+from ..twin import MODES, Twin
+
+NAME = "rom_node"
+
+
+@dataclass(frozen=True)
+class RomConfig:
+    aero: str = "strip"
+    ustar: float = 7.0
+    mount: str = "plunge"
+    chi: float = 0.2
+    r: float = 1.0
+    section: dict = field(default_factory=dict)
+    dt: float = 0.2
+    t_end: float = 3000.0
+    alpha0: float = 0.01
+    basis: str = "paper"
+    basis_at: float | None = None
+    mode: str = "free"
+    every: int = 10
+    peer_timeout: float = 10.0
+    startup_timeout: float = 60.0
+
+    def __post_init__(self) -> None:
+        if self.aero not in AERO_MODELS:
+            raise InputError(f"unknown aerodynamic model {self.aero!r}; choose one of {', '.join(AERO_MODELS)}")
+        check_ustar(self.ustar)
+        if self.basis_at is not None:
+            check_ustar(self.basis_at)
+        Transducer(self.mount, self.chi, self.r)
+        SectionParams().with_values(**self.section)
+        if self.mode not in MODES:
+            raise InputError(f"unknown twin mode {self.mode!r}; choose one of {', '.join(MODES)}")
+        if int(self.every) < 1:
+            raise InputError(f"every must be >= 1, got {self.every}")
+        for name in ("dt", "t_end", "peer_timeout", "startup_timeout"):
+            if check_finite(name, getattr(self, name)) <= 0.0:
+                raise InputError(f"{name} must be > 0, got {getattr(self, name)}")
+        n = round(self.t_end / self.dt)
+        if n < 1 or not math.isclose(n * self.dt, self.t_end, rel_tol=1e-9):
+            raise InputError(f"t_end {self.t_end:g} is not a whole number of steps of dt {self.dt:g}")
+
+    @property
+    def n_windows(self) -> int:
+        return int(round(self.t_end / self.dt))
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RomConfig":
+        check_keys(d, set(cls.__dataclass_fields__), NAME)
+        return cls(**d)
+
+
+class RomNode:
+    def __init__(self, cfg: RomConfig, domain_id: int | None = None):
+        from aeroharvest_msgs.msg import CommittedState, RunInfo, TwinMetrics
+
+        self.cfg = cfg
+        section = SectionParams().with_values(**cfg.section)
+        transducer = Transducer(cfg.mount, cfg.chi, cfg.r)
+        aero = make_aero(cfg.aero, section)
+        self.rom = build_rom(lambda u: CoupledSystem(section, transducer, aero, u), cfg.ustar, cfg.basis,
+                             cfg.basis_at)
+        self.twin = Twin(self.rom, cfg.dt, cfg.alpha0, cfg.mode, cfg.every)
+        self.rt = NodeRuntime(NAME, domain_id)
+        node = self.rt.node
+        self._State, self._Metrics = CommittedState, TwinMetrics
+        self.state_pub = node.create_publisher(CommittedState, protocol.TWIN_STATE, protocol.DATA_QOS)
+        self.metrics_pub = node.create_publisher(TwinMetrics, protocol.TWIN_METRICS, protocol.DATA_QOS)
+        self.inbox: list = []
+        node.create_subscription(CommittedState, protocol.STATE, self.inbox.append, protocol.DATA_QOS)
+        node.create_publisher(RunInfo, protocol.RUN_INFO, protocol.LATCHED_QOS).publish(
+            RunInfo(node=NAME, role="twin", parameters_json=json_line(asdict(cfg)), version=__version__,
+                    git_commit=git_commit()))
+        self.max_lag = 0
+        self.started = False
+
+    def _publish(self, ts, lag: int) -> None:
+        s = ts.s
+        msg = self._State(step=int(ts.step), tau=float(ts.tau), q=s[0:3].copy(), qd=s[3:6].copy(), v=float(s[6]),
+                          power=float(self.twin.power(s[6])), f=np.zeros(3), coupling_iterations=0,
+                          interface_residual=0.0)
+        msg.header.stamp = protocol.stamp(ts.tau)
+        self.state_pub.publish(msg)
+        c = ts.cycle or {}
+        m = self._Metrics(step=int(ts.step), tau=float(ts.tau), mode=self.cfg.mode, error_q=ts.error_q,
+                          error_v=ts.error_v, error_power=ts.error_power, lag_windows=int(lag),
+                          cycles=int(self.twin.cycles),
+                          **{k: float(c.get(k, float("nan"))) for k in (
+                              "fom_alpha", "rom_alpha", "fom_xi", "rom_xi", "fom_ratio_xi_alpha",
+                              "rom_ratio_xi_alpha", "fom_phase_xi_alpha_deg", "rom_phase_xi_alpha_deg",
+                              "fom_period", "rom_period")})
+        m.header.stamp = protocol.stamp(ts.tau)
+        self.metrics_pub.publish(m)
+
+    def handle(self, msg, lag: int) -> None:
+        s_fom = np.r_[msg.q, msg.qd, msg.v]
+        if not self.started:
+            if msg.step != 0:
+                raise Fault(f"the first full-model window received is {msg.step}, not 0: the twin started late")
+            ts = self.twin.start(msg.tau, s_fom)
+            self.started = True
+        else:
+            try:
+                ts = self.twin.advance(int(msg.step), msg.tau, s_fom)
+            except ValueError as err:
+                raise Fault(str(err)) from None
+        self.max_lag = max(self.max_lag, lag)
+        self._publish(ts, lag)
+
+    def run(self) -> int:
+        cfg = self.cfg
+        print(f"{NAME}: {cfg.mode} twin, basis {cfg.basis} ({self.rom.m} coordinates), waiting for the full model",
+              file=sys.stderr, flush=True)
+        self.rt.event("ready")
+        try:
+            last = time.monotonic()
+            while True:
+                for ev in self.rt.peer_events:
+                    if ev.kind == "fault":
+                        raise Stopped(f"{ev.node} reported a fault: {ev.detail}")
+                if self.inbox:
+                    self.handle(self.inbox.pop(0), len(self.inbox))
+                    last = time.monotonic()
+                    if self.twin.step == cfg.n_windows:
+                        summary = {"windows": self.twin.step, "max_lag_windows": self.max_lag,
+                                   "cycles": self.twin.cycles}
+                        self.rt.event("done", self.twin.step, json_line(summary), self.twin.stepper.t)
+                        print(f"{NAME}: done: {json_line(summary)}", file=sys.stderr, flush=True)
+                        self.rt.spin_for(0.3)
+                        return EXIT_OK
+                    continue
+                limit = cfg.startup_timeout if not self.started else cfg.peer_timeout
+                if time.monotonic() - last > limit:
+                    raise Fault(f"no full-model state for {limit:g} s (after window {self.twin.step})")
+                self.rt.executor.spin_once(timeout_sec=0.05)
+        except Fault as err:
+            raise self.rt.fault(str(err), self.twin.step) from None
+        except (Stopped, KeyboardInterrupt, ExternalShutdownException):
+            raise
+        finally:
+            self.rt.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="aeroharvest-rom", description=__doc__.split("\n")[0])
+    ap.add_argument("--params", required=True, help="YAML file with a rom_node mapping")
+    ap.add_argument("--domain-id", default=None)
+
+    def body():
+        args = ap.parse_args(argv)
+        cfg = RomConfig.from_dict(load_params(args.params, NAME))
+        return RomNode(cfg, domain_from_env(args.domain_id)).run()
+
+    return run_node(NAME, body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,468 @@
+"""The recorder node on real processes (Fast DDS), the bag readers and replay.
+
+Each test runs the recorder (`aeroharvest-recorder`) as a subprocess on a ROS domain of its own and
+publishes from this process in a private rclpy context.  The publisher waits for the recorder's
+acknowledgements every few messages (the recorder subscribes with KEEP_ALL history, so acknowledged
+means held), which makes the counts exact: every assertion below is an equality.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import analysis
+from analysis import bag
+
+BIN = Path(sys.executable).parent
+BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "100"))
+N = 400            # committed states per recording
+ACK_EVERY = 50     # below CLOCK_QOS depth (100)
+START_TIMEOUT = 30.0
+PARAMS = {"ustar": 7.0, "mount": "plunge", "chi": 0.2, "r": 1.0, "dt": 0.2, "note": "recorder test"}
+SHM = Path("/dev/shm")
+
+rclpy = pytest.importorskip("rclpy")
+from rclpy.duration import Duration  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+
+from aero_struct.nodes import protocol as P  # noqa: E402
+
+
+def domain(offset: int) -> int:
+    """A domain of its own for each test (1..232), away from the other test modules' offsets."""
+    return 1 + (BASE_DOMAIN + 60 + offset) % 232
+
+
+def state_values(i: int) -> dict:
+    """Distinct, exactly representable values for window i."""
+    return dict(q=[0.001 * i, -0.5 + i / 1024.0, 0.25 * (i % 7)], qd=[i / 8.0, -i / 16.0, 1.0 + i],
+                v=i / 32.0, power=(i / 64.0) ** 2, f=[1.0 + i, 2.0 - i, 3.0 * i],
+                coupling_iterations=1 + i % 4, interface_residual=1e-12 * i)
+
+
+class Recorder:
+    """aeroharvest-recorder as a subprocess; stderr collected by a thread."""
+
+    def __init__(self, bag_dir: Path, dom: int, *args: str):
+        self.lines: list[str] = []
+        self.ready = threading.Event()
+        self.proc = subprocess.Popen(
+            [str(BIN / "aeroharvest-recorder"), "--bag", str(bag_dir), "--domain-id", str(dom),
+             "--metadata-json", json.dumps(PARAMS), *args],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        self._t = threading.Thread(target=self._read, daemon=True)
+        self._t.start()
+        assert self.ready.wait(START_TIMEOUT), f"recorder not ready: {self.lines}"
+
+    def _read(self) -> None:
+        for line in self.proc.stderr:
+            self.lines.append(line.rstrip("\n"))
+            if line.startswith("recorder: ready"):
+                self.ready.set()
+
+    def wait(self, timeout: float = 20.0) -> int:
+        rc = self.proc.wait(timeout)
+        self._t.join(5)
+        return rc
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(10)
+
+
+class Publisher:
+    """The structure side, in a private rclpy context of this process."""
+
+    def __init__(self, dom: int):
+        from aeroharvest_msgs.msg import CommittedState, Event
+        from rosgraph_msgs.msg import Clock
+
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=dom, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("test_structure", context=self.ctx)
+        self.CommittedState, self.Event, self.Clock = CommittedState, Event, Clock
+        self.state = self.node.create_publisher(CommittedState, P.STATE, P.DATA_QOS)
+        self.clock = self.node.create_publisher(Clock, P.CLOCK, P.CLOCK_QOS)
+        self.events = self.node.create_publisher(Event, P.EVENTS, P.LATCHED_QOS)
+        self.pubs = (self.state, self.clock, self.events)
+
+    def wait_matched(self, timeout: float = START_TIMEOUT) -> None:
+        t0 = time.monotonic()
+        while not all(p.get_subscription_count() for p in self.pubs):
+            assert time.monotonic() - t0 < timeout, "recorder subscriptions never matched"
+            time.sleep(0.01)
+
+    def acked(self) -> None:
+        for p in self.pubs:
+            assert p.wait_for_all_acked(Duration(seconds=30))
+
+    def publish_states(self, first: int, last: int) -> None:
+        from std_msgs.msg import Header
+
+        for i in range(first, last + 1):
+            tau = 0.2 * i
+            self.clock.publish(self.Clock(clock=P.stamp(tau)))
+            self.state.publish(self.CommittedState(header=Header(stamp=P.stamp(tau)), step=i, tau=tau,
+                                                   **state_values(i)))
+            if i % ACK_EVERY == 0:
+                self.acked()
+        self.acked()
+
+    def end(self, step: int, kind: str = "end", node: str = "structure_node") -> None:
+        from std_msgs.msg import Header
+
+        self.events.publish(self.Event(header=Header(stamp=P.stamp(0.2 * step)), node=node, kind=kind,
+                                       step=step, detail=""))
+        self.acked()
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.ctx)
+
+
+def check_states(st: bag.CommittedStates, n: int = N) -> None:
+    np.testing.assert_array_equal(st.step, np.arange(1, n + 1))
+    np.testing.assert_array_equal(st.tau, 0.2 * np.arange(1, n + 1))
+    for key in ("q", "qd", "v", "power", "f", "coupling_iterations", "interface_residual"):
+        expect = np.array([state_values(i)[key] for i in range(1, n + 1)])
+        np.testing.assert_array_equal(getattr(st, key), expect, err_msg=key)
+    assert np.all(np.diff(st.log_time_ns) >= 0)
+
+
+def git_head() -> str:
+    out = subprocess.run(["git", "-C", str(Path(analysis.__file__).parent), "rev-parse", "HEAD"],
+                         capture_output=True, text=True)
+    return out.stdout.strip() if out.returncode == 0 else "unknown"
+
+
+def shm_names() -> set[str]:
+    try:
+        return {p.name for p in SHM.iterdir() if p.name.startswith(("fastdds_", "sem.fastdds_"))}
+    except OSError:
+        return set()
+
+
+def clean_shm_of_killed(before: set[str]) -> list[str]:
+    """Remove the Fast DDS segments and ports created since `before` whose lock is no longer held.
+
+    Fast DDS keeps an flock on each segment's (port's) `_el` file while its process lives
+    (as in `fastdds shm clean`); files that existed before the killed process started, or whose
+    owner still runs, are left alone.
+    """
+    import fcntl
+
+    removed = []
+    for name in sorted(shm_names() - before):
+        if not name.endswith("_el"):
+            continue
+        lock = SHM / name
+        try:
+            with open(lock, "ab") as fd:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            continue  # held: a live process owns it
+        base = name[:-3]
+        victims = [lock, SHM / base] + ([SHM / f"sem.{base}_mutex"] if base.startswith("fastdds_port") else [])
+        for v in victims:
+            try:
+                v.unlink()
+                removed.append(v.name)
+            except OSError:
+                pass
+    return removed
+
+
+# ------------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    """One recording finalised by the end event (shared by the reading and replay tests)."""
+    bag_dir = tmp_path_factory.mktemp("rec") / "bag"
+    dom = domain(0)
+    rec = Recorder(bag_dir, dom)
+    pub = Publisher(dom)
+    try:
+        pub.wait_matched()
+        pub.publish_states(1, N)
+        pub.end(N)
+        rc = rec.wait(20)
+    finally:
+        pub.close()
+        rec.kill()
+    assert rc == 0, rec.lines
+    return bag_dir, rec.lines
+
+
+def test_end_event_closes_the_recording_with_one_state_per_window(recording):
+    bag_dir, lines = recording
+    assert lines[-1].startswith(f"recorder: closed {bag_dir}") and "end from structure_node" in lines[-1]
+    info = bag.info(bag_dir)
+    assert info["finalised"] and not info["truncated"] and info["status"] == "closed"
+    assert info["end"]["reason"] == f"end from structure_node at step {N}"
+    assert info["topics"][P.STATE] == N and info["topics"][P.CLOCK] == N
+    assert set(info["topics"]) == set(P.TOPIC_TYPES)
+    check_states(bag.committed_states(bag_dir))
+    # the stream: log order, publish time = the sim-time stamp, per-topic sequence without gaps
+    seen = {}
+    for m in bag.read_raw(bag_dir, [P.STATE, P.CLOCK]):
+        seen.setdefault(m.topic, []).append((m.sequence, m.publish_time_ns))
+    for topic in (P.STATE, P.CLOCK):
+        seq, pub = zip(*seen[topic])
+        assert list(seq) == list(range(1, N + 1))
+        assert list(pub) == [round(0.2 * i * 1e9) for i in range(1, N + 1)]
+    events = [(m.node, m.kind) for _, _, m in bag.read_messages(bag_dir, [P.EVENTS])]
+    assert ("recorder", "ready") in events and events[-1] == ("structure_node", "end")
+
+
+def test_the_recording_opens_with_rosbags_and_with_the_mcap_reader(recording):
+    bag_dir, _ = recording
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag_dir) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+        assert counts[P.STATE] == N and counts[P.CLOCK] == N
+        assert r.message_count == sum(counts.values())
+    with AnyReader([bag_dir]) as r:  # also checks the stored RIHS01 hashes against the schemas
+        conns = [c for c in r.connections if c.topic == P.STATE]
+        states = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages(connections=conns)]
+    assert [s.step for s in states] == list(range(1, N + 1))
+    assert all(list(s.q) == state_values(s.step)["q"] for s in states)
+
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(bag.mcap_path(bag_dir), "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        by_topic = {summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()}
+        assert by_topic[P.STATE] == N and by_topic[P.CLOCK] == N
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        decoded = [(m.log_time, d.step, list(d.f)) for _, _, m, d in reader.iter_decoded_messages(topics=[P.STATE])]
+    assert [d[1] for d in decoded] == list(range(1, N + 1))
+    assert all(d[2] == state_values(d[1])["f"] for d in decoded)
+    with open(bag.mcap_path(bag_dir), "rb") as fh:
+        meta = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
+    assert json.loads(meta["aeroharvest"]["parameters"]) == PARAMS
+    assert "serialized_metadata" in meta["rosbag2"]
+
+
+def test_the_run_information_is_in_the_mcap_metadata_and_in_metadata_yaml(recording):
+    bag_dir, _ = recording
+    meta = bag.run_metadata(bag_dir)
+    assert meta["parameters"] == PARAMS
+    assert meta["version"] == analysis.__version__
+    assert meta["git_commit"] == git_head()
+    import yaml
+
+    custom = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"]
+    assert json.loads(custom["aeroharvest.parameters"]) == PARAMS
+    assert custom["aeroharvest.version"] == analysis.__version__
+    assert custom["aeroharvest.git_commit"] == meta["git_commit"]
+    assert custom["aeroharvest.status"] == "closed"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_finalises_the_recording(tmp_path, sig):
+    bag_dir = tmp_path / "bag"
+    dom = domain(1 if sig == signal.SIGTERM else 2)
+    rec = Recorder(bag_dir, dom)
+    pub = Publisher(dom)
+    try:
+        pub.wait_matched()
+        pub.publish_states(1, N)
+        t0 = time.monotonic()
+        while bag.info(bag_dir)["topics"][P.STATE] < N:  # held -> written (flushed per message)
+            assert time.monotonic() - t0 < 20
+            time.sleep(0.05)
+        rec.proc.send_signal(sig)
+        rc = rec.wait(20)
+    finally:
+        pub.close()
+        rec.kill()
+    assert rc == 0, rec.lines
+    info = bag.info(bag_dir)
+    assert info["finalised"] and info["end"]["reason"] == "signal" and info["status"] == "closed"
+    check_states(bag.committed_states(bag_dir))
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag_dir) as r:
+        assert {c.topic: c.msgcount for c in r.connections}[P.STATE] == N
+
+
+def test_a_killed_recorder_leaves_a_recording_readable_up_to_its_last_message(tmp_path):
+    bag_dir = tmp_path / "bag"
+    dom = domain(3)
+    before = shm_names()
+    rec = Recorder(bag_dir, dom)
+    pub = Publisher(dom)
+    try:
+        pub.wait_matched()
+        pub.publish_states(1, N)
+        t0 = time.monotonic()
+        while bag.info(bag_dir)["topics"][P.STATE] < N:
+            assert time.monotonic() - t0 < 20
+            time.sleep(0.05)
+        rec.proc.send_signal(signal.SIGKILL)
+        assert rec.wait(10) == -signal.SIGKILL
+    finally:
+        pub.close()
+        rec.kill()
+        clean_shm_of_killed(before)
+    st = bag.committed_states(bag_dir)
+    assert st.truncated
+    check_states(st)
+    info = bag.info(bag_dir)
+    assert info["truncated"] and not info["finalised"] and info["status"] == "recording" and info["end"] is None
+    assert bag.run_metadata(bag_dir)["parameters"] == PARAMS
+    # seeking readers need the footer: they refuse the file; repair() writes a finalised copy
+    from rosbags.rosbag2 import Reader
+
+    with pytest.raises(Exception, match="magic"):
+        with Reader(bag_dir):
+            pass
+    fixed = tmp_path / "fixed"
+    assert bag.repair(bag_dir, fixed)["finalised"]
+    with Reader(fixed) as r:
+        assert {c.topic: c.msgcount for c in r.connections}[P.STATE] == N
+    check_states(bag.committed_states(fixed))
+    assert bag.run_metadata(fixed)["parameters"] == PARAMS
+
+
+def test_the_reader_stops_at_the_last_complete_message_wherever_the_file_is_cut(tmp_path):
+    """No ROS: a file cut at every byte of its last records reads as its complete messages."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Header
+
+    from aeroharvest_msgs.msg import CommittedState
+
+    w = bag.BagWriter(tmp_path / "full", {P.STATE: P.TOPIC_TYPES[P.STATE]}, info={"parameters": "{}"})
+    ends = []
+    for i in range(1, 21):
+        data = serialize_message(CommittedState(header=Header(stamp=P.stamp(0.2 * i)), step=i, tau=0.2 * i,
+                                                **state_values(i)))
+        w.write(P.STATE, data, 1000 + i)
+        w.flush()
+        ends.append(w.path.stat().st_size)
+    w.close(reason="test")
+    raw = w.path.read_bytes()
+    cut_dir = tmp_path / "cut"
+    cut_dir.mkdir()
+    # every byte of the last three messages, then every 7th byte of the summary and footer
+    sizes = list(range(ends[16] - 3, ends[19] + 1)) + list(range(ends[19] + 1, len(raw), 7)) + [len(raw) - 1]
+    for size in sizes:
+        (cut_dir / "cut.mcap").write_bytes(raw[:size])
+        st = bag.committed_states(cut_dir)
+        complete = sum(1 for e in ends if e <= size)
+        np.testing.assert_array_equal(st.step, np.arange(1, complete + 1))
+        assert st.truncated
+        assert bag.run_metadata(cut_dir)["parameters"] == {}
+    (cut_dir / "cut.mcap").write_bytes(raw)
+    assert not bag.committed_states(cut_dir).truncated and len(bag.committed_states(cut_dir)) == 20
+
+
+@pytest.fixture()
+def subscriber():
+    """A subscriber on the state and /clock topics in a private context; yields (spin, got)."""
+    from rclpy.experimental import EventsExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile
+
+    from aeroharvest_msgs.msg import CommittedState
+    from rosgraph_msgs.msg import Clock
+
+    made = []
+
+    def make(dom):
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=dom, signal_handler_options=SignalHandlerOptions.NO)
+        node = rclpy.create_node("test_replay_listener", context=ctx)
+        ex = EventsExecutor(context=ctx)
+        ex.add_node(node)
+        got = {"state": [], "clock": []}
+        # KEEP_ALL (history is not part of QoS matching): a listener that holds what it acknowledged
+        keep_all = {"history": HistoryPolicy.KEEP_ALL}
+        node.create_subscription(CommittedState, P.STATE, got["state"].append,
+                                 QoSProfile(**keep_all, reliability=P.DATA_QOS.reliability,
+                                            durability=P.DATA_QOS.durability))
+        node.create_subscription(Clock, P.CLOCK, lambda m: got["clock"].append(P.tau_of(m.clock)),
+                                 QoSProfile(**keep_all, reliability=P.CLOCK_QOS.reliability,
+                                            durability=P.CLOCK_QOS.durability))
+        made.append((ctx, node, ex))
+        return ex, got
+
+    yield make
+    for ctx, node, ex in made:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        ex.shutdown()
+
+
+def run_replay(bag_dir: Path, dom: int, ex, got, **kw):
+    """replay() in a subprocess while this process spins the subscriber; returns (rc, wall_s, stderr)."""
+    code = ("import sys, json; from analysis.replay import replay; "
+            f"replay({str(bag_dir)!r}, domain_id={dom}, **json.loads(sys.argv[1]))")
+    proc = subprocess.Popen([sys.executable, "-c", code, json.dumps(kw)], stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while proc.poll() is None and time.monotonic() - t0 < 60:
+        ex.spin_once(timeout_sec=0.01)
+    wall = time.monotonic() - t0
+    t1 = time.monotonic()
+    while len(got["state"]) < N and time.monotonic() - t1 < 5:  # anything still in flight
+        ex.spin_once(timeout_sec=0.01)
+    if proc.poll() is None:
+        proc.kill()
+    return proc.wait(10), wall, proc.stderr.read()
+
+
+def test_replay_republishes_every_state_in_order_with_identical_values(recording, subscriber):
+    bag_dir, _ = recording
+    dom = domain(4)
+    ex, got = subscriber(dom)
+    rc, _, err = run_replay(bag_dir, dom, ex, got)
+    assert rc == 0, err
+    states = got["state"]
+    assert [s.step for s in states] == list(range(1, N + 1))
+    for s in states:
+        v = state_values(s.step)
+        assert s.tau == 0.2 * s.step and P.tau_of(s.header.stamp) == pytest.approx(s.tau, abs=1e-9)
+        for key in ("q", "qd", "f"):
+            assert list(getattr(s, key)) == v[key], key
+        assert (s.v, s.power, s.coupling_iterations, s.interface_residual) == \
+            (v["v"], v["power"], v["coupling_iterations"], v["interface_residual"])
+    # /clock from the recorded sim time, in order
+    assert got["clock"] == pytest.approx([0.2 * i for i in range(1, N + 1)], abs=1e-9)
+
+
+def test_replay_at_a_rate_follows_sim_time(recording, subscriber):
+    bag_dir, _ = recording
+    dom = domain(5)
+    ex, got = subscriber(dom)
+    rate = 0.2 * N / 1.5  # the whole recording in 1.5 s of wall time
+    rc, wall, err = run_replay(bag_dir, dom, ex, got, rate=rate, topics=[P.STATE])
+    assert rc == 0, err
+    assert [s.step for s in got["state"]] == list(range(1, N + 1))
+    assert wall >= 1.5 * 0.9  # paced by sim time (an upper bound would depend on the machine's load)
+    # /clock was not replayed: synthesised from the states' stamps
+    assert got["clock"] and got["clock"] == sorted(got["clock"]) and got["clock"][-1] == pytest.approx(0.2 * N)
+
+
+def test_recorder_rejects_bad_arguments_with_one_line(tmp_path):
+    (tmp_path / "exists").mkdir()
+    for args, text in ((["--bag", str(tmp_path / "exists")], "already exists"),
+                       (["--bag", str(tmp_path / "b"), "--metadata-json", "{not json"], "--metadata-json"),
+                       (["--bag", str(tmp_path / "b"), "--topics", "/nope"], "not a protocol topic"),
+                       (["--bag", str(tmp_path / "b"), "--domain-id", "300"], "0..232")):
+        out = subprocess.run([str(BIN / "aeroharvest-recorder"), *args], capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2, (args, out.stderr)
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1 and text in lines[0], (args, out.stderr)
+    assert not (tmp_path / "b").exists()

@@ -1,0 +1,93 @@
+"""The live twin on real processes: no window dropped, its live figures equal those recomputed
+from the recording, and a twin driven by a replay equals the twin that ran live."""
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aero_struct import SectionParams
+from aero_struct.nodes import protocol
+from aero_struct.nodes.structure_node import StructureConfig
+from analysis import bag
+from analysis.launch import launch
+from analysis.report import compare
+from euler_flow.nodes.flow_node import FlowConfig
+from harvester_rom.nodes.rom_node import RomConfig
+
+SEC = SectionParams().as_dict()
+BIN = Path(sys.executable).parent
+BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "100"))
+T_END = 600.0
+
+
+def domain(offset: int) -> int:
+    return 1 + (BASE_DOMAIN + 31 + offset) % 232
+
+
+@pytest.fixture(scope="module")
+def twin_run(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("twin") / "run"
+    rec = launch(run_dir, StructureConfig(section=SEC, t_end=T_END), FlowConfig(section=SEC),
+                 domain_id=domain(0), quiet=True, twin=RomConfig(section=SEC, t_end=T_END, basis_at=7.0))
+    assert rec["status"] == "ok", rec
+    return run_dir
+
+
+def test_the_twin_keeps_up_and_its_live_figures_equal_the_recording(twin_run):
+    res = compare(twin_run, window=300.0)
+    assert res["twin_windows"] == res["windows"] == 3000 and res["gaps"] == 0
+    assert res["max_lag_windows"] <= 1  # never more than one window behind
+    live = [m for _, _, m in bag.read_messages(twin_run / "bag", topics=[protocol.TWIN_METRICS])]
+    assert [m.step for m in live] == list(range(3001))
+    last = [m for m in live if not math.isnan(m.fom_alpha)][-1]
+    lc = res["last_cycle"]
+    assert lc["step"] == last.step
+    for key, value in lc.items():  # the same code on the same numbers
+        if key != "step":
+            assert value == getattr(last, key), key
+    # the strip ROM's character (the companion paper): pitch to a percent, a fifth of the voltage lost
+    assert abs(res["difference"]["alpha"]) < 2.0 and -30.0 < res["difference"]["v"] < -10.0
+
+
+def test_a_twin_driven_by_replay_equals_the_live_twin(twin_run, tmp_path):
+    import rclpy
+    from aeroharvest_msgs.msg import CommittedState
+    from rclpy.experimental import EventsExecutor
+
+    dom = domain(1)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=dom)
+    node = rclpy.create_node("twin_listener", context=ctx)
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(node)
+    got = []
+    node.create_subscription(CommittedState, protocol.TWIN_STATE, got.append, protocol.DATA_QOS)
+    procs = []
+    try:
+        procs.append(subprocess.Popen([str(BIN / "aeroharvest-rom"), "--params", str(twin_run / "params" / "rom.yaml"),
+                                       "--domain-id", str(dom)], stderr=subprocess.PIPE, text=True))
+        time.sleep(1.0)
+        procs.append(subprocess.Popen([str(BIN / "aeroharvest"), "replay", str(twin_run), "--topics", protocol.STATE,
+                                       "--domain-id", str(dom)], stderr=subprocess.PIPE, text=True))
+        deadline = time.monotonic() + 120
+        while len(got) < 3001 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+        for p in procs:
+            _, err = p.communicate(timeout=60)
+            assert p.returncode == 0, err
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    live = bag.committed_states(twin_run / "bag", topic=protocol.TWIN_STATE)
+    assert [m.step for m in got] == list(range(3001))
+    np.testing.assert_array_equal(np.array([m.q for m in got]), live.q)
+    np.testing.assert_array_equal(np.array([m.v for m in got]), live.v)
