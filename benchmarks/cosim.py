@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
-from aero_struct.cosim import FlowPartition, StructurePartition, coupled_window, make_accelerator
+from aero_struct.cosim import FlowPartition, StructurePartition, run_in_process
 from aero_struct.integrate import march_bdf2
 from aero_struct.nodes.structure_node import StructureConfig
 from analysis.launch import launch
@@ -38,24 +38,10 @@ def main():
     mono = (time.perf_counter() - t0) / n
 
     st = StructurePartition(sec, tr, 7.0, aero.structural_terms(), 0.2, 0.01)
-    fl = FlowPartition(aero, 0.2)
-    st.start(fl.start(st.s[0:3], st.s[3:6]))
-    acc = make_accelerator(a.accel)
     t0 = time.perf_counter()
-    exchanges = 0
-    for _ in range(n):
-        last = {}
-
-        def exchange(k, q, qd):
-            w, f, _, _ = fl.trial(q, qd)
-            last["w"] = (w, q, qd)
-            return f
-
-        res = coupled_window(st, exchange, "implicit", acc)
-        fl.commit(*last["w"])
-        st.commit(res.s, res.f_flow)
-        exchanges += res.iterations
+    _, its = run_in_process(st, FlowPartition(aero, 0.2), n, "implicit", a.accel)
     part = (time.perf_counter() - t0) / n
+    exchanges = int(its.sum())
 
     with tempfile.TemporaryDirectory() as tmp:
         run = Path(tmp) / "run"

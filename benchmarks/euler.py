@@ -6,7 +6,14 @@ of the BDF2 matrix I - (2/3) dt J of the coupled system with the tuned sparse LU
 default splu (ratio printed), the complex shifted factorisation, and one BDF2 step of the coupled
 model at dt = 0.2 (march_bdf2 with factor=flow.factor, continuing from rest).
 
-  .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--repeat 5]
+Then the eigen-analysis (euler_flow.eigen): one spectrum at U* = 7 (plunge, chi 0.2, r 1) about the
+three uncoupled structural frequencies, bordered on the U*-independent flow factorisation, against
+scipy's eigs(J, sigma) on the assembled coupled matrix (its default LU) in the same run; one
+baseline flutter boundary, against the same search with the coupled matrix J(U*) - sigma I
+refactorised for every U* (the unexploited full rebuild); with --march, the 3000-tau limit-cycle
+march (U* = 7, plunge, chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle.
+
+  .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--repeat 5] [--march] [--no-eigen]
 """
 from __future__ import annotations
 
@@ -44,6 +51,9 @@ def main():
     ap.add_argument("--mesh", default="96x32")
     ap.add_argument("--mach", type=float, default=0.10)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--march", action="store_true", help="also the 3000-tau limit-cycle march (minutes)")
+    ap.add_argument("--no-eigen", action="store_true", help="skip the spectrum and flutter benchmarks")
+    ap.add_argument("--no-kernels", action="store_true", help="skip the kernel, LU and step benchmarks")
     a = ap.parse_args()
     sec = SectionParams()
     t0 = time.perf_counter()
@@ -51,6 +61,15 @@ def main():
     print(f"mesh {a.mesh} ({fl.mesh.n_cells} cells, coupled n = {fl.n + 7}), M = {a.mach}: "
           f"model ready in {time.perf_counter() - t0:.2f} s ({'cache' if fl.from_cache else f'steady state, {fl.steady_iterations} PTC iterations'})")
     rep = a.repeat
+    if not a.no_kernels:
+        kernels(fl, sec, a, rep)
+    if not a.no_eigen:
+        eigen_benchmarks(fl, sec)
+    if a.march:
+        march_benchmark(fl, sec)
+
+
+def kernels(fl, sec, a, rep):
     q, qd = np.array([0.01, 0.02, 0.01]), np.array([0.001, 0.002, 0.01])
     g = fl.mm.geometry(q, qd)
     w = fl.w_s
@@ -105,6 +124,74 @@ def main():
         return y
 
     show("one BDF2 step, 2 Newton iterations on a held LU", timeit(held_step, 5 * rep))
+
+
+def eigen_benchmarks(fl, sec):
+    from aero_struct.stability import leading_oscillatory
+    from aero_struct.stability import flutter_boundary as generic_boundary
+    from euler_flow.eigen import FlowEigen, coalescence_shift, flutter_boundary
+
+    S = CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), fl, 7.0)
+    k = 6
+    fe = FlowEigen(fl, k=k, ncv=30, tol=1e-10)
+    shifts = fe.default_shifts(S)
+    t0 = time.perf_counter()
+    spec = fe.spectrum(S, shifts)
+    t_first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    spec2 = fe.spectrum(CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), fl, 7.1), shifts)
+    t_reuse = time.perf_counter() - t0
+    print(f"spectrum, {len(shifts)} shifts x k = {k}, bordered (incl. {len(shifts)} flow factorisations): {t_first:8.2f} s, "
+          f"{spec.solves} solves; at another U* reusing them: {t_reuse:.2f} s, {spec2.solves} solves")
+    J = S.jacobian(S.equilibrium()).tocsc().astype(complex)
+    t0 = time.perf_counter()
+    ref = np.concatenate([spla.eigs(J, k=k, sigma=s, ncv=30, tol=1e-10, return_eigenvectors=False,
+                                    v0=np.ones(S.n, complex)) for s in shifts])
+    t_scipy = time.perf_counter() - t0
+    err = max(np.min(np.abs(spec.eigenvalues - z)) for z in ref)
+    print(f"spectrum, scipy eigs(J, sigma) with its default LU, same shifts and k: {t_scipy:8.2f} s "
+          f"(ratio {t_scipy / t_first:.2f}x first, {t_scipy / t_reuse:.2f}x reused); eigenvalues agree to {err:.1e}")
+    print(f"  leading oscillatory at U* = 7: {leading_oscillatory(spec.eigenvalues):.6f}")
+
+    tr = Transducer()
+    t0 = time.perf_counter()
+    res = flutter_boundary(fl, sec, tr, 5.5, 10.0, 0.5, 1e-6)
+    t_fl = time.perf_counter() - t0
+    print(f"flutter boundary (bordered, fixed shift, {res.spectra} spectra + check): {t_fl:8.2f} s: "
+          f"U*_F = {res.ustar_f:.5f}, omega_F = {res.omega_f:.5f} {res.message}")
+    sigma = coalescence_shift(CoupledSystem(sec, tr, fl, 5.5))
+
+    def rebuild_spectrum(system):
+        """The unexploited path: factor the coupled J(U*) - sigma I for every U* (tuned LU)."""
+        A = (system.jacobian(system.equilibrium()).astype(complex) - sigma * sp.identity(system.n, format="csc")).tocsc()
+        lu = fl.factor(A)
+        op = spla.LinearOperator(A.shape, matvec=lu.solve, dtype=complex)
+        return spla.eigs(spla.LinearOperator(A.shape, matvec=lambda x: x, dtype=complex), k=4, sigma=sigma, OPinv=op,
+                         ncv=20, tol=1e-10, v0=np.ones(system.n, complex), return_eigenvectors=False)
+
+    t0 = time.perf_counter()
+    res2 = generic_boundary(lambda u: CoupledSystem(sec, tr, fl, u), 5.5, 10.0, 0.5, 1e-6, spectrum=rebuild_spectrum)
+    t_rb = time.perf_counter() - t0
+    print(f"flutter boundary, coupled matrix refactorised per U* ({res2.spectra} spectra): {t_rb:8.2f} s "
+          f"(ratio {t_rb / t_fl:.2f}x): U*_F = {res2.ustar_f:.5f}")
+
+
+def march_benchmark(fl, sec):
+    from aero_struct.cycles import measure_cycle
+    from euler_flow.march import march
+
+    tr = Transducer("plunge", 0.2, 1.0)
+    S = CoupledSystem(sec, tr, fl, 7.0)
+    res = march(S, 0.2, 15000, window=1000,
+                progress=lambda p: print(f"  window {p.window:3d}  tau {p.tau:7.1f}  Newton {p.newton_iterations:5d}  "
+                                         f"factorisations {p.factorisations:3d}  residual {p.residual:.2e}  {p.wall_s:7.1f} s",
+                                         flush=True))
+    y = res.y
+    m = measure_cycle(res.t, y[:, 1], y[:, 0], y[:, 2], y[:, 6], tr.power(y[:, 6]), 1000.0, tr.common_factor(sec))
+    st = res.stats
+    print(f"march 3000 tau ({st['steps']} steps): {st['wall_s']:.1f} s, {st['newton_iterations'] / st['steps']:.2f} "
+          f"Newton iterations per step, {st['factorisations']} factorisations")
+    print(f"  cycle: alpha {m.alpha:.5f}  xi {m.xi:.5f}  v {m.v:.5f}  power {m.power:.4e}  period {m.period:.3f}  {m.status}")
 
 
 if __name__ == "__main__":

@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
-from aero_struct.cosim import (CouplingError, FlowPartition, StructurePartition, coupled_window,
-                               interface_residual, make_accelerator)
+from aero_struct.cosim import CouplingError, FlowPartition, StructurePartition, interface_residual, run_in_process
 from aero_struct.integrate import march_bdf2
 
 SEC = SectionParams()
@@ -15,24 +14,7 @@ DT, N = 0.2, 600  # 120 tau: through the growth, past the start-up
 
 def partitioned(coupling, accel, tol=1e-10, max_iterations=50, n=N):
     st = StructurePartition(SEC, TR, 7.0, AERO.structural_terms(), DT, 0.01)
-    fl = FlowPartition(AERO, DT)
-    st.start(fl.start(st.s[0:3], st.s[3:6]))
-    acc = make_accelerator(accel)
-    states, its = [st.s.copy()], []
-    for _ in range(n):
-        last = {}
-
-        def exchange(k, q, qd):
-            w, f, _, _ = fl.trial(q, qd)
-            last["flow"] = (w, q, qd)
-            return f
-
-        res = coupled_window(st, exchange, coupling, acc, tol, max_iterations)
-        fl.commit(*last["flow"])
-        st.commit(res.s, res.f_flow)
-        states.append(st.s.copy())
-        its.append(res.iterations)
-    return np.array(states), np.array(its)
+    return run_in_process(st, FlowPartition(AERO, DT), n, coupling, accel, tol, max_iterations)
 
 
 @pytest.fixture(scope="module")

@@ -181,3 +181,16 @@ def test_killing_the_flow_node_mid_run(tmp_path):
     assert rep.returncode == 0, rep.stderr
     res = json.loads(rep.stdout)
     assert not res["complete"] and res["gaps"] == 0 and res["windows"] >= 500
+
+
+def test_the_euler_backend_of_flow_node_reproduces_the_monolithic_march(tmp_path):
+    s, _ = configs(t_end=40.0)
+    f = FlowConfig(aero="euler", mesh="16x6", section=SEC.as_dict())
+    record = launch(tmp_path / "run", s, f, domain_id=domain(5), quiet=True)
+    assert record["status"] == "ok", record
+    st = bag.committed_states(tmp_path / "run" / "bag")
+    mono = run_lco(system_factory("euler", SEC, TR, mesh="16x6")(7.0), "bdf2", 0.2, 40.0, 20.0)
+    # both solve the same BDF2 equations; the flow march's Newton tolerance is 1e-8 relative (measured 7e-8
+    # on plunge displacements of 0.01 after 200 windows)
+    np.testing.assert_allclose(st.q, mono.q, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(st.v, mono.v, rtol=0, atol=1e-6)

@@ -1,9 +1,10 @@
 """The recorder node on real processes (Fast DDS), the bag readers and replay.
 
 Each test runs the recorder (`aeroharvest-recorder`) as a subprocess on a ROS domain of its own and
-publishes from this process in a private rclpy context.  The publisher waits for the recorder's
-acknowledgements every few messages (the recorder subscribes with KEEP_ALL history, so acknowledged
-means held), which makes the counts exact: every assertion below is an equality.
+publishes from this process in a private rclpy context, in chunks: after each chunk it waits until
+the recorder has written the chunk to its file (it flushes every message).  That flow control makes
+the counts exact, so every assertion below is an equality.  (Waiting for DDS acknowledgements
+instead costs a heartbeat period, 3 s by default, per small burst.)
 """
 import json
 import os
@@ -23,13 +24,12 @@ from analysis import bag
 BIN = Path(sys.executable).parent
 BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "100"))
 N = 400            # committed states per recording
-ACK_EVERY = 50     # below CLOCK_QOS depth (100)
+CHUNK = 50         # messages per topic between waits, below CLOCK_QOS depth (100)
 START_TIMEOUT = 30.0
 PARAMS = {"ustar": 7.0, "mount": "plunge", "chi": 0.2, "r": 1.0, "dt": 0.2, "note": "recorder test"}
 SHM = Path("/dev/shm")
 
 rclpy = pytest.importorskip("rclpy")
-from rclpy.duration import Duration  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 from aero_struct.nodes import protocol as P  # noqa: E402
@@ -100,11 +100,8 @@ class Publisher:
             assert time.monotonic() - t0 < timeout, "recorder subscriptions never matched"
             time.sleep(0.01)
 
-    def acked(self) -> None:
-        for p in self.pubs:
-            assert p.wait_for_all_acked(Duration(seconds=30))
-
-    def publish_states(self, first: int, last: int) -> None:
+    def publish_states(self, first: int, last: int, bag_dir: Path) -> None:
+        """Clock + CommittedState for windows first..last, waiting for the recorder every CHUNK."""
         from std_msgs.msg import Header
 
         for i in range(first, last + 1):
@@ -112,20 +109,29 @@ class Publisher:
             self.clock.publish(self.Clock(clock=P.stamp(tau)))
             self.state.publish(self.CommittedState(header=Header(stamp=P.stamp(tau)), step=i, tau=tau,
                                                    **state_values(i)))
-            if i % ACK_EVERY == 0:
-                self.acked()
-        self.acked()
+            if i % CHUNK == 0 or i == last:
+                wait_written(bag_dir, i)
 
     def end(self, step: int, kind: str = "end", node: str = "structure_node") -> None:
         from std_msgs.msg import Header
 
         self.events.publish(self.Event(header=Header(stamp=P.stamp(0.2 * step)), node=node, kind=kind,
                                        step=step, detail=""))
-        self.acked()
 
     def close(self) -> None:
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.ctx)
+
+
+def wait_written(bag_dir: Path, n: int, timeout: float = 30.0) -> None:
+    """Until the recording holds n states and n clocks (read as the file is being written)."""
+    t0 = time.monotonic()
+    while True:
+        topics = bag.info(bag_dir)["topics"]
+        if topics[P.STATE] >= n and topics[P.CLOCK] >= n:
+            return
+        assert time.monotonic() - t0 < timeout, f"recorder wrote {topics} of {n}"
+        time.sleep(0.005)
 
 
 def check_states(st: bag.CommittedStates, n: int = N) -> None:
@@ -192,7 +198,7 @@ def recording(tmp_path_factory):
     pub = Publisher(dom)
     try:
         pub.wait_matched()
-        pub.publish_states(1, N)
+        pub.publish_states(1, N, bag_dir)
         pub.end(N)
         rc = rec.wait(20)
     finally:
@@ -279,11 +285,7 @@ def test_a_signal_finalises_the_recording(tmp_path, sig):
     pub = Publisher(dom)
     try:
         pub.wait_matched()
-        pub.publish_states(1, N)
-        t0 = time.monotonic()
-        while bag.info(bag_dir)["topics"][P.STATE] < N:  # held -> written (flushed per message)
-            assert time.monotonic() - t0 < 20
-            time.sleep(0.05)
+        pub.publish_states(1, N, bag_dir)
         rec.proc.send_signal(sig)
         rc = rec.wait(20)
     finally:
@@ -307,11 +309,7 @@ def test_a_killed_recorder_leaves_a_recording_readable_up_to_its_last_message(tm
     pub = Publisher(dom)
     try:
         pub.wait_matched()
-        pub.publish_states(1, N)
-        t0 = time.monotonic()
-        while bag.info(bag_dir)["topics"][P.STATE] < N:
-            assert time.monotonic() - t0 < 20
-            time.sleep(0.05)
+        pub.publish_states(1, N, bag_dir)
         rec.proc.send_signal(signal.SIGKILL)
         assert rec.wait(10) == -signal.SIGKILL
     finally:

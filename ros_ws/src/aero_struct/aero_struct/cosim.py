@@ -234,3 +234,26 @@ def coupled_window(structure: StructurePartition,
         f = acc.next(f, f_out)
     raise CouplingError(f"window {structure.step + 1} (tau {structure.tau + structure.stepper.dt:.6g}) did not "
                         f"converge: interface residual {res:.3g} after {max_iterations} iterations (tol {tol:g})")
+
+
+def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows: int, coupling: str = "implicit",
+                   accel: str = "iqn-ils", tol: float = 1e-10, max_iterations: int = 50) -> tuple[np.ndarray, np.ndarray]:
+    """Both partitions coupled in one process, without ROS (the reference for the distributed run):
+    returns the structure states s = (q, q', v) of every level (n + 1, 7) and the exchanges per window."""
+    structure.start(flow.start(structure.s[0:3], structure.s[3:6]))
+    acc = make_accelerator(accel)
+    states, iterations = [structure.s.copy()], []
+    for _ in range(n_windows):
+        last = {}
+
+        def exchange(k, q, qd):
+            w, f, _, _ = flow.trial(q, qd)
+            last["flow"] = (w, q, qd)
+            return f
+
+        res = coupled_window(structure, exchange, coupling, acc, tol, max_iterations)
+        flow.commit(*last["flow"])
+        structure.commit(res.s, res.f_flow)
+        states.append(structure.s.copy())
+        iterations.append(res.iterations)
+    return np.array(states), np.array(iterations)

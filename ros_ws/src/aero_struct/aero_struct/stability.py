@@ -50,13 +50,28 @@ class Mode:
         }
 
 
-def modes(system: CoupledSystem, A: np.ndarray | None = None) -> list[Mode]:
-    """All modes of the coupled Jacobian at equilibrium, least stable first."""
+def modes(system: CoupledSystem, A: np.ndarray | None = None, spectrum: Callable | None = None) -> list[Mode]:
+    """All modes of the coupled Jacobian at equilibrium, least stable first.
+
+    spectrum: optional callable system -> (eigenvalues, left, right) (columns, as scipy.linalg.eig
+    returns them) for a model whose Jacobian is too large for a dense solve (the flow model's
+    shift-invert modes); by default the dense eigen-solve of A.
+    """
+    if spectrum is not None:
+        lam, left, right = spectrum(system)
+        return modes_from_eigenvectors(system, lam, left, right)
     if A is None:
         A = system.A if system.A is not None else system.jacobian(system.equilibrium())
     lam, left, right = sla.eig(A, left=True, right=True)
+    return modes_from_eigenvectors(system, lam, left, right)
+
+
+def modes_from_eigenvectors(system: CoupledSystem, lam: np.ndarray, left: np.ndarray, right: np.ndarray,
+                            real_imag: float = 0.0) -> list[Mode]:
+    """Mode objects from eigenvalues with their left and right eigenvectors (columns), one per
+    eigenvalue with Im >= -real_imag; |Im| <= real_imag counts as real.  Least stable first."""
     out = []
-    for k in np.flatnonzero(lam.imag >= 0.0):
+    for k in np.flatnonzero(lam.imag >= -real_imag):
         phi = right[:, k]
         part = np.abs(left[:, k].conj() * phi)
         part /= part.sum()
@@ -70,7 +85,7 @@ def modes(system: CoupledSystem, A: np.ndarray | None = None) -> list[Mode]:
         out.append(
             Mode(
                 eigenvalue=complex(lam[k]),
-                type="pair" if lam[k].imag != 0.0 else "real",
+                type="pair" if abs(lam[k].imag) > real_imag else "real",
                 kind=max(groups, key=groups.get),
                 shares=shares,
                 participation=groups,
@@ -114,11 +129,14 @@ def flutter_boundary(
     du: float = 0.1,
     tol: float = 1e-10,
     max_iter: int = 200,
+    spectrum: Callable | None = None,
 ) -> FlutterResult:
     """Lowest U* in [u_lo, u_hi] at which the least stable oscillatory mode crosses Re = 0.
 
     Scan in steps du for the first sign change of g(U*) = Re(leading oscillatory
     eigenvalue), then the Illinois rule until successive estimates differ by < tol.
+    spectrum: optional callable system -> eigenvalues (e.g. the flow model's shift-invert
+    eigenvalues); by default all eigenvalues of the dense Jacobian.
     """
     count = 0
 
@@ -126,7 +144,11 @@ def flutter_boundary(
         nonlocal count
         count += 1
         sys = system_at(u)
-        lam = leading_oscillatory(np.linalg.eigvals(sys.A if sys.A is not None else sys.jacobian(sys.equilibrium())))
+        if spectrum is not None:
+            ev = spectrum(sys)
+        else:
+            ev = np.linalg.eigvals(sys.A if sys.A is not None else sys.jacobian(sys.equilibrium()))
+        lam = leading_oscillatory(ev)
         return lam.real, lam
 
     n = int(round((u_hi - u_lo) / du))

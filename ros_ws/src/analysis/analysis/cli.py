@@ -61,6 +61,9 @@ def assignment(text: str) -> tuple[str, float]:
 
 def _common(p: argparse.ArgumentParser, ustar: bool, lco: bool = False) -> None:
     p.add_argument("--aero", choices=AERO_MODELS, default="strip", help="aerodynamic model (default strip)")
+    p.add_argument("--mach", type=finite, default=None, help="euler: Mach number (default 0.10)")
+    p.add_argument("--mesh", default=None, metavar="NIxNJ",
+                   help="euler: NI cells around, NJ node rings (default 96x32, the paper's mesh)")
     if ustar:
         p.add_argument("--ustar", type=finite, default=PAPER["ustar"], help="reduced velocity U* (default 7.0)")
     p.add_argument("--mount", choices=tuple(MOUNTS), default=PAPER["mount"] if ustar else "none",
@@ -88,8 +91,9 @@ def build_parser() -> Parser:
 
     p = sub.add_parser("flutter", help="linear flutter boundary")
     _common(p, ustar=False)
-    p.add_argument("--u-range", type=finite, nargs=2, default=(3.0, 12.0), metavar=("LOW", "HIGH"),
-                   help="U* scanned for the first crossing (default 3 12, step 0.1)")
+    p.add_argument("--u-range", type=finite, nargs=2, default=None, metavar=("LOW", "HIGH"),
+                   help="U* scanned for the first crossing (default: strip 3 12 in steps of 0.1, "
+                        "euler 5.5 10 in steps of 0.5)")
 
     p = sub.add_parser("lco", help="march onto the limit cycle and measure it")
     _common(p, ustar=True, lco=True)
@@ -101,6 +105,9 @@ def build_parser() -> Parser:
     p.add_argument("--window", type=finite, default=1000.0, help="measured tail of the march (default 1000)")
     p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
     p.add_argument("--plot", metavar="PNG", help="write the response (alpha, xi, v against tau) to this PNG")
+    p.add_argument("--checkpoint", metavar="FILE", default=None,
+                   help="euler: checkpoint file (both BDF2 levels) written every 500 steps; an existing one of "
+                        "the same case is continued")
 
     p = sub.add_parser("rom", help="build the reduced model and report its modes and tensors")
     _common(p, ustar=True, lco=True)
@@ -171,6 +178,22 @@ def _section(args) -> SectionParams:
     return SectionParams().with_values(**values)
 
 
+def _aero_options(args) -> dict:
+    """--mach and --mesh for the flow model (strip theory takes none: the registry refuses them)."""
+    opts = {k: getattr(args, k, None) for k in ("mach", "mesh")}
+    opts = {k: v for k, v in opts.items() if v is not None}
+    if args.aero == "euler" and not (getattr(args, "json", False)):
+        opts["progress"] = lambda it, res, cfl: print(f"  euler steady state: Newton iteration {it}, residual "
+                                                      f"{res:.2e} of the initial, CFL {cfl:.3g}", file=sys.stderr,
+                                                      flush=True)
+    return opts
+
+
+def _strip_only(args, what: str) -> None:
+    if args.aero != "strip":
+        raise InputError(f"{what} is available for strip theory only in this version")
+
+
 def _transducer(args) -> Transducer:
     """The transducer of the case; chi and r are validated even where the mounting is none."""
     return Transducer(args.mount, args.chi, args.r)
@@ -183,6 +206,10 @@ def _case(args, section: SectionParams, transducer: Transducer) -> dict:
             "section": section.as_dict(), "version": __version__, "aero_struct_version": aero_struct.__version__}
     if hasattr(args, "ustar"):
         case["ustar"] = args.ustar
+    if args.aero == "euler":
+        from euler_flow.registry import EULER_DEFAULTS
+
+        case.update({k: getattr(args, k) if getattr(args, k) is not None else v for k, v in EULER_DEFAULTS.items()})
     return case
 
 
@@ -198,7 +225,7 @@ def _fmt_eig(z: complex) -> str:
 # -- commands ------------------------------------------------------------------------
 def cmd_flutter(args) -> int:
     section, transducer = _section(args), _transducer(args)
-    res = flutter(args.aero, section, transducer, tuple(args.u_range))
+    res = flutter(args.aero, section, transducer, args.u_range, **_aero_options(args))
     if args.json:
         print(json.dumps({**res.as_dict(), **_case(args, section, transducer)}))
     elif res.ustar_f is None:
@@ -213,11 +240,18 @@ def cmd_flutter(args) -> int:
 
 def cmd_lco(args) -> int:
     section, transducer = _section(args), _transducer(args)
-    system_at = system_factory(args.aero, section, transducer)
+    if args.model == "rom":
+        _strip_only(args, "the reduced model")
+    if args.checkpoint and args.aero != "euler":
+        raise InputError("--checkpoint is for the euler model (a strip-theory march takes about a second)")
+    system_at = system_factory(args.aero, section, transducer, **_aero_options(args))
     system = system_at(check_ustar(args.ustar))
     wall = time.perf_counter()
     extra = {}
-    if args.model == "rom":
+    if args.aero == "euler":
+        run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
+                      progress=None if args.json else _progress, checkpoint=args.checkpoint)
+    elif args.model == "rom":
         rom = _build_rom(args, system_at)
         run = rom_lco(rom, args.scheme, args.dt, args.t_end, args.window, args.alpha0)
         extra = {"basis": args.basis, "basis_at": rom.summary()["basis_at"], "rom_modes": rom.m}
@@ -249,8 +283,13 @@ def cmd_lco(args) -> int:
 
 def cmd_modes(args) -> int:
     section, transducer = _section(args), _transducer(args)
-    system = system_factory(args.aero, section, transducer)(check_ustar(args.ustar))
-    ms = eigen_modes(system)
+    system = system_factory(args.aero, section, transducer, **_aero_options(args))(check_ustar(args.ustar))
+    if args.aero == "euler":
+        from euler_flow.eigen import mode_table
+
+        ms = mode_table(system)  # the least damped structural modes and the transducer pole (Table 1)
+    else:
+        ms = eigen_modes(system)
     if args.json:
         out = {"modes": [m.as_dict() for m in ms], **_case(args, section, transducer)}
         if transducer.j is not None:
@@ -276,6 +315,7 @@ def _build_rom(args, system_at):
 
 
 def cmd_rom(args) -> int:
+    _strip_only(args, "the reduced model")
     section, transducer = _section(args), _transducer(args)
     rom = _build_rom(args, system_factory(args.aero, section, transducer))
     out = {**rom.summary(), **_case(args, section, transducer)}
@@ -297,6 +337,7 @@ def cmd_rom(args) -> int:
 def cmd_project(args) -> int:
     from .runs import project_cycle
 
+    _strip_only(args, "the projection study")
     section, transducer = _section(args), _transducer(args)
     system_at = system_factory(args.aero, section, transducer)
     rom = _build_rom(args, system_at)
@@ -352,9 +393,11 @@ def cmd_cosim(args) -> int:
                            section=section.as_dict(), dt=args.dt, t_end=args.t_end, alpha0=args.alpha0,
                            coupling=args.coupling, accel=args.accel, tol=args.tol,
                            max_iterations=args.max_iterations, peer_timeout=args.peer_timeout, wait_ready=("recorder",))
-    fcfg = FlowConfig(aero=args.aero, section=section.as_dict(), dt=args.dt, peer_timeout=args.peer_timeout)
+    fcfg = FlowConfig(aero=args.aero, section=section.as_dict(), dt=args.dt, peer_timeout=args.peer_timeout,
+                      mach=args.mach, mesh=args.mesh)
     twin = None
     if args.twin != "off":
+        _strip_only(args, "the twin")
         from harvester_rom.nodes.rom_node import RomConfig
 
         twin = RomConfig(aero=args.aero, ustar=args.ustar, mount=transducer.mount, chi=transducer.chi,

@@ -20,7 +20,7 @@ from aero_struct.nodes.runtime import NodeRuntime, domain_from_env
 
 from . import bag
 
-BATCH = 1000
+BATCH = 50  # below the depth of /clock's queue (100), so a keep-last clock listener loses nothing
 ACK_TIMEOUT_S = 30.0
 
 
@@ -64,7 +64,7 @@ def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | N
                 delay = wall0 + (tau - tau0) / rate - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
-            if synth_clock and m.publish_time_ns != last_ns:
+            if synth_clock and (last_ns is None or m.publish_time_ns > last_ns):  # sim time only moves forward
                 clock = Clock()
                 clock.clock = protocol.stamp(tau)
                 clock_pub.publish(clock)
@@ -72,9 +72,9 @@ def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | N
             pubs[m.topic].publish(m.data)
             count += 1
             if count % BATCH == 0:
-                for p in pubs.values():
+                for p in {*pubs.values(), clock_pub}:
                     p.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
-        for p in pubs.values():
+        for p in {*pubs.values(), clock_pub}:
             p.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         return count
     finally:

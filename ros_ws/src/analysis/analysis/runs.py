@@ -27,12 +27,23 @@ def system_factory(aero: str, section: SectionParams, transducer: Transducer,
     return lambda ustar: CoupledSystem(section, transducer, model, ustar)
 
 
+#: The flutter scan of each model: (low, high, step).  The flow model's spectra cost seconds, so it
+#: scans coarsely about the expected boundary; both refine by the Illinois rule.
+FLUTTER_SCAN = {"strip": (3.0, 12.0, 0.1), "euler": (5.5, 10.0, 0.5)}
+
+
 def flutter(aero: str, section: SectionParams, transducer: Transducer,
-            u_range: tuple[float, float] = (3.0, 12.0), du: float = 0.1) -> FlutterResult:
-    lo, hi = (check_finite("U* range", u) for u in u_range)
+            u_range: tuple[float, float] | None = None, **options) -> FlutterResult:
+    lo, hi, du = FLUTTER_SCAN.get(aero, FLUTTER_SCAN["strip"])
+    if u_range is not None:
+        lo, hi = (check_finite("U* range", u) for u in u_range)
     if not 0.0 < lo < hi:
         raise InputError(f"the U* range must satisfy 0 < low < high, got {lo:g} {hi:g}")
-    return flutter_boundary(system_factory(aero, section, transducer), lo, hi, du)
+    if aero == "euler":
+        from euler_flow.eigen import flutter_boundary as euler_boundary
+
+        return euler_boundary(make_aero(aero, section, **options), section, transducer, lo, hi, du, tol=1e-6)
+    return flutter_boundary(system_factory(aero, section, transducer, **options), lo, hi, du)
 
 
 @dataclass
@@ -66,15 +77,28 @@ def march_steps(dt: float, t_end: float, window: float) -> int:
 
 
 def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end: float = 3000.0,
-            window: float = 1000.0, alpha0: float = ALPHA0, progress=None, progress_every: int = 0) -> LcoRun:
-    """March from rest with alpha(0) = alpha0 and measure the cycle in the last `window`."""
+            window: float = 1000.0, alpha0: float = ALPHA0, progress=None, progress_every: int = 0,
+            checkpoint: str | None = None) -> LcoRun:
+    """March from rest with alpha(0) = alpha0 and measure the cycle in the last `window`.
+    The flow model marches through euler_flow.march (tuned LU, progress, checkpoint/restart)."""
     n = march_steps(dt, t_end, window)
     if scheme not in SCHEMES:
         raise InputError(f"unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
     x0 = system.initial_state(check_finite("alpha0", alpha0))
     cols = np.r_[0:6, system.iv]
     record = lambda x: x[cols]  # noqa: E731
-    if scheme == "bdf2":
+    if hasattr(system.aero, "factor"):  # the flow model
+        if scheme != "bdf2":
+            raise InputError("the euler model marches with bdf2 only (an explicit scheme is unstable on it)")
+        from euler_flow.march import march
+
+        report = None
+        if progress is not None:
+            def report(p):
+                progress(p.step, p.tau, {"newton_iterations": p.newton_iterations, "factorisations": p.factorisations,
+                                         "residual": p.residual})
+        res = march(system, dt, n, x0=x0, progress=report, checkpoint=checkpoint, record=record)
+    elif scheme == "bdf2":
         res = march_bdf2(system.F, system.jacobian, x0, dt, n, record=record,
                          progress=progress, progress_every=progress_every)
     else:

@@ -52,13 +52,30 @@ def dense_eigensolver(system: CoupledSystem) -> tuple[np.ndarray, np.ndarray, np
     return lam, vr, vl
 
 
+#: ARPACK settings of the flow eigensolver when build_rom makes one (those of euler_flow.eigen.mode_table,
+#: the paper's Table 4): 10 eigenvalues about each shift, 40 Arnoldi vectors, tolerance 1e-10.
+FLOW_EIGEN = {"k": 10, "ncv": 40, "tol": 1e-10}
+
+
+def is_flow_model(system: CoupledSystem) -> bool:
+    """A system whose Jacobian is sparse and far too large for the dense solve (the Euler flow
+    model: no stored dense A, and the flow's Jacobian blocks for the bordered shift-invert solve)."""
+    return system.A is None and hasattr(system.aero, "jacobian_blocks")
+
+
 def flow_eigensolver(flow_eigen, shifts=None, transducer_pole: bool = False) -> Eigensolver:
     """Adapter for euler_flow.eigen.FlowEigen: its spectrum(..., vectors=True, left=True) about
     the shifts (default: the uncoupled structural frequencies on the imaginary axis, plus the
     real shift -1/(U* r) of the transducer pole when transducer_pole, which the bases
     +electrical and +all need), as an eigensolver(system) -> (lam, Phi, Psi).
+    flow_eigen may also be the flow model itself (an EulerFlow): a FlowEigen with the settings
+    FLOW_EIGEN is made for it, and its factorisations are kept across the calls of this solver.
     (FlowEigen.as_spectrum returns (lam, left, right), the order of aero_struct.stability.modes;
     this adapter gives right before left.)"""
+    if not hasattr(flow_eigen, "spectrum"):
+        from euler_flow.eigen import FlowEigen
+
+        flow_eigen = FlowEigen(flow_eigen, **FLOW_EIGEN)
 
     def solve(system: CoupledSystem):
         sh = tuple(flow_eigen.default_shifts(system)) if shifts is None else tuple(shifts)

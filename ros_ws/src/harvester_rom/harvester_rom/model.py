@@ -27,8 +27,8 @@ from aero_struct.integrate import MarchResult, march_bdf2, march_heun
 from aero_struct.params import InputError, check_finite
 
 from .basis import Basis, Outputs, make_basis, outputs
-from .eigen import Eigensolver, eigenpairs, equilibrium_jacobian
-from .selection import SelectionParams, classify, select
+from .eigen import Eigensolver, eigenpairs, equilibrium_jacobian, flow_eigensolver, is_flow_model
+from .selection import SelectionParams, classify, parse_basis, select
 from .tensors import DifferenceParams, power_sums, reduced_tensors
 
 SCHEMES = ("heun", "bdf2")
@@ -134,6 +134,8 @@ class ReducedModel:
             "max_abs_C_r": float(np.abs(self.C_r).max()),
             "residual_evaluations": self.build.get("evaluations"),
             "build_s": self.build.get("build_s"),
+            "eigen_s": self.build.get("eigen_s"),
+            "tensors_s": self.build.get("tensors_s"),
             "h2": self.build.get("h2"),
             "h3": self.build.get("h3"),
         }
@@ -142,21 +144,33 @@ class ReducedModel:
 def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: str = "paper",
               basis_at: float | None = None, *, eigensolver: Eigensolver | None = None,
               selection: SelectionParams = SelectionParams(), differences: DifferenceParams = DifferenceParams(),
-              weights: np.ndarray | None = None) -> ReducedModel:
+              weights: np.ndarray | None = None, measure: str = "auto") -> ReducedModel:
     """The reduced model at the march velocity `ustar` on the named basis of eigenvectors taken at
     `basis_at` (default: `ustar`).  system_at: U* -> CoupledSystem (same section, transducer and
-    aerodynamic model); eigensolver: system -> (lam, Phi, Psi), default dense (eigen.py);
-    weights: the structural-fraction weights (default selection.state_weights)."""
+    aerodynamic model); eigensolver: system -> (lam, Phi, Psi), default the dense solve, or for
+    the flow model (eigen.is_flow_model) eigen.flow_eigensolver on a FlowEigen with the settings
+    eigen.FLOW_EIGEN about the uncoupled structural frequencies, with the transducer-pole shift
+    when the basis needs the electrical mode; weights: the structural-fraction weights (default
+    selection.state_weights); measure: what decides "structural" (selection.structural_measure:
+    by default the weighted norm fraction on strip theory, the participation on the flow model)."""
     t0 = time.perf_counter()
     ustar = check_finite("U*", ustar)
     u0 = ustar if basis_at is None else check_finite("basis-at", basis_at)
     system = system_at(ustar)
     construction = system if u0 == ustar else system_at(u0)
+    if eigensolver is None and is_flow_model(construction):
+        _, added = parse_basis(basis)
+        eigensolver = flow_eigensolver(construction.aero,
+                                       transducer_pole="electrical" in added and construction.j is not None)
+    t_eig = time.perf_counter()
     eig = eigenpairs(construction, eigensolver)
-    retained = select(classify(eig, construction, weights), basis, selection)
+    t_eig = time.perf_counter() - t_eig
+    retained = select(classify(eig, construction, weights, measure), basis, selection)
     b = make_basis(construction, eig, retained)
     L = reduced_linear(system, b)
+    t_ten = time.perf_counter()
     B_r, C_r, evals = reduced_tensors(lambda x: system.F(x, 0.0), b.x_eq, b.V, b.W, differences)
+    t_ten = time.perf_counter() - t_ten
     build = {"basis": basis, "evaluations": evals, "h2": differences.h2, "h3": differences.h3,
-             "build_s": time.perf_counter() - t0}
+             "build_s": time.perf_counter() - t0, "eigen_s": t_eig, "tensors_s": t_ten}
     return ReducedModel(system, b, L, B_r, C_r, build)

@@ -1,14 +1,21 @@
 """Mode classification and the named bases, by rule and never by index (paper section 3,
 rom_method.md step 2).
 
-For a right eigenvector phi with state weights d (``state_weights``):
+For a right eigenvector phi with state weights d (``state_weights``) and its left vector psi:
 
     structural fraction  f_s = sum_{i in q, q'} |d_i phi_i|^2 / sum_i |d_i phi_i|^2,
+    structural participation  p_s = sum_{i in q, q'} |conj(psi_i) phi_i| / sum_i |conj(psi_i) phi_i|,
     share of freedom j   s_j = (|phi_j|^2 + |phi_{j+3}|^2) / sum_k (|phi_k|^2 + |phi_{k+3}|^2),
     electrical participation  p_v = |conj(psi_v) phi_v| / sum_i |conj(psi_i) phi_i|.
 
-A mode is structural when f_s >= structural_min and flap-dominated when s_delta is its largest
-share.  With omega_F the Im lambda of the least damped structural pair that is not flap-dominated,
+Which of f_s and p_s decides "structural" is the *measure* of the classification (``classify``):
+'norm' (f_s >= structural_min) where the state weights are known, i.e. strip theory (its Wagner
+weights), an aerodynamic model with ``norm_weights``, or weights passed explicitly; otherwise
+'participation' (p_s >= participation_min).  The participation needs no weights, is invariant
+under any scaling of the states, and is what euler_flow.eigen.mode_table uses: on the flow model
+the unweighted f_s of the coupled pairs is only 1e-3..5e-3 (the flow's many entries dominate the
+norm), while p_s is 0.4..0.9 for them and below 1e-3 for the convected flow modes (32x10, U* = 7).
+A mode is flap-dominated when s_delta is its largest share.  With omega_F the Im lambda of the least damped structural pair that is not flap-dominated,
 the *eligible* pairs are the structural, not flap-dominated pairs with Im lambda > omega_F / 3
 (this excludes the flow's lag modes, which are real or nearly so).  The named bases:
 
@@ -48,11 +55,21 @@ class SelectionParams:
     """structural_min: smallest structural fraction of a structural mode; frequency_fraction:
     an eligible pair oscillates faster than this fraction of the flutter frequency;
     electrical_min: smallest electrical participation of the electrical mode (strip theory,
-    U* = 7, r = 1: 0.865 for the transducer pole, <= 0.017 for every other mode)."""
+    U* = 7, r = 1: 0.865 for the transducer pole, <= 0.017 for every other mode; flow model
+    32x10: 0.77 against <= 0.03); participation_min: smallest structural participation of a
+    structural mode under the 'participation' measure (euler_flow.eigen.STRUCTURAL_MIN: the
+    flow's convected modes have < 1e-3, the coupled pairs 0.02 to 0.95)."""
 
     structural_min: float = 0.1
     frequency_fraction: float = 1.0 / 3.0
     electrical_min: float = 0.5
+    participation_min: float = 0.02
+
+    def is_structural(self, mode: "ModeInfo") -> bool:
+        """The structural test of the mode's own measure (module doc)."""
+        if mode.measure == "participation":
+            return mode.structural_participation >= self.participation_min
+        return mode.structural_fraction >= self.structural_min
 
 
 def state_weights(system: CoupledSystem) -> np.ndarray:
@@ -78,6 +95,8 @@ class ModeInfo:
     structural_fraction: float
     shares: tuple[float, float, float]  # plunge, pitch, flap
     electrical: float
+    structural_participation: float
+    measure: str  # 'norm' or 'participation': which one decides "structural" (module doc)
     ratio_xi_alpha: float  # |phi_xi| / |phi_alpha| of the eigenvector
     phase_xi_alpha_deg: float  # arg(phi_xi / phi_alpha), positive when xi leads
 
@@ -93,8 +112,26 @@ class ModeInfo:
         return d
 
 
-def classify(eig: Eigenpairs, system: CoupledSystem, weights: np.ndarray | None = None) -> list[ModeInfo]:
-    """ModeInfo of every mode of eig (module doc), least damped first."""
+MEASURES = ("auto", "norm", "participation")
+
+
+def structural_measure(system: CoupledSystem, weights: np.ndarray | None = None, measure: str = "auto") -> str:
+    """'norm' or 'participation' (module doc); 'auto': 'norm' when the weights are known (given,
+    strip theory, or the aerodynamic model's norm_weights), else 'participation'."""
+    if measure not in MEASURES:
+        raise InputError(f"unknown structural measure {measure!r}; choose one of {', '.join(MEASURES)}")
+    if measure != "auto":
+        return measure
+    known = (weights is not None or isinstance(system.aero, StripTheory)
+             or getattr(system.aero, "norm_weights", None) is not None)
+    return "norm" if known else "participation"
+
+
+def classify(eig: Eigenpairs, system: CoupledSystem, weights: np.ndarray | None = None,
+             measure: str = "auto") -> list[ModeInfo]:
+    """ModeInfo of every mode of eig (module doc), least damped first; measure: which of the
+    structural fraction and the structural participation decides "structural" (structural_measure)."""
+    which = structural_measure(system, weights, measure)
     d = state_weights(system) if weights is None else np.asarray(weights, dtype=float)
     phi, psi = eig.phi, eig.psi
     wn = np.abs(d[:, None] * phi) ** 2
@@ -104,13 +141,15 @@ def classify(eig: Eigenpairs, system: CoupledSystem, weights: np.ndarray | None 
     sh = sh / np.where(sh.sum(axis=0) > 0.0, sh.sum(axis=0), 1.0)
     part = np.abs(psi.conj() * phi)
     elec = part[system.iv] / part.sum(axis=0)
+    spart = part[0:6].sum(axis=0) / part.sum(axis=0)
     out = []
     for k in range(eig.n_modes):
         ratio, phase = eigenvector_shape(phi[:, k])
         out.append(ModeInfo(
             index=k, eigenvalue=complex(eig.lam[k]), type="real" if eig.is_real[k] else "pair",
             structural_fraction=float(frac[k]), shares=tuple(float(s) for s in sh[:, k]),
-            electrical=float(elec[k]), ratio_xi_alpha=ratio, phase_xi_alpha_deg=phase,
+            electrical=float(elec[k]), structural_participation=float(spart[k]), measure=which,
+            ratio_xi_alpha=ratio, phase_xi_alpha_deg=phase,
         ))
     out.sort(key=lambda m: -m.eigenvalue.real)
     return out
@@ -119,8 +158,7 @@ def classify(eig: Eigenpairs, system: CoupledSystem, weights: np.ndarray | None 
 def eligible_pairs(modes: list[ModeInfo], params: SelectionParams = SelectionParams()) -> list[ModeInfo]:
     """Structural, not flap-dominated pairs with Im lambda > omega_F * frequency_fraction, least
     damped first (the first is the flutter pair)."""
-    cand = [m for m in modes if m.type == "pair" and m.structural_fraction >= params.structural_min
-            and m.dominant != "flap"]
+    cand = [m for m in modes if m.type == "pair" and params.is_structural(m) and m.dominant != "flap"]
     if not cand:
         raise ModeSelectionError("no structural pair that is not flap-dominated")
     omega_f = cand[0].eigenvalue.imag
@@ -153,7 +191,7 @@ def select(modes: list[ModeInfo], basis: str = "paper",
         raise ModeSelectionError(f"basis {basis!r} needs {n_pairs} eligible pairs; the spectrum has {len(elig)}")
     names = ["flutter", "second"] + [f"pair {k}" for k in range(3, n_pairs + 1)]
     out = list(zip(names, elig[:n_pairs]))
-    structural = [m for m in modes if m.structural_fraction >= params.structural_min]
+    structural = [m for m in modes if params.is_structural(m)]
     pick = {
         "flap": [m for m in structural if m.type == "pair" and m.dominant == "flap"],
         "electrical": [m for m in sorted(modes, key=lambda m: -m.electrical)[:1] if m.electrical >= params.electrical_min],

@@ -3,7 +3,9 @@
 parameter file, and the shutdown order that exits cleanly (research/ros2_pip.md)."""
 from __future__ import annotations
 
+import argparse
 import json
+import math
 import subprocess
 import sys
 import time
@@ -13,7 +15,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 
-from ..params import InputError
+from ..params import InputError, SectionParams, check_finite, check_ustar
+from ..transducer import Transducer
 from . import protocol
 
 #: Exit codes of the nodes.
@@ -65,6 +68,40 @@ def check_keys(params: dict, known: set[str], where: str) -> None:
     unknown = sorted(set(params) - known)
     if unknown:
         raise InputError(f"{where}: unknown parameter {unknown[0]!r}; known: {', '.join(sorted(known))}")
+
+
+class NodeConfig:
+    """Mixin of the nodes' frozen parameter dataclasses: from_dict (unknown keys refused), the
+    checks they share, and the number of windows."""
+
+    NAME = "node"
+
+    @classmethod
+    def from_dict(cls, d: dict):
+        check_keys(d, set(cls.__dataclass_fields__), cls.NAME)
+        return cls(**d)
+
+    def check_positive(self, *names: str) -> None:
+        for name in names:
+            if check_finite(name, getattr(self, name)) <= 0.0:
+                raise InputError(f"{name} must be > 0, got {getattr(self, name)}")
+
+    def check_case(self) -> None:
+        """U*, the transducer and the section, as the command line checks them."""
+        check_ustar(self.ustar)
+        Transducer(self.mount, self.chi, self.r)
+        SectionParams().with_values(**self.section)
+
+    def check_windows(self) -> None:
+        """dt and t_end > 0, t_end a whole number of windows."""
+        self.check_positive("dt", "t_end")
+        n = round(self.t_end / self.dt)
+        if n < 1 or not math.isclose(n * self.dt, self.t_end, rel_tol=1e-9):
+            raise InputError(f"t_end {self.t_end:g} is not a whole number of steps of dt {self.dt:g}")
+
+    @property
+    def n_windows(self) -> int:
+        return int(round(self.t_end / self.dt))
 
 
 class NodeRuntime:
@@ -146,6 +183,20 @@ def run_node(name: str, body) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         print(f"{name}: stopped by a signal", file=sys.stderr, flush=True)
         return EXIT_SIGNAL
+
+
+def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[str] | None = None) -> int:
+    """The console script of a node: --params FILE.yaml (its `name:` mapping) and --domain-id N."""
+    ap = argparse.ArgumentParser(prog=prog, description=doc.split("\n")[0])
+    ap.add_argument("--params", required=True, help=f"YAML file with a {name} mapping")
+    ap.add_argument("--domain-id", default=None)
+
+    def body():
+        args = ap.parse_args(argv)
+        cfg = config_cls.from_dict(load_params(args.params, name))
+        return node_cls(cfg, domain_from_env(args.domain_id)).run()
+
+    return run_node(name, body)
 
 
 def json_line(obj) -> str:

@@ -10,8 +10,6 @@ run: a fault event, one line on stderr, exit code 3.
 """
 from __future__ import annotations
 
-import argparse
-import math
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -22,17 +20,18 @@ from rclpy.executors import ExternalShutdownException
 from .. import __version__
 from ..cosim import ACCELERATIONS, COUPLINGS, CouplingError, StructurePartition, coupled_window, make_accelerator
 from ..integrate import MarchError
-from ..params import InputError, SectionParams, check_finite, check_ustar
+from ..params import InputError, SectionParams
 from ..transducer import Transducer
 from . import protocol
-from .runtime import (EXIT_OK, Fault, NodeRuntime, PeerTimeout, Stopped, check_keys, domain_from_env, git_commit,
-                      json_line, load_params, run_node)
+from .runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, PeerTimeout, Stopped, git_commit, json_line, node_main
 
 NAME = "structure_node"
 
 
 @dataclass(frozen=True)
-class StructureConfig:
+class StructureConfig(NodeConfig):
+    NAME = NAME
+
     ustar: float = 7.0
     mount: str = "plunge"
     chi: float = 0.2
@@ -54,30 +53,15 @@ class StructureConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "wait_ready", tuple(self.wait_ready))
         object.__setattr__(self, "wait_done", tuple(self.wait_done))
-        check_ustar(self.ustar)
-        Transducer(self.mount, self.chi, self.r)
-        SectionParams().with_values(**self.section)
-        for name in ("dt", "t_end", "tol", "peer_timeout", "startup_timeout"):
-            if check_finite(name, getattr(self, name)) <= 0.0:
-                raise InputError(f"{name} must be > 0, got {getattr(self, name)}")
+        self.check_case()
+        self.check_windows()
+        self.check_positive("tol", "peer_timeout", "startup_timeout")
         if self.coupling not in COUPLINGS:
             raise InputError(f"unknown coupling {self.coupling!r}; choose one of {', '.join(COUPLINGS)}")
         if self.accel not in ACCELERATIONS:
             raise InputError(f"unknown acceleration {self.accel!r}; choose one of {', '.join(ACCELERATIONS)}")
         if int(self.max_iterations) < 1:
             raise InputError(f"max_iterations must be >= 1, got {self.max_iterations}")
-        n = round(self.t_end / self.dt)
-        if n < 1 or not math.isclose(n * self.dt, self.t_end, rel_tol=1e-9):
-            raise InputError(f"t_end {self.t_end:g} is not a whole number of steps of dt {self.dt:g}")
-
-    @property
-    def n_windows(self) -> int:
-        return int(round(self.t_end / self.dt))
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "StructureConfig":
-        check_keys(d, set(cls.__dataclass_fields__), NAME)
-        return cls(**d)
 
 
 class StructureNode:
@@ -247,16 +231,7 @@ class StructureNode:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="aeroharvest-structure", description=__doc__.split("\n")[0])
-    ap.add_argument("--params", required=True, help="YAML file with a structure_node mapping")
-    ap.add_argument("--domain-id", default=None)
-
-    def body():
-        args = ap.parse_args(argv)
-        cfg = StructureConfig.from_dict(load_params(args.params, NAME))
-        return StructureNode(cfg, domain_from_env(args.domain_id)).run()
-
-    return run_node(NAME, body)
+    return node_main("aeroharvest-structure", NAME, __doc__, StructureConfig, StructureNode, argv)
 
 
 if __name__ == "__main__":

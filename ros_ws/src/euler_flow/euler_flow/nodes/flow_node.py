@@ -13,7 +13,6 @@ answer at window N (iteration 0), to test the protocol's fault handling.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -23,11 +22,9 @@ from rclpy.executors import ExternalShutdownException
 
 from aero_struct import InputError, SectionParams, __version__
 from aero_struct.cosim import FlowPartition
-from aero_struct.integrate import MarchError
+from aero_struct.integrate import MarchError, Newton, default_factor
 from aero_struct.nodes import protocol
-from aero_struct.nodes.runtime import (EXIT_OK, Fault, NodeRuntime, Stopped, check_keys, domain_from_env,
-                                       git_commit, json_line, load_params, run_node)
-from aero_struct.params import check_finite
+from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 
 from ..registry import AERO_MODELS, make_aero
 
@@ -36,10 +33,14 @@ FAULTS = ("wrong-step", "wrong-iteration", "duplicate", "nan", "silent")
 
 
 @dataclass(frozen=True)
-class FlowConfig:
+class FlowConfig(NodeConfig):
+    NAME = NAME
+
     aero: str = "strip"
     section: dict = field(default_factory=dict)
     dt: float = 0.2
+    mach: float | None = None  # euler: Mach number (default 0.10)
+    mesh: str | None = None  # euler: mesh label NIxNJ (default 96x32)
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0
     inject_fault: dict | None = None
@@ -48,17 +49,10 @@ class FlowConfig:
         if self.aero not in AERO_MODELS:
             raise InputError(f"unknown aerodynamic model {self.aero!r}; choose one of {', '.join(AERO_MODELS)}")
         SectionParams().with_values(**self.section)
-        for name in ("dt", "peer_timeout", "startup_timeout"):
-            if check_finite(name, getattr(self, name)) <= 0.0:
-                raise InputError(f"{name} must be > 0, got {getattr(self, name)}")
+        self.check_positive("dt", "peer_timeout", "startup_timeout")
         if self.inject_fault is not None:
             if self.inject_fault.get("kind") not in FAULTS or int(self.inject_fault.get("step", 0)) < 1:
                 raise InputError(f"inject_fault needs kind in {', '.join(FAULTS)} and step >= 1")
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "FlowConfig":
-        check_keys(d, set(cls.__dataclass_fields__), NAME)
-        return cls(**d)
 
 
 class FlowNode:
@@ -66,8 +60,10 @@ class FlowNode:
         from aeroharvest_msgs.msg import FlowInfo, Loads, Motion, RunInfo
 
         self.cfg = cfg
-        self.aero = make_aero(cfg.aero, SectionParams().with_values(**cfg.section))
-        self.part = FlowPartition(self.aero, cfg.dt)
+        options = {k: v for k, v in (("mach", cfg.mach), ("mesh", cfg.mesh)) if v is not None}
+        self.aero = make_aero(cfg.aero, SectionParams().with_values(**cfg.section), **options)
+        # the flow-only Newton matrix: the flow model's tuned LU for its own unknowns when it has one
+        self.part = FlowPartition(self.aero, cfg.dt, Newton(getattr(self.aero, "flow_factor", default_factor)))
         self.rt = NodeRuntime(NAME, domain_id)
         node = self.rt.node
         self._Loads = Loads
@@ -190,16 +186,7 @@ class FlowNode:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="aeroharvest-flow", description=__doc__.split("\n")[0])
-    ap.add_argument("--params", required=True, help="YAML file with a flow_node mapping")
-    ap.add_argument("--domain-id", default=None)
-
-    def body():
-        args = ap.parse_args(argv)
-        cfg = FlowConfig.from_dict(load_params(args.params, NAME))
-        return FlowNode(cfg, domain_from_env(args.domain_id)).run()
-
-    return run_node(NAME, body)
+    return node_main("aeroharvest-flow", NAME, __doc__, FlowConfig, FlowNode, argv)
 
 
 if __name__ == "__main__":

@@ -11,8 +11,6 @@ It works the same on a replay of a recording.
 """
 from __future__ import annotations
 
-import argparse
-import math
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -22,9 +20,8 @@ from rclpy.executors import ExternalShutdownException
 
 from aero_struct import CoupledSystem, InputError, SectionParams, Transducer, __version__
 from aero_struct.nodes import protocol
-from aero_struct.nodes.runtime import (EXIT_OK, Fault, NodeRuntime, Stopped, check_keys, domain_from_env,
-                                       git_commit, json_line, load_params, run_node)
-from aero_struct.params import check_finite, check_ustar
+from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
+from aero_struct.params import check_ustar
 from euler_flow.registry import AERO_MODELS, make_aero
 
 from ..model import build_rom
@@ -34,7 +31,9 @@ NAME = "rom_node"
 
 
 @dataclass(frozen=True)
-class RomConfig:
+class RomConfig(NodeConfig):
+    NAME = NAME
+
     aero: str = "strip"
     ustar: float = 7.0
     mount: str = "plunge"
@@ -54,30 +53,15 @@ class RomConfig:
     def __post_init__(self) -> None:
         if self.aero not in AERO_MODELS:
             raise InputError(f"unknown aerodynamic model {self.aero!r}; choose one of {', '.join(AERO_MODELS)}")
-        check_ustar(self.ustar)
+        self.check_case()
         if self.basis_at is not None:
             check_ustar(self.basis_at)
-        Transducer(self.mount, self.chi, self.r)
-        SectionParams().with_values(**self.section)
         if self.mode not in MODES:
             raise InputError(f"unknown twin mode {self.mode!r}; choose one of {', '.join(MODES)}")
         if int(self.every) < 1:
             raise InputError(f"every must be >= 1, got {self.every}")
-        for name in ("dt", "t_end", "peer_timeout", "startup_timeout"):
-            if check_finite(name, getattr(self, name)) <= 0.0:
-                raise InputError(f"{name} must be > 0, got {getattr(self, name)}")
-        n = round(self.t_end / self.dt)
-        if n < 1 or not math.isclose(n * self.dt, self.t_end, rel_tol=1e-9):
-            raise InputError(f"t_end {self.t_end:g} is not a whole number of steps of dt {self.dt:g}")
-
-    @property
-    def n_windows(self) -> int:
-        return int(round(self.t_end / self.dt))
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "RomConfig":
-        check_keys(d, set(cls.__dataclass_fields__), NAME)
-        return cls(**d)
+        self.check_windows()
+        self.check_positive("peer_timeout", "startup_timeout")
 
 
 class RomNode:
@@ -172,16 +156,7 @@ class RomNode:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="aeroharvest-rom", description=__doc__.split("\n")[0])
-    ap.add_argument("--params", required=True, help="YAML file with a rom_node mapping")
-    ap.add_argument("--domain-id", default=None)
-
-    def body():
-        args = ap.parse_args(argv)
-        cfg = RomConfig.from_dict(load_params(args.params, NAME))
-        return RomNode(cfg, domain_from_env(args.domain_id)).run()
-
-    return run_node(NAME, body)
+    return node_main("aeroharvest-rom", NAME, __doc__, RomConfig, RomNode, argv)
 
 
 if __name__ == "__main__":

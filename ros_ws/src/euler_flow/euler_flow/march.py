@@ -1,0 +1,216 @@
+"""The nonlinear march of the coupled flow model, with progress reports and exact restarts.
+
+BDF2 at a fixed step (aero_struct.integrate.BDF2, trapezoidal first step),
+  x_{n+1} - (4/3) x_n + (1/3) x_{n-1} = (2/3) h F(x_{n+1}),
+each step solved by modified Newton (aero_struct.integrate.Newton) on the tuned sparse LU of
+I - gamma h J (factorised once, refactorised only when Newton stalls).
+
+The march runs in windows of `window` steps.  After each window it may report progress
+(window, tau, Newton iterations, BDF2 residual) and write a checkpoint: both BDF2 levels
+x_n, x_{n-1}, tau, the step index, the records so far, and the linearisation point x_J and
+gamma of the factorisation Newton holds, with a hash of the case.  A restart rebuilds that
+factorisation from x_J (the same floating-point operations on the same input), so a restarted
+run reproduces the continuous one to the last bit.  The file is written atomically (a temporary
+file in the same folder, then os.replace).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+
+from aero_struct.coupled import CoupledSystem
+from aero_struct.integrate import BDF2, MarchError, MarchResult, Newton
+
+CHECKPOINT_SCHEMA = "euler_flow-march-checkpoint-v1"
+
+
+@dataclass(frozen=True)
+class Progress:
+    """What a march reports after each window."""
+
+    window: int
+    step: int
+    tau: float
+    newton_iterations: int  # in this window
+    factorisations: int  # in the whole run so far
+    residual: float  # max-norm of the BDF2 residual of the last step of the window
+    wall_s: float
+
+
+def case_hash(system: CoupledSystem, dt: float, newton: dict, x0: np.ndarray) -> str:
+    """sha256 of what defines a march: model (cache key of the flow), section, transducer, U*,
+    step, Newton options and the initial state."""
+    h = hashlib.sha256(CHECKPOINT_SCHEMA.encode())
+    aero = system.aero
+    h.update(str(getattr(aero, "cache_key", type(aero).__name__)).encode())
+    h.update(json.dumps(system.section.as_dict(), sort_keys=True).encode())
+    h.update(repr(system.transducer).encode())
+    h.update(repr((float(system.ustar), float(dt), sorted(newton.items()))).encode())
+    h.update(np.ascontiguousarray(x0, dtype=float).tobytes())
+    return h.hexdigest()[:32]
+
+
+def write_checkpoint(path: str | os.PathLike, **arrays) -> Path:
+    """Atomic npz write: a temporary file beside `path`, then os.replace."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return path
+
+
+def read_checkpoint(path: str | os.PathLike) -> dict:
+    with np.load(path, allow_pickle=False) as z:
+        data = {k: z[k] for k in z.files}
+    if str(data.get("schema")) != CHECKPOINT_SCHEMA:
+        raise ValueError(f"{path}: not a march checkpoint of schema {CHECKPOINT_SCHEMA}")
+    return data
+
+
+def record_structure(system: CoupledSystem) -> Callable[[np.ndarray], np.ndarray]:
+    """Record (xi, alpha, delta, xi', alpha', delta', v) of each level."""
+    idx = np.r_[0:6, system.iv]
+    return lambda x: x[idx]
+
+
+class _TrackedJacobian:
+    """jac(x) that remembers the last linearisation point (to rebuild a factorisation exactly)."""
+
+    def __init__(self, jac):
+        self.jac, self.x = jac, None
+
+    def __call__(self, x):
+        self.x = np.array(x, dtype=float)
+        return self.jac(x)
+
+
+def march(
+    system: CoupledSystem,
+    dt: float,
+    n_steps: int,
+    *,
+    x0: np.ndarray | None = None,
+    x_prev: np.ndarray | None = None,
+    factor: Callable | None = None,
+    window: int = 500,
+    progress: Callable[[Progress], None] | None = None,
+    checkpoint: str | os.PathLike | None = None,
+    restart: bool = True,
+    stop_after: int | None = None,
+    record: Callable[[np.ndarray], np.ndarray] | None = None,
+    rtol: float = 1e-8,
+    atol: float = 1e-13,
+    max_iter: int = 20,
+    refresh_after: int | None = None,
+) -> MarchResult:
+    """March n_steps of BDF2 from x0 (default system.initial_state(): alpha(0) = 0.01); with x_prev
+    (the level one step before x0) it continues a BDF2 run, else it starts with the trapezoidal step.
+
+    factor: sparse LU factory for the Newton matrix (default the flow's tuned LU, system.aero.factor).
+    rtol, atol, max_iter: Newton's acceptance |d| <= atol + rtol max|x| (aero_struct.integrate.Newton).
+    The max-norm is set by the flow's energy (|E| = 178 at M = 0.1), whose slow-converging near-wall
+    cells decide the iteration count while the structural states converge 100x faster: rtol = 1e-8
+    moves xi, alpha by 2e-6 relative over 300 tau of the cycle against rtol = 1e-11 (measured on 32x10,
+    2.4 instead of 3.7-4.5 iterations per step; on 96x32 1.6e-6 over 150 tau against rtol = 1e-10, 2.5
+    instead of 3.9 iterations per step), far below the 1e-4 effect of halving dt.
+    checkpoint: file written after every window; with restart=True an existing checkpoint of the
+    same case (same hash) is continued.  stop_after: stop after that many windows of this call
+    (an interruption, for tests).  refresh_after: when a step needed more Newton iterations than
+    this, the next step refactorises at its predictor (None: only on stall, rho > 0.5).  Returns MarchResult with t, y = record(x) per level, the final
+    two levels and stats (newton_iterations, factorisations, steps, wall_s, restarted_at).
+    """
+    x0 = system.initial_state() if x0 is None else np.asarray(x0, dtype=float)
+    factor = factor if factor is not None else getattr(system.aero, "factor")
+    rec = record if record is not None else record_structure(system)
+    opts = dict(rtol=rtol, atol=atol, max_iter=max_iter)
+    chash = case_hash(system, dt, opts, x0 if x_prev is None else np.concatenate([x0, x_prev]))
+    jac = _TrackedJacobian(system.jacobian)
+    newton = Newton(factor, rtol, atol, max_iter)
+    first = np.asarray(rec(x0))
+    Y = np.empty((n_steps + 1,) + first.shape)
+    Y[0] = first
+    step0 = 0
+    stepper = BDF2(x0, dt, 0.0, x_prev, newton)
+    restarted_at = None
+    if checkpoint is not None and restart and Path(checkpoint).is_file():
+        cp = read_checkpoint(checkpoint)
+        if str(cp["case"]) != chash:
+            raise ValueError(f"{checkpoint}: checkpoint of another case (hash {cp['case']} != {chash})")
+        step0 = int(cp["step"])
+        if step0 > n_steps:
+            raise ValueError(f"{checkpoint}: checkpoint at step {step0} is beyond n_steps = {n_steps}")
+        Y[: step0 + 1] = cp["records"][: step0 + 1]
+        stepper = BDF2(cp["x"], dt, float(cp["tau"]), cp["x_prev"] if cp["has_prev"] else None, newton)
+        newton.stats["newton_iterations"] = int(cp["newton_iterations"])
+        newton.stats["factorisations"] = int(cp["factorisations"])
+        if cp["has_lu"]:
+            # the factorisation Newton held: the same J(x_J) and gamma give the same LU
+            J = jac(cp["x_J"])
+            gamma = float(cp["gamma"])
+            newton.lu = factor(sp.identity(J.shape[0], format="csc") - gamma * J)
+            newton.gamma = gamma
+            newton._ident = sp.identity(J.shape[0], format="csc")
+        restarted_at = step0
+    wall0 = time.perf_counter()
+    step = step0
+    windows_done = 0
+    while step < n_steps:
+        n_end = min(n_steps, (step // window + 1) * window)
+        it0 = newton.stats["newton_iterations"]
+        x_nm1 = None
+        while step < n_end:
+            x_nm1 = stepper.x_prev
+            x_n = stepper.x
+            its = newton.stats["newton_iterations"]
+            stepper.commit(stepper.trial(system.F, jac))
+            step += 1
+            if refresh_after is not None and newton.stats["newton_iterations"] - its > refresh_after:
+                newton.lu = None
+            Y[step] = rec(stepper.x)
+        # BDF2 (or trapezoidal) residual of the last step, in the scale of F
+        Fx = system.F(stepper.x, stepper.t)
+        if x_nm1 is None:
+            res = np.abs((stepper.x - x_n) / dt - 0.5 * (Fx + system.F(x_n, stepper.t - dt))).max()
+        else:
+            res = np.abs((1.5 * stepper.x - 2.0 * x_n + 0.5 * x_nm1) / dt - Fx).max()
+        windows_done += 1
+        if checkpoint is not None:
+            write_checkpoint(
+                checkpoint, schema=np.array(CHECKPOINT_SCHEMA), case=np.array(chash), step=np.array(step),
+                tau=np.array(stepper.t), x=stepper.x, x_prev=stepper.x if stepper.x_prev is None else stepper.x_prev,
+                has_prev=np.array(stepper.x_prev is not None), records=Y[: step + 1],
+                has_lu=np.array(newton.lu is not None and jac.x is not None),
+                x_J=jac.x if jac.x is not None else stepper.x, gamma=np.array(newton.gamma or 0.0),
+                newton_iterations=np.array(newton.stats["newton_iterations"]),
+                factorisations=np.array(newton.stats["factorisations"]), dt=np.array(dt),
+            )
+        if progress is not None:
+            progress(Progress(window=step // window if step % window == 0 else step // window + 1, step=step,
+                              tau=float(stepper.t), newton_iterations=newton.stats["newton_iterations"] - it0,
+                              factorisations=newton.stats["factorisations"], residual=float(res),
+                              wall_s=time.perf_counter() - wall0))
+        if not np.isfinite(res):
+            raise MarchError(f"non-finite residual at tau = {stepper.t:.6g}")
+        if stop_after is not None and windows_done >= stop_after and step < n_steps:
+            break
+    t = dt * np.arange(step + 1)
+    stats = {**newton.stats, "steps": step, "wall_s": time.perf_counter() - wall0, "restarted_at": restarted_at,
+             "complete": step == n_steps}
+    return MarchResult(t=t, y=Y[: step + 1], x=stepper.x, x_prev=stepper.x_prev, stats=stats)
