@@ -9,7 +9,6 @@ import pytest
 from aero_struct import SectionParams, StripTheory
 from aero_struct.structure import normalisation
 from euler_flow import EulerFlow
-from euler_flow.params import FlowParams
 
 SEC = SectionParams()
 

@@ -25,9 +25,10 @@ from aero_struct.cosim import ACCELERATIONS, COUPLINGS
 from aero_struct.integrate import MarchError
 from aero_struct.params import check_ustar
 from aero_struct.stability import modes as eigen_modes
+from euler_flow.registry import AERO_MODELS
 
 from . import __version__
-from .runs import AERO_MODELS, SCHEMES, flutter, march_steps, rom_lco, run_lco, system_factory
+from .runs import SCHEMES, flutter, march_steps, rom_lco, run_lco, system_factory
 
 PAPER = {"ustar": 7.0, "mount": "plunge", "chi": 0.2, "r": 1.0, "beta": 100.0}
 SET_NAMES = tuple(f.name for f in fields(SectionParams))
@@ -214,8 +215,9 @@ def _case(args, section: SectionParams, transducer: Transducer) -> dict:
 
 
 def _progress(n: int, tau: float, stats: dict) -> None:
+    res = f", BDF2 residual {stats['residual']:.2e}" if "residual" in stats else ""
     print(f"  march: step {n}, tau {tau:.1f}, Newton iterations {stats['newton_iterations']}, "
-          f"factorisations {stats['factorisations']}", file=sys.stderr, flush=True)
+          f"factorisations {stats['factorisations']}{res}", file=sys.stderr, flush=True)
 
 
 def _fmt_eig(z: complex) -> str:

@@ -13,7 +13,7 @@ from aero_struct.cycles import CycleMeasure, measure_cycle
 from aero_struct.integrate import MarchResult, march_bdf2, march_heun
 from aero_struct.params import check_finite
 from aero_struct.stability import FlutterResult, flutter_boundary
-from euler_flow.registry import AERO_MODELS, make_aero
+from euler_flow.registry import make_aero
 
 SCHEMES = ("bdf2", "heun")
 #: Largest march the command line accepts (steps); 3000 tau at dt 0.05 is 60 000.
