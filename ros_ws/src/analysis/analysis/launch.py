@@ -87,7 +87,8 @@ class NodeProcess:
         return code
 
     def signal(self, sig=signal.SIGINT) -> None:
-        if self.poll() is None:
+        """Send sig once (a second SIGINT could interrupt the node's own clean shutdown); SIGKILL always."""
+        if self.poll() is None and (not self.signalled or sig == signal.SIGKILL):
             self.signalled = True
             try:
                 self.proc.send_signal(sig)
