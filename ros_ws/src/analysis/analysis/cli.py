@@ -242,21 +242,19 @@ def cmd_flutter(args) -> int:
 
 def cmd_lco(args) -> int:
     section, transducer = _section(args), _transducer(args)
-    if args.model == "rom":
-        _strip_only(args, "the reduced model")
     if args.checkpoint and args.aero != "euler":
         raise InputError("--checkpoint is for the euler model (a strip-theory march takes about a second)")
     system_at = system_factory(args.aero, section, transducer, **_aero_options(args))
     system = system_at(check_ustar(args.ustar))
     wall = time.perf_counter()
     extra = {}
-    if args.aero == "euler":
-        run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
-                      progress=None if args.json else _progress, checkpoint=args.checkpoint)
-    elif args.model == "rom":
+    if args.model == "rom":
         rom = _build_rom(args, system_at)
         run = rom_lco(rom, args.scheme, args.dt, args.t_end, args.window, args.alpha0)
         extra = {"basis": args.basis, "basis_at": rom.summary()["basis_at"], "rom_modes": rom.m}
+    elif args.aero == "euler":
+        run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
+                      progress=None if args.json else _progress, checkpoint=args.checkpoint)
     else:
         run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
                       progress=None if args.json else _progress, progress_every=5000)
@@ -317,9 +315,8 @@ def _build_rom(args, system_at):
 
 
 def cmd_rom(args) -> int:
-    _strip_only(args, "the reduced model")
     section, transducer = _section(args), _transducer(args)
-    rom = _build_rom(args, system_factory(args.aero, section, transducer))
+    rom = _build_rom(args, system_factory(args.aero, section, transducer, **_aero_options(args)))
     out = {**rom.summary(), **_case(args, section, transducer)}
     if args.json:
         print(json.dumps(out))

@@ -63,13 +63,20 @@ def is_flow_model(system: CoupledSystem) -> bool:
     return system.A is None and hasattr(system.aero, "jacobian_blocks")
 
 
-def flow_eigensolver(flow_eigen, shifts=None, transducer_pole: bool = False) -> Eigensolver:
+FREEDOMS = ("plunge", "pitch", "flap")
+
+
+def flow_eigensolver(flow_eigen, shifts=None, transducer_pole: bool = False,
+                     freedoms: tuple[str, ...] = FREEDOMS) -> Eigensolver:
     """Adapter for euler_flow.eigen.FlowEigen: its spectrum(..., vectors=True, left=True) about
     the shifts (default: the uncoupled structural frequencies on the imaginary axis, plus the
     real shift -1/(U* r) of the transducer pole when transducer_pole, which the bases
     +electrical and +all need), as an eigensolver(system) -> (lam, Phi, Psi).
     flow_eigen may also be the flow model itself (an EulerFlow): a FlowEigen with the settings
     FLOW_EIGEN is made for it, and its factorisations are kept across the calls of this solver.
+    freedoms: with shifts None, the freedoms whose uncoupled frequency is a shift (default all
+    three; build_rom leaves out the flap's, 0.57i at U* = 7, unless the basis asks for the flap
+    pair: about it ARPACK finds the flap pair and the flow's fast modes, none of them eligible).
     (FlowEigen.as_spectrum returns (lam, left, right), the order of aero_struct.stability.modes;
     this adapter gives right before left.)"""
     if not hasattr(flow_eigen, "spectrum"):
@@ -78,7 +85,13 @@ def flow_eigensolver(flow_eigen, shifts=None, transducer_pole: bool = False) -> 
         flow_eigen = FlowEigen(flow_eigen, **FLOW_EIGEN)
 
     def solve(system: CoupledSystem):
-        sh = tuple(flow_eigen.default_shifts(system)) if shifts is None else tuple(shifts)
+        if shifts is None:
+            unknown = set(freedoms) - set(FREEDOMS)
+            if unknown or not freedoms:
+                raise ValueError(f"freedoms must be a non-empty subset of {FREEDOMS}, got {freedoms}")
+            sh = tuple(z for z, f in zip(flow_eigen.default_shifts(system), FREEDOMS) if f in freedoms)
+        else:
+            sh = tuple(shifts)
         if transducer_pole and system.j is not None:
             sh = sh + (complex(-system.lam),)
         s = flow_eigen.spectrum(system, sh, vectors=True, left=True)

@@ -149,8 +149,9 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     `basis_at` (default: `ustar`).  system_at: U* -> CoupledSystem (same section, transducer and
     aerodynamic model); eigensolver: system -> (lam, Phi, Psi), default the dense solve, or for
     the flow model (eigen.is_flow_model) eigen.flow_eigensolver on a FlowEigen with the settings
-    eigen.FLOW_EIGEN about the uncoupled structural frequencies, with the transducer-pole shift
-    when the basis needs the electrical mode; weights: the structural-fraction weights (default
+    eigen.FLOW_EIGEN about the uncoupled plunge and pitch frequencies, with the flap frequency
+    when the basis needs the flap pair and the transducer pole -1/(U* r) when it needs the
+    electrical mode; weights: the structural-fraction weights (default
     selection.state_weights); measure: what decides "structural" (selection.structural_measure:
     by default the weighted norm fraction on strip theory, the participation on the flow model)."""
     t0 = time.perf_counter()
@@ -161,7 +162,8 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     if eigensolver is None and is_flow_model(construction):
         _, added = parse_basis(basis)
         eigensolver = flow_eigensolver(construction.aero,
-                                       transducer_pole="electrical" in added and construction.j is not None)
+                                       transducer_pole="electrical" in added and construction.j is not None,
+                                       freedoms=("plunge", "pitch", "flap") if "flap" in added else ("plunge", "pitch"))
     t_eig = time.perf_counter()
     eig = eigenpairs(construction, eigensolver)
     t_eig = time.perf_counter() - t_eig

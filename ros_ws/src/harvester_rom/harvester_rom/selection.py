@@ -23,7 +23,8 @@ the *eligible* pairs are the structural, not flap-dominated pairs with Im lambda
     pairs:N      the N least damped eligible pairs (pairs:2 is paper)
     +flap        paper and the least damped structural flap-dominated pair
     +electrical  paper and the electrical mode: the largest p_v, which must exceed
-                 electrical_min (the transducer pole; a shift-invert solver finds it only
+                 electrical_min (the flow model: the real mode of largest p_v, at least
+                 electrical_min_participation) (the transducer pole; a shift-invert solver finds it only
                  with a shift near -1/(U* r): eigen.flow_eigensolver(..., transducer_pole=True))
     +lag         paper and the plunge lag mode: the least damped real structural mode with
                  plunge the largest share
@@ -54,9 +55,11 @@ class ModeSelectionError(ValueError):
 class SelectionParams:
     """structural_min: smallest structural fraction of a structural mode; frequency_fraction:
     an eligible pair oscillates faster than this fraction of the flutter frequency;
-    electrical_min: smallest electrical participation of the electrical mode (strip theory,
-    U* = 7, r = 1: 0.865 for the transducer pole, <= 0.017 for every other mode; flow model
-    32x10: 0.77 against <= 0.03); participation_min: smallest structural participation of a
+    electrical_min: smallest electrical participation of the electrical mode under the 'norm'
+    measure (strip theory, U* = 7, r = 1: 0.865 for the transducer pole, <= 0.017 for every other
+    mode); electrical_min_participation: the same under the 'participation' measure, where the pole
+    is the real mode of largest electrical participation (U* = 7: 32x10 0.773 at -0.1447 against
+    <= 0.03; 96x32 0.222 at -0.1400, next 0.095 at -0.1475; 16x6 0.222 at -0.1530); participation_min: smallest structural participation of a
     structural mode under the 'participation' measure (euler_flow.eigen.STRUCTURAL_MIN: the
     flow's convected modes have < 1e-3, the coupled pairs 0.02 to 0.95)."""
 
@@ -64,6 +67,7 @@ class SelectionParams:
     frequency_fraction: float = 1.0 / 3.0
     electrical_min: float = 0.5
     participation_min: float = 0.02
+    electrical_min_participation: float = 0.1
 
     def is_structural(self, mode: "ModeInfo") -> bool:
         """The structural test of the mode's own measure (module doc)."""
@@ -165,6 +169,18 @@ def eligible_pairs(modes: list[ModeInfo], params: SelectionParams = SelectionPar
     return [m for m in cand if m.eigenvalue.imag > params.frequency_fraction * omega_f]
 
 
+def _electrical(modes: list[ModeInfo], params: SelectionParams) -> list[ModeInfo]:
+    """The electrical mode (module doc), or none.  Under the 'participation' measure (the flow
+    model) the transducer pole hybridises with the flow's real modes near -1/(U* r), which share
+    its electrical participation: it is the real mode of largest electrical participation (the
+    rule of euler_flow.eigen.mode_table), which must reach electrical_min_participation."""
+    if modes and modes[0].measure == "participation":
+        real = [m for m in modes if m.type == "real"]
+        best = max(real, key=lambda m: m.electrical, default=None)
+        return [best] if best is not None and best.electrical >= params.electrical_min_participation else []
+    return [m for m in sorted(modes, key=lambda m: -m.electrical)[:1] if m.electrical >= params.electrical_min]
+
+
 def parse_basis(name: str) -> tuple[int, tuple[str, ...]]:
     """(number of eligible pairs, added roles) of a basis name (module doc)."""
     added = {"paper": (), "+flap": ("flap",), "+electrical": ("electrical",), "+lag": ("lag",),
@@ -194,7 +210,7 @@ def select(modes: list[ModeInfo], basis: str = "paper",
     structural = [m for m in modes if params.is_structural(m)]
     pick = {
         "flap": [m for m in structural if m.type == "pair" and m.dominant == "flap"],
-        "electrical": [m for m in sorted(modes, key=lambda m: -m.electrical)[:1] if m.electrical >= params.electrical_min],
+        "electrical": _electrical(modes, params),
         "lag": [m for m in structural if m.type == "real" and m.dominant == "plunge"],
     }
     for role in added:

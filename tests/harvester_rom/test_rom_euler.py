@@ -1,0 +1,180 @@
+"""The reduced model on the Euler flow model (paper section 3), on the tiny 16x6 mesh.
+
+The eigenvectors come from the shift-invert solver (euler_flow.eigen.FlowEigen through
+harvester_rom.flow_eigensolver, or build_rom's default for a flow model); "structural" is the
+scale-free participation sum_{q,q'} |psi_i^* phi_i| / sum_i |psi_i^* phi_i| (no weights).
+Measured on 16x6 at U* = 7.0, plunge, chi 0.2, r 1.0 (where the flutter pair is still stable on
+this coarse mesh, -0.0110 + 0.0653i): retained flutter pair participation 0.74 and second pair
+-0.0474 + 0.0954i 0.65; max|Psi^H Phi - I| 2.0e-11; |eig(L) - lambda| 1.6e-13; max|B_r|/max|C_r|
+2.3e-7."""
+import numpy as np
+import pytest
+
+from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
+from euler_flow import EulerFlow
+from euler_flow.eigen import FlowEigen
+from euler_flow.march import march
+from harvester_rom import build_rom, classify, eigenpairs, flow_eigensolver, select
+from harvester_rom.eigen import FLOW_EIGEN, is_flow_model
+from harvester_rom.selection import ModeSelectionError, SelectionParams
+
+SEC = SectionParams()
+TR = Transducer("plunge", 0.2, 1.0)
+
+
+@pytest.fixture(scope="module")
+def flow16():
+    return EulerFlow(SEC, mach=0.10, mesh="16x6")
+
+
+@pytest.fixture(scope="module")
+def system_at(flow16):
+    return lambda u: CoupledSystem(SEC, TR, flow16, u)
+
+
+@pytest.fixture(scope="module")
+def rom16(system_at):
+    """The paper basis at U* = 7.0 through build_rom's default eigensolver for a flow model."""
+    return build_rom(system_at, 7.0, basis="paper", basis_at=7.0)
+
+
+@pytest.fixture(scope="module")
+def eig16_pole(flow16, system_at):
+    """Eigenpairs at U* = 7.0 about the structural shifts and the transducer pole."""
+    fe = FlowEigen(flow16, **FLOW_EIGEN)
+    return eigenpairs(system_at(7.0), flow_eigensolver(fe, transducer_pole=True))
+
+
+def _retained_lambda(rom):
+    lam = [m.eigenvalue for _, m in rom.basis.modes]
+    return np.array(lam + [np.conj(z) for z, (_, m) in zip(lam, rom.basis.modes) if m.type == "pair"])
+
+
+def test_default_eigensolver_and_participation_measure(rom16, system_at):
+    assert is_flow_model(system_at(7.0)) and not is_flow_model(CoupledSystem(SEC, TR, StripTheory(SEC), 7.0))
+    roles = [r for r, _ in rom16.basis.modes]
+    assert roles == ["flutter", "second"] and rom16.m == 4
+    flutter, second = (m for _, m in rom16.basis.modes)
+    assert flutter.measure == second.measure == "participation"
+    # measured 0.741 and 0.645; the flow's convected modes have < 1e-3
+    assert flutter.structural_participation > 0.5 and second.structural_participation > 0.5
+    # the unweighted norm fraction is what failed with structural_min = 0.1 (measured 0.017, 0.0024)
+    assert flutter.structural_fraction < 0.1 and second.structural_fraction < 0.1
+    assert flutter.eigenvalue.real > second.eigenvalue.real
+    assert flutter.dominant == "plunge" and second.dominant != "flap"
+    assert second.eigenvalue.imag > flutter.eigenvalue.imag / 3.0
+
+
+def test_biorthonormality_of_retained_modes(rom16):
+    # measured 2.0e-11 (ARPACK tol 1e-10); W V = I to the same
+    assert rom16.basis.biorthonormality_error() < 1e-8
+    assert rom16.basis.real_form_error() < 1e-8
+
+
+def test_reduced_operator_at_construction_velocity_has_retained_eigenvalues(rom16):
+    lam = _retained_lambda(rom16)
+    ev = np.linalg.eigvals(rom16.L)
+    assert max(np.abs(ev - z).min() for z in lam) < 1e-9  # measured 1.6e-13
+    assert max(np.abs(lam - z).min() for z in ev) < 1e-9
+
+
+def test_quadratic_tensor_vanishes_to_difference_noise(rom16):
+    # paper: below 1e-5 of max|C_r| over its builds; measured 2.3e-7 here (2.9e-6 on 32x10)
+    assert np.abs(rom16.C_r).max() > 0.0
+    assert rom16.b_over_c < 1e-5
+
+
+def test_added_modes_on_the_flow_model(eig16_pole, system_at):
+    """+flap, +lag (the real plunge lag mode) and pairs:N by rule on the flow spectrum, never by
+    index, and +electrical (the transducer pole, found with the shift -1/(U* r))."""
+    S = system_at(7.0)
+    modes = classify(eig16_pole, S)
+    assert all(m.measure == "participation" for m in modes)
+    paper = select(modes, "paper")
+    for name, role in (("+flap", "flap"), ("+lag", "lag")):
+        got = select(modes, name)
+        assert [m.index for _, m in got[:2]] == [m.index for _, m in paper]
+        r, m = got[2]
+        assert r == role
+        if role == "flap":
+            assert m.type == "pair" and m.dominant == "flap" and m.eigenvalue.imag > 0.3
+        else:
+            assert m.type == "real" and m.dominant == "plunge" and m.eigenvalue.real > -0.1
+    # on this coarse mesh the transducer pole hybridises with the flow's real modes: the real mode
+    # of largest electrical participation (measured 0.222 at -0.1530, against -1/(U* r) = -0.1429)
+    r, pole = select(modes, "+electrical")[2]
+    assert r == "electrical" and pole.type == "real" and pole.electrical >= SelectionParams().electrical_min_participation
+    assert pole.eigenvalue.real == pytest.approx(-S.lam, rel=0.15)
+    assert pole.electrical == max(m.electrical for m in modes if m.type == "real")
+    assert [r for r, _ in select(modes, "+all")] == ["flutter", "second", "flap", "electrical", "lag"]
+    assert [m.index for _, m in select(modes, "pairs:2")] == [m.index for _, m in paper]
+    # the third pair of 16x6 (-0.1347 + 0.0173i) oscillates below omega_F / 3: excluded as a lag mode
+    with pytest.raises(ModeSelectionError, match="needs 3 eligible pairs"):
+        select(modes, "pairs:3")
+
+
+def test_strip_theory_keeps_the_weighted_norm_and_the_participation_agrees():
+    """On strip theory the default stays the weighted norm fraction (bit-identical results); the
+    participation measure picks the same modes there for every named basis at U* = 7."""
+    S = CoupledSystem(SEC, TR, StripTheory(SEC), 7.0)
+    eig = eigenpairs(S)
+    norm, part = classify(eig, S), classify(eig, S, measure="participation")
+    assert all(m.measure == "norm" for m in norm) and all(m.measure == "participation" for m in part)
+    for name in ("paper", "+flap", "+electrical", "+lag", "+all"):
+        assert [m.index for _, m in select(norm, name)] == [m.index for _, m in select(part, name)]
+    # the spurious Wagner modes are excluded by either measure
+    p = SelectionParams()
+    wagner = [m for m in part if abs(m.eigenvalue + 0.0455) < 1e-4 or abs(m.eigenvalue + 0.3) < 1e-4]
+    assert len(wagner) == 4 and not any(p.is_structural(m) for m in wagner)
+
+
+def test_small_amplitude_reduced_march_follows_full_march(rom16, system_at):
+    """alpha(0) = 1e-4, 200 tau of BDF2 at dt 0.2 in both models.  The difference is the transient
+    of the modes the basis leaves out (the impulsive start of the flow): it is the same at
+    alpha(0) = 1e-3 (linear), decays, and after tau = 100 is measured at 1.5e-3 of the pitch,
+    1.6e-2 of the plunge and 7.8e-3 of the voltage."""
+    S = system_at(7.0)
+    a0 = 1e-4
+    full = march(S, 0.2, 1000, x0=S.initial_state(a0), window=1000)
+    red = rom16.march(200.0, 0.2, scheme="bdf2", alpha0=a0)
+    assert np.allclose(red.t, full.t)
+    sel = full.t >= 100.0
+    for j, got in ((1, red.q[:, 1]), (0, red.q[:, 0]), (6, red.v)):
+        ref = full.y[sel, j]
+        err = np.abs(got[sel] - ref).max() / np.abs(ref).max()
+        assert err < (5e-3 if j == 1 else 4e-2), j
+
+
+@pytest.mark.slow  # 32x10: about 10 s on a quiet machine
+def test_electrical_mode_on_32x10():
+    """The transducer pole of the flow model, found from the real shift -1/(U* r) alone: the real
+    mode of largest electrical participation (measured -0.14469, participation 0.773, against
+    -1/(U* r) = -0.14286; every other mode <= 0.03)."""
+    S = CoupledSystem(SEC, TR, EulerFlow(SEC, mach=0.10, mesh="32x10"), 7.0)
+    fe = FlowEigen(S.aero, **FLOW_EIGEN)
+    modes = classify(eigenpairs(S, flow_eigensolver(fe, shifts=(complex(-S.lam),))), S)
+    pole = max(modes, key=lambda m: m.electrical)
+    assert pole.type == "real" and pole.electrical > 0.5
+    assert pole.eigenvalue.real == pytest.approx(-S.lam, rel=0.03)
+    assert sorted(m.electrical for m in modes)[-2] < 0.1
+
+
+@pytest.mark.slow  # the paper mesh: one shift-invert eigensolve and 161 residual evaluations
+def test_build_on_the_paper_mesh():
+    """96x32, U* = 7.0, plunge, chi 0.2, r 1.0, the CLI path (build_rom's default flow eigensolver).
+    Measured: flutter pair +0.02039 + 0.07526i (paper Table 4 +0.02162 +- 0.07490i, the bounds of
+    tests/euler_flow/test_euler_paper_mesh.py), participation 0.755; second pair -0.04396 + 0.07658i,
+    participation 0.161; max|Psi^H Phi - I| 8.2e-11; |eig(L) - lambda| 1.1e-12."""
+    fl = EulerFlow(SEC, mach=0.10, mesh="96x32")
+    rom = build_rom(lambda u: CoupledSystem(SEC, TR, fl, u), 7.0)
+    flutter, second = (m for _, m in rom.basis.modes)
+    assert flutter.eigenvalue.real == pytest.approx(0.02162, rel=0.10)
+    assert flutter.eigenvalue.imag == pytest.approx(0.07490, rel=0.02)
+    assert flutter.shares[0] == pytest.approx(0.91, abs=0.02)
+    assert second.eigenvalue.real < 0.0 and second.dominant == "plunge"
+    assert rom.basis.biorthonormality_error() < 1e-8
+    lam = _retained_lambda(rom)
+    assert max(np.abs(np.linalg.eigvals(rom.L) - z).min() for z in lam) < 1e-9
+    # B_r is round-off: max|B_r| goes as h2^-2 (6.7e-5, 6.2e-7, 4.0e-9 at h2 = 1e-4, 1e-3, 1e-2) against
+    # max|C_r| = 0.0162, so at the default h2 = 1e-3 the ratio is 3.8e-5 here (2.5e-7 at h2 = 1e-2)
+    assert rom.b_over_c < 1e-4  # (the build time is measured by benchmarks/rom.py, never asserted here)
