@@ -6,33 +6,19 @@ Budgets (DESIGN.md section 6, issue 5): ROM march over 3000 tau <= 0.5 s.
     .venv/bin/python benchmarks/rom.py [--repeats N]
 """
 import argparse
-import statistics
-import time
 
-from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
 from aero_struct.integrate import march_bdf2, march_heun
+from timing import strip_case, timed
 from harvester_rom import build_rom
 
 BUDGET_MARCH_S = 0.5
-
-
-def timed(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
     n = ap.parse_args().repeats
-    sec = SectionParams()
-    aero = StripTheory(sec)
-    tr = Transducer("plunge", 0.2, 1.0)
-    at = lambda u: CoupledSystem(sec, tr, aero, u)  # noqa: E731
+    sec, tr, aero, at = strip_case()
 
     t_build, rom = timed(lambda: build_rom(at, 7.0, "paper", 7.0), max(5, n))
     s = rom.system

@@ -8,35 +8,21 @@ Budgets (DESIGN.md section 6): flutter boundary < 50 ms, 3000-tau BDF2 march < 2
     .venv/bin/python benchmarks/strip.py [--repeats N]
 """
 import argparse
-import statistics
-import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
 from aero_struct.integrate import march_bdf2, march_heun
+from timing import strip_case, timed
 from aero_struct.stability import flutter_boundary, leading_oscillatory
-
-
-def timed(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     n = ap.parse_args().repeats
-    sec = SectionParams()
-    aero = StripTheory(sec)
-    tr = Transducer("plunge", 0.2, 1.0)
-    at = lambda u: CoupledSystem(sec, tr, aero, u)  # noqa: E731
+    sec, tr, aero, at = strip_case()
 
     t_ours, res = timed(lambda: flutter_boundary(at), n)
 
