@@ -9,6 +9,7 @@ import math
 import subprocess
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import rclpy
@@ -71,7 +72,7 @@ def check_keys(params: dict, known: set[str], where: str) -> None:
 
 
 class NodeConfig:
-    """Mixin of the nodes' frozen parameter dataclasses: from_dict (unknown keys refused), the
+    """Base of the nodes' frozen parameter dataclasses: from_dict (unknown keys refused), the
     checks they share, and the number of windows."""
 
     NAME = "node"
@@ -102,6 +103,20 @@ class NodeConfig:
     @property
     def n_windows(self) -> int:
         return int(round(self.t_end / self.dt))
+
+
+@dataclass(frozen=True)
+class CaseConfig(NodeConfig):
+    """The case a node simulates (the paper's construction point by default) and its windows."""
+
+    ustar: float = 7.0
+    mount: str = "plunge"
+    chi: float = 0.2
+    r: float = 1.0
+    section: dict = field(default_factory=dict)  # overrides of SectionParams
+    dt: float = 0.2
+    t_end: float = 3000.0
+    alpha0: float = 0.01
 
 
 class NodeRuntime:

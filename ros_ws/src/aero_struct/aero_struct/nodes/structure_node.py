@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from rclpy.executors import ExternalShutdownException
@@ -23,23 +23,15 @@ from ..integrate import MarchError
 from ..params import InputError, SectionParams
 from ..transducer import Transducer
 from . import protocol
-from .runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, PeerTimeout, Stopped, git_commit, json_line, node_main
+from .runtime import CaseConfig, EXIT_OK, Fault, NodeRuntime, PeerTimeout, Stopped, git_commit, json_line, node_main
 
 NAME = "structure_node"
 
 
 @dataclass(frozen=True)
-class StructureConfig(NodeConfig):
+class StructureConfig(CaseConfig):
     NAME = NAME
 
-    ustar: float = 7.0
-    mount: str = "plunge"
-    chi: float = 0.2
-    r: float = 1.0
-    section: dict = field(default_factory=dict)
-    dt: float = 0.2
-    t_end: float = 3000.0
-    alpha0: float = 0.01
     coupling: str = "implicit"
     accel: str = "iqn-ils"
     tol: float = 1e-10

@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 from rclpy.executors import ExternalShutdownException
 
 from aero_struct import CoupledSystem, InputError, SectionParams, Transducer, __version__
 from aero_struct.nodes import protocol
-from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
+from aero_struct.nodes.runtime import EXIT_OK, Fault, CaseConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 from aero_struct.params import check_ustar
 from euler_flow.registry import AERO_MODELS, make_aero
 
@@ -31,18 +31,10 @@ NAME = "rom_node"
 
 
 @dataclass(frozen=True)
-class RomConfig(NodeConfig):
+class RomConfig(CaseConfig):
     NAME = NAME
 
     aero: str = "strip"
-    ustar: float = 7.0
-    mount: str = "plunge"
-    chi: float = 0.2
-    r: float = 1.0
-    section: dict = field(default_factory=dict)
-    dt: float = 0.2
-    t_end: float = 3000.0
-    alpha0: float = 0.01
     basis: str = "paper"
     basis_at: float | None = None
     mode: str = "free"
