@@ -180,3 +180,14 @@ def measure_cycle(
         ratio_xi_alpha=amps["xi"] / amps["alpha"], phase_xi_alpha_deg=phase,
         status=status, cycles=n_cycles, t_start=ta, t_end=tb, alpha_max_record=alpha_max_record,
     )
+
+
+#: The figures by which a model is judged against another (amplitudes, power, period, orbit shape).
+COMPARED = ("alpha", "xi", "delta", "v", "power", "period", "ratio_xi_alpha", "phase_xi_alpha_deg")
+
+
+def differences(model: dict, reference: dict, keys=COMPARED) -> dict:
+    """Percent differences of `model` from `reference` (CycleMeasure.as_dict() of each); the phase
+    as a difference in degrees."""
+    return {k: (model[k] - reference[k] if k == "phase_xi_alpha_deg" else 100.0 * (model[k] / reference[k] - 1.0))
+            for k in keys}

@@ -22,6 +22,7 @@ from pathlib import Path
 import aero_struct
 from aero_struct import ALPHA0, MOUNTS, InputError, SectionParams, Transducer
 from aero_struct.cosim import ACCELERATIONS, COUPLINGS
+from aero_struct.cycles import COMPARED
 from aero_struct.integrate import MarchError
 from aero_struct.params import check_ustar
 from aero_struct.stability import modes as eigen_modes
@@ -346,16 +347,12 @@ def cmd_project(args) -> int:
         print(json.dumps(out))
         return 0
     print(f"projection of the full model's cycle onto the basis {args.basis} ({rom.m} coordinates), U* = "
-          f"{args.ustar:g}; differences from the full model in percent")
+          f"{args.ustar:g}; differences from the full model in percent (the phase in degrees)")
     print(f"  {'quantity':<24s} {'full model':>12s} {'projected':>11s} {'reduced march':>14s}")
-    for key in PROJECT_KEYS:
-        name = key + (" (difference, deg)" if key == "phase_xi_alpha_deg" else "")
-        print(f"  {name:<24s} {out['fom'][key]:12.6g} {out['projected_error_percent'][key]:+11.2f} "
+    for key in COMPARED:
+        print(f"  {key:<24s} {out['fom'][key]:12.6g} {out['projected_error_percent'][key]:+11.2f} "
               f"{out['rom_error_percent'][key]:+14.2f}")
     return 0
-
-
-PROJECT_KEYS = ("alpha", "xi", "delta", "v", "power", "ratio_xi_alpha", "phase_xi_alpha_deg")
 
 
 LCO_ROWS = (("alpha [rad]", "alpha"), ("xi", "xi"), ("delta [rad]", "delta"), ("v", "v"),
@@ -438,13 +435,10 @@ def cmd_compare(args) -> int:
           f"(last {res['window']:g}; twin windows {res['twin_windows']} of {res['windows']}, max lag "
           f"{res['max_lag_windows']} windows)")
     print(f"  {'quantity':<24s} {'full model':>12s} {'twin':>12s} {'difference':>11s}")
-    for key in COMPARE_KEYS:
+    for key in COMPARED:
         unit = " deg" if key == "phase_xi_alpha_deg" else " %"
         print(f"  {key:<24s} {res['fom'][key]:12.6g} {res['rom'][key]:12.6g} {res['difference'][key]:+10.2f}{unit}")
     return 0
-
-
-COMPARE_KEYS = ("alpha", "xi", "delta", "v", "power", "period", "ratio_xi_alpha", "phase_xi_alpha_deg")
 
 
 def cmd_report(args) -> int:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from aero_struct import SectionParams, Transducer
-from aero_struct.cycles import measure_cycle
+from aero_struct.cycles import differences, measure_cycle
 from aero_struct.nodes import protocol
 
 from . import bag
@@ -111,8 +111,7 @@ def compare(path: str | Path, window: float | None = None) -> dict:
                              factor).as_dict()
 
     f, r = meas(fom), meas(rom)
-    keys = ("alpha", "xi", "delta", "v", "power", "period", "ratio_xi_alpha", "phase_xi_alpha_deg")
-    diff = {k: (r[k] - f[k] if k == "phase_xi_alpha_deg" else 100.0 * (r[k] / f[k] - 1.0)) for k in keys}
+    diff = differences(r, f)
     lags = [int(m.lag_windows) for _, _, m in bag.read_messages(bdir, topics=[protocol.TWIN_METRICS])]
     return {"fom": f, "rom": r, "difference": diff, "last_cycle": last_cycle(fom, rom, n),
             "window": window, "windows": int(len(fom.step) - 1),

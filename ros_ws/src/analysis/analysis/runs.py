@@ -9,7 +9,7 @@ from typing import Callable
 import numpy as np
 
 from aero_struct import ALPHA0, CoupledSystem, InputError, SectionParams, Transducer
-from aero_struct.cycles import CycleMeasure, measure_cycle
+from aero_struct.cycles import CycleMeasure, differences, measure_cycle
 from aero_struct.integrate import MarchResult, march_bdf2, march_heun
 from aero_struct.params import check_finite
 from aero_struct.stability import FlutterResult, flutter_boundary
@@ -141,11 +141,5 @@ def project_cycle(system: CoupledSystem, rom, dt: float = 0.2, t_end: float = 30
     pr = project_history(system, rom.basis, res.t, res.y)
     projected = meas(pr.t, pr.q, pr.v, pr.power)
     rom_m = rom_lco(rom, "bdf2", dt, t_end, window, alpha0).measure.as_dict()
-    keys = ("alpha", "xi", "delta", "v", "power", "period", "ratio_xi_alpha", "phase_xi_alpha_deg")
-
-    def err(other):
-        return {k: (other[k] - fom[k] if k == "phase_xi_alpha_deg" else 100.0 * (other[k] / fom[k] - 1.0))
-                for k in keys}
-
-    return {"fom": fom, "projected": projected, "rom": rom_m, "projected_error_percent": err(projected),
-            "rom_error_percent": err(rom_m), "note": "phase errors in degrees, the others in percent"}
+    return {"fom": fom, "projected": projected, "rom": rom_m, "projected_error_percent": differences(projected, fom),
+            "rom_error_percent": differences(rom_m, fom), "note": "phase errors in degrees, the others in percent"}
