@@ -4,7 +4,7 @@ import pytest
 import scipy.linalg as sla
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
-from aero_struct.integrate import MarchError, march_bdf2, march_heun
+from aero_struct.integrate import BDF2, MarchError, march_bdf2, march_heun
 
 SEC = SectionParams()
 SYS = CoupledSystem(SEC, Transducer("plunge", 0.2, 1.0), StripTheory(SEC), 6.0)  # below flutter: decays
@@ -45,7 +45,9 @@ def test_restart_from_both_levels_equals_the_continuous_march():
     tight = dict(rtol=1e-15, atol=1e-17)  # Newton to round-off, so where it was factorised cannot matter
     whole = march_bdf2(SYS.F, SYS.jacobian, x0, 0.2, 400, **tight)
     first = march_bdf2(SYS.F, SYS.jacobian, x0, 0.2, 200, **tight)
-    second = march_bdf2(SYS.F, SYS.jacobian, first.x, 0.2, 200, t0=first.t[-1], x_prev=first.x_prev, **tight)
+    assert len(first.older) == 2  # x_{n-2}, x_{n-3}: Newton's cubic starting guess
+    second = march_bdf2(SYS.F, SYS.jacobian, first.x, 0.2, 200, t0=first.t[-1], x_prev=first.x_prev,
+                        older=first.older, **tight)
     np.testing.assert_allclose(second.t, whole.t[200:], rtol=1e-14)
     # what remains is round-off accumulated over 200 steps (measured 3e-13 on states of 0.03)
     np.testing.assert_allclose(second.y, whole.y[200:], rtol=0, atol=2e-12)
@@ -55,3 +57,17 @@ def test_non_finite_state_is_reported():
     F = lambda x, t: x**2  # noqa: E731  blows up at t = 1
     with pytest.raises(MarchError):
         march_heun(F, np.array([1.0]), 0.25, 40)
+
+
+def test_predictor_extrapolates_a_cubic_exactly():
+    """Newton starts from the polynomial through the last (up to four) levels: exact for a cubic."""
+    p = lambda t: 1.0 - 2.0 * t + 0.5 * t**2 - 0.25 * t**3  # noqa: E731
+    h = 0.3
+    st = BDF2(np.array([p(0.0)]), h)
+    for n in range(1, 6):
+        st.commit(np.array([p(n * h)]))
+        ts = h * (n - np.arange(min(n + 1, 4)))
+        through_levels = np.polyval(np.polyfit(ts, p(ts), ts.size - 1), (n + 1) * h)
+        assert st.predictor()[0] == pytest.approx(through_levels, abs=1e-12)
+        if n >= 3:
+            assert st.predictor()[0] == pytest.approx(p((n + 1) * h), abs=1e-13)

@@ -6,6 +6,11 @@ x_1 - x_0 = (h/2) (F(x_0) + F(x_1)), which is second order like BDF2.  Each step
 solved by modified Newton (class Newton).  The same BDF2 stepper serves the monolithic
 march and each partition of the co-simulation.
 
+The Newton iteration of each BDF2 step starts from the polynomial extrapolation of the committed
+levels (degree up to PREDICTOR_DEGREE): it only sets where Newton starts, not the solution, and a
+cubic predictor is 200x closer than the linear one on the flow model, so that most steps of a
+limit cycle converge in one Newton iteration (euler_flow.march).
+
 Heun (explicit trapezoid): x* = x_n + h F(x_n), x_{n+1} = x_n + (h/2)(F(x_n) + F(x*)).
 """
 from __future__ import annotations
@@ -31,6 +36,7 @@ class MarchResult:
     x: np.ndarray  # final state x_N
     x_prev: np.ndarray | None  # x_{N-1}: with x it restarts BDF2 exactly
     stats: dict = field(default_factory=dict)
+    older: list = field(default_factory=list)  # x_{N-2}, x_{N-3}: Newton's starting guess on a restart
 
 
 class DenseFactor:
@@ -121,20 +127,38 @@ class Newton:
             self.lu = None
 
 
+#: degree of the polynomial extrapolation that starts Newton (1: linear 2 x_n - x_{n-1})
+PREDICTOR_DEGREE = 3
+#: coefficients of x_n, x_{n-1}, ... in the extrapolation of degree p: (-1)^k C(p+1, k+1)
+_EXTRAPOLATION = {1: (2.0, -1.0), 2: (3.0, -3.0, 1.0), 3: (4.0, -6.0, 4.0, -1.0)}
+
+
 class BDF2:
     """A BDF2 stepper holding the two committed levels x_n, x_{n-1} (x_prev None: not started).
 
     trial() computes the next level from the committed ones without committing, so it can be
     repeated within a window (the rollback of a coupling iteration); commit() accepts it.
     The first step is the trapezoidal rule, which needs F at the old level (F_n).
+    `older` holds x_{n-2}, x_{n-3} (newest first) for Newton's starting guess only; a restart
+    that passes them (and x_prev) takes exactly the steps of the continuous march.
     """
 
     def __init__(self, x0: np.ndarray, dt: float, t0: float = 0.0, x_prev: np.ndarray | None = None,
-                 newton: Newton | None = None):
+                 newton: Newton | None = None, older: list[np.ndarray] | tuple = ()):
         self.x = np.array(x0, dtype=float)
         self.x_prev = None if x_prev is None else np.array(x_prev, dtype=float)
+        self.older = [] if x_prev is None else [np.array(o, dtype=float) for o in older][: PREDICTOR_DEGREE - 1]
         self.dt, self.t = dt, t0
         self.newton = newton if newton is not None else Newton()
+
+    def predictor(self) -> np.ndarray:
+        """Extrapolation of the committed levels to t_{n+1} (degree 1 to PREDICTOR_DEGREE)."""
+        levels = [self.x, self.x_prev, *self.older]
+        coef = _EXTRAPOLATION[len(levels) - 1]
+        guess = coef[0] * levels[0]
+        for c, x in zip(coef[1:], levels[1:]):
+            guess += c * x
+        return guess
 
     def trial(self, F, jac, F_n: np.ndarray | None = None) -> np.ndarray:
         """Level n+1 with x' = F(x, t) at t_{n+1}; F_n = F at level n (first step only)."""
@@ -145,13 +169,14 @@ class BDF2:
             # guess x_n: on a stiff system the explicit guess x_n + h F_n is far off
             x_new = self.newton.solve(F, jac, self.x, self.x + 0.5 * h * F_n, 0.5 * h, t1)
         else:
-            x_new = self.newton.solve(F, jac, 2.0 * self.x - self.x_prev, (4.0 * self.x - self.x_prev) / 3.0,
-                                      2.0 * h / 3.0, t1)
+            x_new = self.newton.solve(F, jac, self.predictor(), (4.0 * self.x - self.x_prev) / 3.0, 2.0 * h / 3.0, t1)
         if not np.all(np.isfinite(x_new)):
             raise MarchError(f"the state became non-finite at tau = {t1:.6g}")
         return x_new
 
     def commit(self, x_new: np.ndarray) -> None:
+        if self.x_prev is not None:
+            self.older = [self.x_prev, *self.older][: PREDICTOR_DEGREE - 1]
         self.x_prev, self.x = self.x, x_new
         self.t += self.dt
 
@@ -165,6 +190,7 @@ def march_bdf2(
     *,
     t0: float = 0.0,
     x_prev: np.ndarray | None = None,
+    older: list | tuple = (),
     record: Callable[[np.ndarray], np.ndarray] | None = None,
     factor: Callable = default_factor,
     rtol: float = 1e-10,
@@ -173,9 +199,10 @@ def march_bdf2(
     progress: Callable[[int, float, dict], None] | None = None,
     progress_every: int = 0,
 ) -> MarchResult:
-    """March n_steps of BDF2 from x0 at t0 (x_prev = x at t0 - dt continues a BDF2 run)."""
+    """March n_steps of BDF2 from x0 at t0 (x_prev = x at t0 - dt continues a BDF2 run, and with
+    older = the result's .older it takes exactly the continuous run's steps)."""
     rec = record if record is not None else (lambda x: x)
-    stepper = BDF2(x0, dt, t0, x_prev, Newton(factor, rtol, atol, max_iter))
+    stepper = BDF2(x0, dt, t0, x_prev, Newton(factor, rtol, atol, max_iter), older)
     first = np.asarray(rec(stepper.x))
     Y = np.empty((n_steps + 1,) + first.shape)
     Y[0] = first
@@ -188,7 +215,7 @@ def march_bdf2(
         if progress is not None and progress_every and n % progress_every == 0:
             progress(n, t[n], stats)
     stats = {**stats, "steps": n_steps, "wall_s": time.perf_counter() - wall0}
-    return MarchResult(t=t, y=Y, x=stepper.x, x_prev=stepper.x_prev, stats=stats)
+    return MarchResult(t=t, y=Y, x=stepper.x, x_prev=stepper.x_prev, stats=stats, older=list(stepper.older))
 
 
 def march_heun(

@@ -6,13 +6,18 @@ the structural and electrical unknowns go last, and SuperLU runs with
   splu(P A P^T, permc_spec='NATURAL', diag_pivot_thresh=0.001, options=dict(SymmetricMode=True))
 
 (measured 0.27 s / 7.4 ms per factor / solve on 96x32 against 1.2 s / 16 ms for scipy's
-default).  Never combine a fill-reducing order with scipy's default threshold 1.0 (measured 4 s
+default).  The Newton matrix of the march may be factorised in single precision
+(TunedFactory(perm, single=True)): modified Newton only needs a contraction, the residual stays
+in double precision and so does the converged step, and the triangular solves, which bound the
+march, read half the bytes (measured on 96x32: 10-11 ms against 14-15 ms per solve, relative
+residual 1e-3 per solve).  Never combine a fill-reducing order with scipy's default threshold 1.0 (measured 4 s
 to 73 s).  After each factorisation the relative residual of one random solve is checked; above
 RELRES_MAX it falls back to scipy's default (COLAMD, threshold 1.0), which never collapses.
 
 Nested dissection: two radial separators of two cell columns (the stencil has radius 2) at
 i = 0, 1 and i = NI/2, NI/2 + 1 open the ring into two blocks; each block is bisected
-recursively across its longer index direction by a two-cell-thick separator, separators last.
+recursively across its longer index direction by a two-cell-thick separator, separators last,
+down to leaves of 16 cells (on 96x32: 5.41 M nonzeros in L+U against 5.72 M with leaves of 32).
 """
 from __future__ import annotations
 
@@ -24,6 +29,8 @@ import scipy.sparse.linalg as spla
 #: factors give ~1e-12 (real BDF2 matrix) and ~1e-10..1e-8 (complex J - sigma I, whose residual
 #: reflects its conditioning, not the pivoting); a collapsed factor is off by orders more.
 RELRES_MAX = 1e-6
+#: the same bound for a single-precision factor, whose solves are a Newton contraction (~1e-3)
+RELRES_MAX_SINGLE = 1e-2
 TUNED_OPTIONS = dict(permc_spec="NATURAL", diag_pivot_thresh=0.001, options=dict(SymmetricMode=True))
 
 
@@ -40,7 +47,7 @@ def _bisect(block: np.ndarray, leaf: int) -> list[np.ndarray]:
     return _bisect(first, leaf) + _bisect(second, leaf) + [sep.ravel()]
 
 
-def nested_dissection_cells(ni: int, ncj: int, leaf: int = 32) -> np.ndarray:
+def nested_dissection_cells(ni: int, ncj: int, leaf: int = 16) -> np.ndarray:
     """Cell order (flat cell ids i NJc + j) of the geometric nested dissection."""
     ids = np.arange(ni * ncj).reshape(ni, ncj)
     h = ni // 2
@@ -67,14 +74,18 @@ class TunedLU:
     """LU of a sparse matrix A under the symmetric pre-permutation perm, with .solve(b, trans).
 
     A x = b is solved as (P A P^T)(P x) = P b; the same factor solves A^T and A^H systems.
+    single=True factorises a real A in float32; solve() still takes and returns float64.
     """
 
-    def __init__(self, A, perm: np.ndarray, check: bool = True):
+    def __init__(self, A, perm: np.ndarray, check: bool = True, single: bool = False):
         A = sp.csc_matrix(A)
+        if single and np.iscomplexobj(A.data):
+            raise ValueError("a single-precision factor is for real matrices")
         self.shape = A.shape
         self.perm = np.asarray(perm)
         self.fallback = False
-        Ap = A[self.perm][:, self.perm].tocsc()
+        self._dtype = np.float32 if single else A.dtype
+        Ap = A[self.perm][:, self.perm].tocsc().astype(self._dtype)
         self._lu = spla.splu(Ap, **TUNED_OPTIONS)
         self.relres = None
         if check:
@@ -82,10 +93,10 @@ class TunedLU:
             b = rng.standard_normal(A.shape[0]).astype(A.dtype)
             x = self.solve(b)
             self.relres = float(np.linalg.norm(A @ x - b) / np.linalg.norm(b))
-            if not np.isfinite(self.relres) or self.relres > RELRES_MAX:
+            if not np.isfinite(self.relres) or self.relres > (RELRES_MAX_SINGLE if single else RELRES_MAX):
                 self.fallback = True
-                self._lu = spla.splu(A)
-                x = self._lu.solve(b)
+                self._lu = spla.splu(A.astype(self._dtype))
+                x = self.solve(b)
                 self.relres = float(np.linalg.norm(A @ x - b) / np.linalg.norm(b))
 
     @property
@@ -93,19 +104,21 @@ class TunedLU:
         return self._lu.L.nnz + self._lu.U.nnz
 
     def solve(self, b: np.ndarray, trans: str = "N") -> np.ndarray:
+        single = self._dtype == np.float32
         if self.fallback:
-            return self._lu.solve(b, trans=trans)
-        y = self._lu.solve(np.ascontiguousarray(b[self.perm]), trans=trans)
-        out = np.empty_like(y)
+            y = self._lu.solve(b.astype(np.float32) if single else b, trans=trans)
+            return y.astype(float) if single else y
+        y = self._lu.solve(np.ascontiguousarray(b[self.perm], dtype=np.float32 if single else None), trans=trans)
+        out = np.empty(y.shape, dtype=float if single else y.dtype)
         out[self.perm] = y
         return out
 
 
 class TunedFactory:
-    """Callable A -> TunedLU(A, perm): pass as ``factor=`` to aero_struct.integrate.march_bdf2."""
+    """Callable A -> TunedLU(A, perm, single=single): pass as ``factor=`` to the BDF2 Newton."""
 
-    def __init__(self, perm: np.ndarray):
-        self.perm = perm
+    def __init__(self, perm: np.ndarray, single: bool = False):
+        self.perm, self.single = perm, single
 
     def __call__(self, A) -> TunedLU:
-        return TunedLU(A, self.perm)
+        return TunedLU(A, self.perm, single=self.single)

@@ -3,11 +3,14 @@
 BDF2 at a fixed step (aero_struct.integrate.BDF2, trapezoidal first step),
   x_{n+1} - (4/3) x_n + (1/3) x_{n-1} = (2/3) h F(x_{n+1}),
 each step solved by modified Newton (aero_struct.integrate.Newton) on the tuned sparse LU of
-I - gamma h J (factorised once, refactorised only when Newton stalls).
+I - gamma h J in single precision (flow.newton_factor; factorised once, refactorised only when
+Newton stalls), starting from the cubic extrapolation of the last four levels.  The residual
+and the accepted levels are double precision.
 
 The march runs in windows of `window` steps.  After each window it may report progress
 (window, tau, Newton iterations, BDF2 residual) and write a checkpoint: both BDF2 levels
-x_n, x_{n-1}, tau, the step index, the records so far, and the linearisation point x_J and
+x_n, x_{n-1} (and x_{n-2}, x_{n-3}, where Newton starts), tau, the step index, the records so far,
+and the linearisation point x_J and
 gamma of the factorisation Newton holds, with a hash of the case.  A restart rebuilds that
 factorisation from x_J (the same floating-point operations on the same input), so a restarted
 run reproduces the continuous one to the last bit.  The file is written atomically (a temporary
@@ -30,7 +33,7 @@ import scipy.sparse as sp
 from aero_struct.coupled import CoupledSystem
 from aero_struct.integrate import BDF2, MarchError, MarchResult, Newton
 
-CHECKPOINT_SCHEMA = "euler_flow-march-checkpoint-v1"
+CHECKPOINT_SCHEMA = "euler_flow-march-checkpoint-v2"
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,7 @@ def march(
     *,
     x0: np.ndarray | None = None,
     x_prev: np.ndarray | None = None,
+    older: list | tuple = (),
     factor: Callable | None = None,
     window: int = 500,
     progress: Callable[[Progress], None] | None = None,
@@ -121,9 +125,11 @@ def march(
     refresh_after: int | None = None,
 ) -> MarchResult:
     """March n_steps of BDF2 from x0 (default system.initial_state(): alpha(0) = 0.01); with x_prev
-    (the level one step before x0) it continues a BDF2 run, else it starts with the trapezoidal step.
+    (the level one step before x0) it continues a BDF2 run, else it starts with the trapezoidal step;
+    older (x_{n-2}, x_{n-3} of that run, MarchResult.older) makes the continuation take its exact steps.
 
-    factor: sparse LU factory for the Newton matrix (default the flow's tuned LU, system.aero.factor).
+    factor: sparse LU factory for the Newton matrix (default the flow's single-precision tuned LU,
+    system.aero.newton_factor).
     rtol, atol, max_iter: Newton's acceptance |d| <= atol + rtol max|x| (aero_struct.integrate.Newton).
     The max-norm is set by the flow's energy (|E| = 178 at M = 0.1), whose slow-converging near-wall
     cells decide the iteration count while the structural states converge 100x faster: rtol = 1e-8
@@ -137,7 +143,7 @@ def march(
     two levels and stats (newton_iterations, factorisations, steps, wall_s, restarted_at).
     """
     x0 = system.initial_state() if x0 is None else np.asarray(x0, dtype=float)
-    factor = factor if factor is not None else getattr(system.aero, "factor")
+    factor = factor if factor is not None else getattr(system.aero, "newton_factor")
     rec = record if record is not None else record_structure(system)
     opts = dict(rtol=rtol, atol=atol, max_iter=max_iter)
     chash = case_hash(system, dt, opts, x0 if x_prev is None else np.concatenate([x0, x_prev]))
@@ -147,7 +153,7 @@ def march(
     Y = np.empty((n_steps + 1,) + first.shape)
     Y[0] = first
     step0 = 0
-    stepper = BDF2(x0, dt, 0.0, x_prev, newton)
+    stepper = BDF2(x0, dt, 0.0, x_prev, newton, older)
     restarted_at = None
     if checkpoint is not None and restart and Path(checkpoint).is_file():
         cp = read_checkpoint(checkpoint)
@@ -157,7 +163,8 @@ def march(
         if step0 > n_steps:
             raise ValueError(f"{checkpoint}: checkpoint at step {step0} is beyond n_steps = {n_steps}")
         Y[: step0 + 1] = cp["records"][: step0 + 1]
-        stepper = BDF2(cp["x"], dt, float(cp["tau"]), cp["x_prev"] if cp["has_prev"] else None, newton)
+        stepper = BDF2(cp["x"], dt, float(cp["tau"]), cp["x_prev"] if cp["has_prev"] else None, newton,
+                       list(cp["older"]))
         newton.stats["newton_iterations"] = int(cp["newton_iterations"])
         newton.stats["factorisations"] = int(cp["factorisations"])
         if cp["has_lu"]:
@@ -196,6 +203,7 @@ def march(
                 checkpoint, schema=np.array(CHECKPOINT_SCHEMA), case=np.array(chash), step=np.array(step),
                 tau=np.array(stepper.t), x=stepper.x, x_prev=stepper.x if stepper.x_prev is None else stepper.x_prev,
                 has_prev=np.array(stepper.x_prev is not None), records=Y[: step + 1],
+                older=np.array(stepper.older).reshape(len(stepper.older), stepper.x.size),
                 has_lu=np.array(newton.lu is not None and jac.x is not None),
                 x_J=jac.x if jac.x is not None else stepper.x, gamma=np.array(newton.gamma or 0.0),
                 newton_iterations=np.array(newton.stats["newton_iterations"]),
@@ -213,4 +221,5 @@ def march(
     t = dt * np.arange(step + 1)
     stats = {**newton.stats, "steps": step, "wall_s": time.perf_counter() - wall0, "restarted_at": restarted_at,
              "complete": step == n_steps}
-    return MarchResult(t=t, y=Y[: step + 1], x=stepper.x, x_prev=stepper.x_prev, stats=stats)
+    return MarchResult(t=t, y=Y[: step + 1], x=stepper.x, x_prev=stepper.x_prev, stats=stats,
+                       older=list(stepper.older))
