@@ -11,9 +11,10 @@ three uncoupled structural frequencies, bordered on the U*-independent flow fact
 scipy's eigs(J, sigma) on the assembled coupled matrix (its default LU) in the same run; one
 baseline flutter boundary, against the same search with the coupled matrix J(U*) - sigma I
 refactorised for every U* (the unexploited full rebuild); with --march, the 3000-tau limit-cycle
-march (U* = 7, plunge, chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle.
+march (U* = 7, plunge, chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle (and with --march-baseline
+the same march keeping only the factor in use, in the same process, with the ratio).
 
-  .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--repeat 5] [--march] [--no-eigen]
+  .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--repeat 5] [--march [--march-baseline]] [--no-eigen]
 """
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ import scipy.sparse.linalg as spla
 from aero_struct import CoupledSystem, SectionParams, Transducer
 from aero_struct.integrate import SparseFactor, march_bdf2
 from euler_flow import EulerFlow
+from euler_flow.linsolve import TUNED_OPTIONS
 from euler_flow.residual import residual
 
 
@@ -52,6 +54,8 @@ def main():
     ap.add_argument("--mach", type=float, default=0.10)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--march", action="store_true", help="also the 3000-tau limit-cycle march (minutes)")
+    ap.add_argument("--march-baseline", action="store_true",
+                    help="with --march: the same march keeping only the factor in use (6 more minutes)")
     ap.add_argument("--no-eigen", action="store_true", help="skip the spectrum and flutter benchmarks")
     ap.add_argument("--no-kernels", action="store_true", help="skip the kernel, LU and step benchmarks")
     a = ap.parse_args()
@@ -66,7 +70,7 @@ def main():
     if not a.no_eigen:
         eigen_benchmarks(fl, sec)
     if a.march:
-        march_benchmark(fl, sec)
+        march_benchmark(fl, sec, a.march_baseline)
 
 
 def kernels(fl, sec, a, rep):
@@ -92,8 +96,14 @@ def kernels(fl, sec, a, rep):
     b = np.random.default_rng(1).standard_normal(S.n)
     st = timeit(lambda: tt[3].solve(b), 10 * rep)
     sd = timeit(lambda: td[3].solve(b), 10 * rep)
+    perm = fl.factor.perm
+    plain = spla.splu(A[perm][:, perm].tocsc(), **TUNED_OPTIONS)  # the same factor, not transposed
+    bp = b[perm]
+    sp_ = timeit(lambda: plain.solve(bp), 10 * rep)
     show("solve, tuned", st)
+    show("solve, tuned order, untransposed factor (trans N)", sp_)
     show("solve, scipy default", sd)
+    print(f"ratio untransposed/transposed solve: {sp_[0] / st[0]:.2f}x")
     print(f"tuned LU: nnz(L+U) = {tt[3].nnz / 1e6:.2f} M, relres {tt[3].relres:.1e}, fallback {tt[3].fallback}; "
           f"default: {(td[3]._lu.L.nnz + td[3]._lu.U.nnz) / 1e6:.2f} M")
     print(f"ratio default/tuned: factor {td[0] / tt[0]:.2f}x, solve {sd[0] / st[0]:.2f}x")
@@ -176,22 +186,29 @@ def eigen_benchmarks(fl, sec):
           f"(ratio {t_rb / t_fl:.2f}x): U*_F = {res2.ustar_f:.5f}")
 
 
-def march_benchmark(fl, sec):
+def march_benchmark(fl, sec, baseline: bool):
     from aero_struct.cycles import measure_cycle
     from euler_flow.march import march
 
     tr = Transducer("plunge", 0.2, 1.0)
     S = CoupledSystem(sec, tr, fl, 7.0)
-    res = march(S, 0.2, 15000, window=1000,
-                progress=lambda p: print(f"  window {p.window:3d}  tau {p.tau:7.1f}  Newton {p.newton_iterations:5d}  "
-                                         f"factorisations {p.factorisations:3d}  residual {p.residual:.2e}  {p.wall_s:7.1f} s",
-                                         flush=True))
-    y = res.y
-    m = measure_cycle(res.t, y[:, 1], y[:, 0], y[:, 2], y[:, 6], tr.power(y[:, 6]), 1000.0, tr.common_factor(sec))
-    st = res.stats
-    print(f"march 3000 tau ({st['steps']} steps): {st['wall_s']:.1f} s, {st['newton_iterations'] / st['steps']:.2f} "
-          f"Newton iterations per step, {st['factorisations']} factorisations")
-    print(f"  cycle: alpha {m.alpha:.5f}  xi {m.xi:.5f}  v {m.v:.5f}  power {m.power:.4e}  period {m.period:.3f}  {m.status}")
+    runs = [("factor library (default)", 16)] + ([("baseline: only the factor in use", 1)] if baseline else [])
+    walls = []
+    for name, keep in runs:
+        print(f"march 3000 tau, {name}:")
+        res = march(S, 0.2, 15000, window=1000, keep_factors=keep,
+                    progress=lambda p: print(f"  window {p.window:3d}  tau {p.tau:7.1f}  Newton {p.newton_iterations:5d}  "
+                                             f"factorisations {p.factorisations:3d}  residual {p.residual:.2e}  "
+                                             f"{p.wall_s:7.1f} s", flush=True))
+        y = res.y
+        m = measure_cycle(res.t, y[:, 1], y[:, 0], y[:, 2], y[:, 6], tr.power(y[:, 6]), 1000.0, tr.common_factor(sec))
+        st = res.stats
+        walls.append(st["wall_s"])
+        print(f"march 3000 tau ({st['steps']} steps): {st['wall_s']:.1f} s, {st['newton_iterations'] / st['steps']:.2f} "
+              f"Newton iterations per step, {st['factorisations']} factorisations, {st['factors_kept']} kept")
+        print(f"  cycle: alpha {m.alpha:.5f}  xi {m.xi:.5f}  v {m.v:.5f}  power {m.power:.4e}  period {m.period:.3f}  {m.status}")
+    if baseline:
+        print(f"ratio baseline/library: {walls[1] / walls[0]:.2f}x")
 
 
 if __name__ == "__main__":

@@ -146,6 +146,7 @@ def test_tuned_lu_solves_and_transposes():
     assert not lu.fallback and lu.relres < 1e-10
     b = rng.standard_normal(w.size)
     assert np.linalg.norm(A @ lu.solve(b) - b) <= 1e-10 * np.linalg.norm(b)
+    assert np.linalg.norm(A.T @ lu.solve(b, trans="T") - b) <= 1e-10 * np.linalg.norm(b)
     Ac = (J - 0.08j * sp.identity(w.size)).tocsc()
     luc = TunedLU(Ac, perm)
     bc = b + 1j * rng.standard_normal(w.size)
@@ -156,24 +157,6 @@ def test_tuned_lu_solves_and_transposes():
     xh = luc.solve(bc, trans="H")
     rh = np.linalg.norm(Ac.conj().T @ xh - bc) / np.linalg.norm(bc)
     assert rh <= 1e-6
+    rt = np.linalg.norm(Ac.T @ luc.solve(bc, trans="T") - bc) / np.linalg.norm(bc)
+    assert rt <= 1e-6
 
-
-def test_single_precision_newton_factor_converges_to_the_double_solution():
-    """The march's Newton matrix in float32: each solve is a contraction (relative residual ~1e-3,
-    far from the 1e-12 of float64), yet modified Newton on the float64 residual reaches the same
-    BDF2 step as with the float64 factor, to the Newton tolerance."""
-    from aero_struct.integrate import Newton
-
-    fl = EulerFlow(SEC, mach=0.10, mesh="32x10")
-    S = CoupledSystem(SEC, Transducer("plunge", 0.2, 1.0), fl, 7.0)
-    x0 = S.initial_state(0.02)
-    A = (sp.identity(S.n) - (2 * 0.2 / 3) * S.jacobian(x0)).tocsc()
-    lu32 = fl.newton_factor(A)
-    assert not lu32.fallback and 1e-9 < lu32.relres < 1e-2
-    steps = []
-    for factor in (fl.factor, fl.newton_factor):
-        newton = Newton(factor, rtol=1e-13, atol=1e-15, max_iter=30)
-        steps.append(newton.solve(S.F, S.jacobian, x0, x0, 0.5 * 0.2, 0.2))
-    scale = np.abs(steps[0]).max()
-    assert np.abs(steps[1] - steps[0]).max() <= 1e-11 * scale
-    assert np.abs(steps[1] - x0).max() > 1e-6 * scale  # the step moved: the comparison is not vacuous

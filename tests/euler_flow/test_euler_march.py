@@ -5,7 +5,7 @@ import pytest
 
 from aero_struct import CoupledSystem, SectionParams, Transducer
 from euler_flow import EulerFlow
-from euler_flow.march import Progress, march, read_checkpoint
+from euler_flow.march import FactorLibrary, Progress, march, read_checkpoint
 
 SEC = SectionParams()
 
@@ -62,3 +62,66 @@ def test_restart_equals_continuous_run(system16, tmp_path):
     other = CoupledSystem(SEC, Transducer("plunge", 0.2, 1.0), S.aero, 7.1)
     with pytest.raises(ValueError, match="another case"):
         march(other, 0.2, n, window=win, checkpoint=cp)
+
+
+
+class _Newton:
+    def __init__(self, lu, gamma, eta=0.1):
+        self.lu, self.gamma, self.eta = lu, gamma, eta
+
+
+def _state(alpha, delta, xi_dot, alpha_dot, n=12):
+    x = np.zeros(n)
+    x[[1, 2, 3, 4]] = alpha, delta, xi_dot, alpha_dot
+    return x
+
+
+def test_factor_library_takes_the_nearest_kept_factor():
+    lib = FactorLibrary(capacity=3)
+    nw = _Newton("A", 0.1, eta=0.2)
+    lib.add(_state(0.05, 0, 0, 0), nw)
+    nw.lu, nw.eta = "B", 0.3
+    lib.add(_state(-0.05, 0, 0, 0), nw)
+    assert lib.current == 1
+    lib.select(_state(0.045, 0, 0, 0), nw)  # A is 0.005 away, B 0.095: switch, with A's own eta
+    assert nw.lu == "A" and nw.eta == 0.2 and lib.kept[1].eta == 0.3
+    lib.select(_state(0.0, 0, 0, 0.001), nw)  # equidistant: no switch (hysteresis)
+    assert nw.lu == "A"
+    lib.select(_state(0.0, 0, -0.04, 0), nw)  # the plunge rate counts like an incidence
+    assert nw.lu == "A"
+    nw.gamma = 0.2  # another step size: no kept factor applies
+    lib.select(_state(-0.05, 0, 0, 0), nw)
+    assert nw.lu == "A"
+    nw.gamma = 0.1
+    for name in ("C", "D"):
+        nw.lu = name
+        lib.add(_state(0.0, 0.01, 0, 0), nw)
+    assert [k.lu for k in lib.kept] == ["B", "C", "D"]  # capacity 3: the oldest dropped
+
+
+@pytest.fixture(scope="module")
+def system32():
+    """A cycle large enough (alpha up to 0.075 at U* 8) for the Newton matrix to go stale."""
+    fl = EulerFlow(SEC, mach=0.10, mesh="32x10")
+    return CoupledSystem(SEC, Transducer("plunge", 0.2, 1.0), fl, 8.0)
+
+
+def test_factor_library_changes_the_cost_not_the_solution(system32, tmp_path):
+    """Kept factorisations change only the matrix Newton iterates with: 150 tau with the library
+    equal the march that keeps only the factor in use to the Newton tolerance (measured 2.6e-7
+    in delta, 8e-8 in alpha), with no more factorisations (measured 4 against 5); interrupted and
+    restarted with several factors kept, the march is still identical to the last bit."""
+    S = system32
+    n, x0 = 750, S.initial_state(0.05)
+    lib = march(S, 0.2, n, x0=x0, window=n, keep_factors=16)
+    one = march(S, 0.2, n, x0=x0, window=n, keep_factors=1)
+    scale = np.abs(one.y[:, 0:3]).max(axis=0)
+    assert np.all(np.abs(lib.y[:, 0:3] - one.y[:, 0:3]).max(axis=0) <= 1e-5 * scale)
+    assert lib.stats["factorisations"] <= one.stats["factorisations"]
+    assert lib.stats["factors_kept"] >= 2
+    cp = tmp_path / "march.npz"
+    part = march(S, 0.2, n, x0=x0, window=250, checkpoint=cp, stop_after=2)
+    assert read_checkpoint(cp)["lib_x"].shape[0] >= 2
+    rest = march(S, 0.2, n, x0=x0, window=250, checkpoint=cp)
+    assert rest.stats["restarted_at"] == 500 and not part.stats["complete"]
+    assert np.array_equal(rest.y, lib.y) and np.array_equal(rest.x, lib.x)

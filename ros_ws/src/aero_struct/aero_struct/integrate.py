@@ -75,23 +75,33 @@ class Newton:
     """Modified Newton for y - gamma F(y) = rhs, keeping its factorised matrix between solves.
 
     The matrix I - gamma J is factorised at the first solve and kept while Newton converges;
-    a solve that stalls (contraction worse than 0.5, or max_iter iterations) refactorises at
-    its current iterate and retries once.  A solve is accepted when the update |d|, or the
-    remaining error rho/(1 - rho) |d| estimated from the contraction rho observed in this
-    solve (Hairer & Wanner), is below atol + rtol |y|.
+    a solve that stalls (contraction worse than rho_max, or max_iter iterations) refactorises at
+    its current iterate and retries once.  An update d is accepted when the remaining error
+    eta |d|, eta = rho/(1 - rho) for the contraction rho, is below atol + rtol max|y|
+    (Hairer & Wanner, Solving ODEs II, IV.8): from the second iteration rho is the one observed in
+    this solve.  At the first, eta = 1 (accept |d| below the tolerance), or with
+    carry_contraction (as RADAU5) the last observed eta relaxed towards 1 as eta^0.8 at every
+    solve, so that a run of one-iteration solves soon measures rho again.  Carrying it makes the
+    answer depend on the solver's history at the tolerance level, so the co-simulation partitions,
+    whose interface iterations need a repeatable map from motion to loads, leave it off.
+    Where a factorisation costs many solves (the flow model: about 90), a larger rho_max trades a
+    few more iterations for fewer of them.
     """
 
     def __init__(self, factor: Callable = default_factor, rtol: float = 1e-10, atol: float = 1e-13,
-                 max_iter: int = 8):
+                 max_iter: int = 8, rho_max: float = 0.5, carry_contraction: bool = False):
         self.factor, self.rtol, self.atol, self.max_iter = factor, rtol, atol, max_iter
+        self.rho_max, self.carry_contraction = rho_max, carry_contraction
         self.lu = None
         self.gamma = None
+        self.eta = 1.0  # rho/(1 - rho) of the last observed contraction (1: none observed)
         self._ident = None
         self.stats = {"newton_iterations": 0, "factorisations": 0}
 
     def solve(self, F, jac, y: np.ndarray, rhs: np.ndarray, gamma: float, t: float) -> np.ndarray:
         tol = self.atol + self.rtol * np.abs(y).max()
         refactored = False
+        eta = max(self.eta, 1e-16) ** 0.8 if self.carry_contraction else 1.0
         while True:
             if self.lu is None or self.gamma != gamma:
                 J = jac(y)
@@ -111,20 +121,21 @@ class Newton:
                 nd = np.abs(d).max()
                 if not np.isfinite(nd):
                     break
-                if nd <= tol:
-                    return yk
                 if prev is not None:
                     rho = nd / prev
-                    if rho > 0.5:
+                    if rho > self.rho_max:
                         break
-                    if rho / (1.0 - rho) * nd <= tol:
-                        return yk
+                    eta = rho / (1.0 - rho)
+                if eta * nd <= tol or nd == 0.0:
+                    self.eta = eta
+                    return yk
                 prev = nd
             if refactored:
                 raise MarchError(f"Newton did not converge at tau = {t:.6g} (last update {nd:.3g})")
             if np.all(np.isfinite(yk)):
                 y = yk
             self.lu = None
+            eta = 1.0
 
 
 #: degree of the polynomial extrapolation that starts Newton (1: linear 2 x_n - x_{n-1})

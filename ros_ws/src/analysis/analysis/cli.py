@@ -217,8 +217,9 @@ def _case(args, section: SectionParams, transducer: Transducer) -> dict:
 
 def _progress(n: int, tau: float, stats: dict) -> None:
     res = f", BDF2 residual {stats['residual']:.2e}" if "residual" in stats else ""
+    wall = f", {stats['wall_s']:.1f} s" if "wall_s" in stats else ""
     print(f"  march: step {n}, tau {tau:.1f}, Newton iterations {stats['newton_iterations']}, "
-          f"factorisations {stats['factorisations']}{res}", file=sys.stderr, flush=True)
+          f"factorisations {stats['factorisations']}{res}{wall}", file=sys.stderr, flush=True)
 
 
 def _fmt_eig(z: complex) -> str:
@@ -254,8 +255,9 @@ def cmd_lco(args) -> int:
         run = rom_lco(rom, args.scheme, args.dt, args.t_end, args.window, args.alpha0)
         extra = {"basis": args.basis, "basis_at": rom.summary()["basis_at"], "rom_modes": rom.m}
     elif args.aero == "euler":
+        # minutes long: progress lines (stderr) also with --json
         run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
-                      progress=None if args.json else _progress, checkpoint=args.checkpoint)
+                      progress=_progress, checkpoint=args.checkpoint)
     else:
         run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
                       progress=None if args.json else _progress, progress_every=5000)

@@ -96,7 +96,7 @@ def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end:
         if progress is not None:
             def report(p):
                 progress(p.step, p.tau, {"newton_iterations": p.newton_iterations, "factorisations": p.factorisations,
-                                         "residual": p.residual})
+                                         "residual": p.residual, "wall_s": p.wall_s})
         res = march(system, dt, n, x0=x0, progress=report, checkpoint=checkpoint, record=record)
     elif scheme == "bdf2":
         res = march_bdf2(system.F, system.jacobian, x0, dt, n, record=record,

@@ -64,10 +64,18 @@ class ShiftedFlow:
         self.C = np.hstack([b["R_q"], b["R_qd"]]).astype(complex)  # (n, 6)
         self.f_w = sp.csr_matrix(b["f_w"], dtype=complex)  # (3, n)
         self.ZiC = self.lu.solve(self.C)  # (n, 6)
-        self.ZiH_fwH = self.lu.solve(np.ascontiguousarray(self.f_w.conj().T.toarray()), trans="H")  # (n, 3)
+        self._ZiH_fwH = None
         self.G = self.f_w @ self.ZiC  # f_w Z^-1 C, (3, 6)
-        self.solves = 9
+        self.solves = 6
         self.n = n
+
+    @property
+    def ZiH_fwH(self) -> np.ndarray:
+        """Z^-H f_w^H (n, 3), for the adjoint solves only (made on first use)."""
+        if self._ZiH_fwH is None:
+            self._ZiH_fwH = self.lu.solve(np.ascontiguousarray(self.f_w.conj().T.toarray()), trans="H")
+            self.solves += 3
+        return self._ZiH_fwH
 
 
 def structural_block(system: CoupledSystem) -> np.ndarray:

@@ -5,13 +5,13 @@ the structural and electrical unknowns go last, and SuperLU runs with
 
   splu(P A P^T, permc_spec='NATURAL', diag_pivot_thresh=0.001, options=dict(SymmetricMode=True))
 
-(measured 0.27 s / 7.4 ms per factor / solve on 96x32 against 1.2 s / 16 ms for scipy's
-default).  The Newton matrix of the march may be factorised in single precision
-(TunedFactory(perm, single=True)): modified Newton only needs a contraction, the residual stays
-in double precision and so does the converged step, and the triangular solves, which bound the
-march, read half the bytes (measured on 96x32: 10-11 ms against 14-15 ms per solve, relative
-residual 1e-3 per solve).  Never combine a fill-reducing order with scipy's default threshold 1.0 (measured 4 s
-to 73 s).  After each factorisation the relative residual of one random solve is checked; above
+(measured 0.27 s per factorisation on 96x32 against 1.2 s for scipy's default).  SuperLU is
+handed the transpose (P A P^T)^T, and A x = b is solved as a transposed solve of that factor:
+SuperLU's transposed triangular solves are 2-2.5x faster than its plain ones on the same factor
+(measured on 96x32: 7.5-7.8 ms against 14-17 ms real, 13-14 ms against 35-39 ms complex), and the
+solves bound the march and the Arnoldi iterations.  Adjoint solves get their own factor of
+P A P^T on first use, for the same reason.  Never combine a fill-reducing order with
+scipy's default threshold 1.0 (measured 4 s to 73 s).  After each factorisation the relative residual of one random solve is checked; above
 RELRES_MAX it falls back to scipy's default (COLAMD, threshold 1.0), which never collapses.
 
 Nested dissection: two radial separators of two cell columns (the stencil has radius 2) at
@@ -29,8 +29,6 @@ import scipy.sparse.linalg as spla
 #: factors give ~1e-12 (real BDF2 matrix) and ~1e-10..1e-8 (complex J - sigma I, whose residual
 #: reflects its conditioning, not the pivoting); a collapsed factor is off by orders more.
 RELRES_MAX = 1e-6
-#: the same bound for a single-precision factor, whose solves are a Newton contraction (~1e-3)
-RELRES_MAX_SINGLE = 1e-2
 TUNED_OPTIONS = dict(permc_spec="NATURAL", diag_pivot_thresh=0.001, options=dict(SymmetricMode=True))
 
 
@@ -73,30 +71,29 @@ def coupled_permutation(flow_perm: np.ndarray, n_before: int = 6, n_after: int =
 class TunedLU:
     """LU of a sparse matrix A under the symmetric pre-permutation perm, with .solve(b, trans).
 
-    A x = b is solved as (P A P^T)(P x) = P b; the same factor solves A^T and A^H systems.
-    single=True factorises a real A in float32; solve() still takes and returns float64.
+    A x = b is solved as (P A P^T)(P x) = P b on SuperLU's factor of B = (P A P^T)^T, with its
+    transposed solve (the fast path): B^T y = P b.  The first A^T or A^H solve factorises
+    P A P^T as well, so that those also take the fast path (C^T y, C^H y = P b).
     """
 
-    def __init__(self, A, perm: np.ndarray, check: bool = True, single: bool = False):
+    def __init__(self, A, perm: np.ndarray, check: bool = True):
         A = sp.csc_matrix(A)
-        if single and np.iscomplexobj(A.data):
-            raise ValueError("a single-precision factor is for real matrices")
         self.shape = A.shape
         self.perm = np.asarray(perm)
         self.fallback = False
-        self._dtype = np.float32 if single else A.dtype
-        Ap = A[self.perm][:, self.perm].tocsc().astype(self._dtype)
-        self._lu = spla.splu(Ap, **TUNED_OPTIONS)
+        self._Ap = A[self.perm][:, self.perm].tocsc()
+        self._lu = spla.splu(self._Ap.T.tocsc(), **TUNED_OPTIONS)
+        self._lu_adjoint = None
         self.relres = None
         if check:
             rng = np.random.default_rng(0)
             b = rng.standard_normal(A.shape[0]).astype(A.dtype)
             x = self.solve(b)
             self.relres = float(np.linalg.norm(A @ x - b) / np.linalg.norm(b))
-            if not np.isfinite(self.relres) or self.relres > (RELRES_MAX_SINGLE if single else RELRES_MAX):
+            if not np.isfinite(self.relres) or self.relres > RELRES_MAX:
                 self.fallback = True
-                self._lu = spla.splu(A.astype(self._dtype))
-                x = self.solve(b)
+                self._lu = spla.splu(A)
+                x = self._lu.solve(b)
                 self.relres = float(np.linalg.norm(A @ x - b) / np.linalg.norm(b))
 
     @property
@@ -104,21 +101,27 @@ class TunedLU:
         return self._lu.L.nnz + self._lu.U.nnz
 
     def solve(self, b: np.ndarray, trans: str = "N") -> np.ndarray:
-        single = self._dtype == np.float32
+        if trans not in ("N", "T", "H"):
+            raise ValueError(f"trans must be N, T or H, got {trans!r}")
         if self.fallback:
-            y = self._lu.solve(b.astype(np.float32) if single else b, trans=trans)
-            return y.astype(float) if single else y
-        y = self._lu.solve(np.ascontiguousarray(b[self.perm], dtype=np.float32 if single else None), trans=trans)
-        out = np.empty(y.shape, dtype=float if single else y.dtype)
+            return self._lu.solve(b, trans=trans)
+        bp = np.ascontiguousarray(b[self.perm])
+        if trans == "N":
+            y = self._lu.solve(bp, trans="T")
+        else:
+            if self._lu_adjoint is None:
+                self._lu_adjoint = spla.splu(self._Ap, **TUNED_OPTIONS)
+            y = self._lu_adjoint.solve(bp, trans=trans)
+        out = np.empty_like(y)
         out[self.perm] = y
         return out
 
 
 class TunedFactory:
-    """Callable A -> TunedLU(A, perm, single=single): pass as ``factor=`` to the BDF2 Newton."""
+    """Callable A -> TunedLU(A, perm): pass as ``factor=`` to aero_struct.integrate.march_bdf2."""
 
-    def __init__(self, perm: np.ndarray, single: bool = False):
-        self.perm, self.single = perm, single
+    def __init__(self, perm: np.ndarray):
+        self.perm = perm
 
     def __call__(self, A) -> TunedLU:
-        return TunedLU(A, self.perm, single=self.single)
+        return TunedLU(A, self.perm)

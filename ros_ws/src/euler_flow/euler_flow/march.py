@@ -3,17 +3,22 @@
 BDF2 at a fixed step (aero_struct.integrate.BDF2, trapezoidal first step),
   x_{n+1} - (4/3) x_n + (1/3) x_{n-1} = (2/3) h F(x_{n+1}),
 each step solved by modified Newton (aero_struct.integrate.Newton) on the tuned sparse LU of
-I - gamma h J in single precision (flow.newton_factor; factorised once, refactorised only when
-Newton stalls), starting from the cubic extrapolation of the last four levels.  The residual
-and the accepted levels are double precision.
+I - gamma h J, starting from the cubic extrapolation of the last four levels and carrying its
+contraction estimate from step to step (Newton's carry_contraction).  Newton refactorises
+only when it stalls, and every factorisation is kept in a FactorLibrary: before each step the
+march takes the kept factor linearised nearest to the current motion (pitch, flap, plunge rate,
+pitch rate).  A limit cycle revisits its states, so once the library covers it the march stops
+refactorising: a factorisation costs as much as about 60 Newton iterations on 96x32, where the
+3000-tau cycle at U* = 7 made 6 factorisations, all before tau = 1000, and kept 5 (1.22 Newton
+iterations per step, 258 s, against 143 factorisations and 345 s keeping only the factor in use).
 
 The march runs in windows of `window` steps.  After each window it may report progress
 (window, tau, Newton iterations, BDF2 residual) and write a checkpoint: both BDF2 levels
 x_n, x_{n-1} (and x_{n-2}, x_{n-3}, where Newton starts), tau, the step index, the records so far,
-and the linearisation point x_J and
-gamma of the factorisation Newton holds, with a hash of the case.  A restart rebuilds that
-factorisation from x_J (the same floating-point operations on the same input), so a restarted
-run reproduces the continuous one to the last bit.  The file is written atomically (a temporary
+Newton's contraction estimate, and the linearisation point x_J and gamma of every factorisation
+kept (the library's and the one Newton holds), with a hash of the case.  A restart rebuilds them
+from x_J (the same floating-point operations on the same input), so a restarted run reproduces
+the continuous one to the last bit.  The file is written atomically (a temporary
 file in the same folder, then os.replace).
 """
 from __future__ import annotations
@@ -104,6 +109,65 @@ class _TrackedJacobian:
         return self.jac(x)
 
 
+#: the motion a kept factorisation is matched on: alpha, delta, xi', alpha' (angles and rates of
+#: one scale, b/tau ~ rad: the plunge rate is an incidence), indices in x = (q, q', w, v)
+MOTION = np.array([1, 2, 3, 4])
+
+
+@dataclass
+class _Kept:
+    x_J: np.ndarray
+    gamma: float
+    lu: object
+    eta: float
+
+
+class FactorLibrary:
+    """The factorisations of I - gamma J(x_J) made so far (at most `capacity`, oldest dropped).
+
+    select(x, newton) hands Newton the kept factor of its gamma whose x_J is nearest to x in the
+    MOTION coordinates, when it is less than half as far as the one Newton holds (hysteresis:
+    no flapping between two neighbours); each factor keeps its own contraction estimate eta.
+    """
+
+    def __init__(self, capacity: int = 16):
+        self.capacity = capacity
+        self.kept: list[_Kept] = []
+        self.current: int | None = None
+
+    def add(self, x_J: np.ndarray, newton: Newton) -> None:
+        """Keep the factor Newton has just made at x_J (newton.eta is already its own)."""
+        self.kept.append(_Kept(np.array(x_J, dtype=float), float(newton.gamma), newton.lu, newton.eta))
+        if len(self.kept) > self.capacity:
+            self.kept.pop(0)
+        self.current = len(self.kept) - 1
+
+    def select(self, x: np.ndarray, newton: Newton) -> None:
+        if not self.kept or newton.lu is None:
+            return
+        m = x[MOTION]
+        d = np.array([np.linalg.norm(k.x_J[MOTION] - m) if k.gamma == newton.gamma else np.inf for k in self.kept])
+        best = int(np.argmin(d))
+        here = d[self.current] if self.current is not None and newton.lu is self.kept[self.current].lu else np.inf
+        if best != self.current and d[best] < 0.5 * here:
+            if self.current is not None:
+                self.kept[self.current].eta = newton.eta
+            self.current = best
+            newton.lu, newton.eta = self.kept[best].lu, self.kept[best].eta
+
+    def arrays(self, n: int) -> dict:
+        k = self.kept
+        return {"lib_x": np.array([e.x_J for e in k]).reshape(len(k), n),
+                "lib_gamma": np.array([e.gamma for e in k]), "lib_eta": np.array([e.eta for e in k]),
+                "lib_current": np.array(-1 if self.current is None else self.current)}
+
+    def restore(self, cp: dict, rebuild: Callable[[np.ndarray, float], object]) -> None:
+        self.kept = [_Kept(x, float(g), rebuild(x, float(g)), float(e))
+                     for x, g, e in zip(cp["lib_x"], cp["lib_gamma"], cp["lib_eta"])]
+        c = int(cp["lib_current"])
+        self.current = None if c < 0 else c
+
+
 def march(
     system: CoupledSystem,
     dt: float,
@@ -122,39 +186,44 @@ def march(
     rtol: float = 1e-8,
     atol: float = 1e-13,
     max_iter: int = 20,
-    refresh_after: int | None = None,
+    keep_factors: int = 16,
 ) -> MarchResult:
     """March n_steps of BDF2 from x0 (default system.initial_state(): alpha(0) = 0.01); with x_prev
     (the level one step before x0) it continues a BDF2 run, else it starts with the trapezoidal step;
     older (x_{n-2}, x_{n-3} of that run, MarchResult.older) makes the continuation take its exact steps.
 
-    factor: sparse LU factory for the Newton matrix (default the flow's single-precision tuned LU,
-    system.aero.newton_factor).
+    factor: sparse LU factory for the Newton matrix (default the flow's tuned LU, system.aero.factor).
     rtol, atol, max_iter: Newton's acceptance |d| <= atol + rtol max|x| (aero_struct.integrate.Newton).
     The max-norm is set by the flow's energy (|E| = 178 at M = 0.1), whose slow-converging near-wall
     cells decide the iteration count while the structural states converge 100x faster: rtol = 1e-8
     moves xi, alpha by 2e-6 relative over 300 tau of the cycle against rtol = 1e-11 (measured on 32x10,
     2.4 instead of 3.7-4.5 iterations per step; on 96x32 1.6e-6 over 150 tau against rtol = 1e-10, 2.5
     instead of 3.9 iterations per step), far below the 1e-4 effect of halving dt.
+    keep_factors: capacity of the FactorLibrary (1: keep only the factor in use).
     checkpoint: file written after every window; with restart=True an existing checkpoint of the
     same case (same hash) is continued.  stop_after: stop after that many windows of this call
-    (an interruption, for tests).  refresh_after: when a step needed more Newton iterations than
-    this, the next step refactorises at its predictor (None: only on stall, rho > 0.5).  Returns MarchResult with t, y = record(x) per level, the final
-    two levels and stats (newton_iterations, factorisations, steps, wall_s, restarted_at).
+    (an interruption, for tests).  Returns MarchResult with t, y = record(x) per level, the final
+    levels and stats (newton_iterations, factorisations, steps, wall_s, restarted_at).
     """
     x0 = system.initial_state() if x0 is None else np.asarray(x0, dtype=float)
-    factor = factor if factor is not None else getattr(system.aero, "newton_factor")
+    factor = factor if factor is not None else getattr(system.aero, "factor")
     rec = record if record is not None else record_structure(system)
-    opts = dict(rtol=rtol, atol=atol, max_iter=max_iter)
+    opts = dict(rtol=rtol, atol=atol, max_iter=max_iter, keep_factors=keep_factors)
     chash = case_hash(system, dt, opts, x0 if x_prev is None else np.concatenate([x0, x_prev]))
     jac = _TrackedJacobian(system.jacobian)
-    newton = Newton(factor, rtol, atol, max_iter)
+    newton = Newton(factor, rtol, atol, max_iter, carry_contraction=True)
+    library = FactorLibrary(keep_factors)
     first = np.asarray(rec(x0))
     Y = np.empty((n_steps + 1,) + first.shape)
     Y[0] = first
     step0 = 0
     stepper = BDF2(x0, dt, 0.0, x_prev, newton, older)
     restarted_at = None
+    ident = sp.identity(system.n, format="csc")
+
+    def rebuild(x_J, gamma):  # the same J(x_J) and gamma give the same LU
+        return factor(ident - gamma * jac(x_J))
+
     if checkpoint is not None and restart and Path(checkpoint).is_file():
         cp = read_checkpoint(checkpoint)
         if str(cp["case"]) != chash:
@@ -167,13 +236,15 @@ def march(
                        list(cp["older"]))
         newton.stats["newton_iterations"] = int(cp["newton_iterations"])
         newton.stats["factorisations"] = int(cp["factorisations"])
+        newton.eta = float(cp["eta"])
+        library.restore(cp, rebuild)
         if cp["has_lu"]:
-            # the factorisation Newton held: the same J(x_J) and gamma give the same LU
-            J = jac(cp["x_J"])
-            gamma = float(cp["gamma"])
-            newton.lu = factor(sp.identity(J.shape[0], format="csc") - gamma * J)
-            newton.gamma = gamma
-            newton._ident = sp.identity(J.shape[0], format="csc")
+            c = library.current
+            held = c is not None and np.array_equal(library.kept[c].x_J, cp["x_J"]) and library.kept[c].gamma == float(cp["gamma"])
+            newton.lu = library.kept[c].lu if held else rebuild(cp["x_J"], float(cp["gamma"]))
+            newton.gamma = float(cp["gamma"])
+            newton._ident = ident
+            jac.x = np.array(cp["x_J"])
         restarted_at = step0
     wall0 = time.perf_counter()
     step = step0
@@ -185,11 +256,13 @@ def march(
         while step < n_end:
             x_nm1 = stepper.x_prev
             x_n = stepper.x
-            its = newton.stats["newton_iterations"]
+            made = newton.stats["factorisations"]
+            if stepper.x_prev is not None:
+                library.select(stepper.x, newton)
             stepper.commit(stepper.trial(system.F, jac))
             step += 1
-            if refresh_after is not None and newton.stats["newton_iterations"] - its > refresh_after:
-                newton.lu = None
+            if newton.stats["factorisations"] != made and x_nm1 is not None:
+                library.add(jac.x, newton)  # a BDF2 factorisation (the trapezoidal one is not kept)
             Y[step] = rec(stepper.x)
         # BDF2 (or trapezoidal) residual of the last step, in the scale of F
         Fx = system.F(stepper.x, stepper.t)
@@ -199,15 +272,17 @@ def march(
             res = np.abs((1.5 * stepper.x - 2.0 * x_n + 0.5 * x_nm1) / dt - Fx).max()
         windows_done += 1
         if checkpoint is not None:
+            held = newton.lu is not None and jac.x is not None
             write_checkpoint(
                 checkpoint, schema=np.array(CHECKPOINT_SCHEMA), case=np.array(chash), step=np.array(step),
                 tau=np.array(stepper.t), x=stepper.x, x_prev=stepper.x if stepper.x_prev is None else stepper.x_prev,
                 has_prev=np.array(stepper.x_prev is not None), records=Y[: step + 1],
                 older=np.array(stepper.older).reshape(len(stepper.older), stepper.x.size),
-                has_lu=np.array(newton.lu is not None and jac.x is not None),
-                x_J=jac.x if jac.x is not None else stepper.x, gamma=np.array(newton.gamma or 0.0),
-                newton_iterations=np.array(newton.stats["newton_iterations"]),
+                has_lu=np.array(held), x_J=library_point(library, newton, jac) if held else stepper.x,
+                gamma=np.array(newton.gamma or 0.0),
+                newton_iterations=np.array(newton.stats["newton_iterations"]), eta=np.array(newton.eta),
                 factorisations=np.array(newton.stats["factorisations"]), dt=np.array(dt),
+                **library.arrays(stepper.x.size),
             )
         if progress is not None:
             progress(Progress(window=step // window if step % window == 0 else step // window + 1, step=step,
@@ -220,6 +295,14 @@ def march(
             break
     t = dt * np.arange(step + 1)
     stats = {**newton.stats, "steps": step, "wall_s": time.perf_counter() - wall0, "restarted_at": restarted_at,
-             "complete": step == n_steps}
+             "complete": step == n_steps, "factors_kept": len(library.kept)}
     return MarchResult(t=t, y=Y[: step + 1], x=stepper.x, x_prev=stepper.x_prev, stats=stats,
                        older=list(stepper.older))
+
+
+def library_point(library: FactorLibrary, newton: Newton, jac: _TrackedJacobian) -> np.ndarray:
+    """x_J of the factor Newton holds: a kept one's, else the last linearisation point."""
+    c = library.current
+    if c is not None and newton.lu is library.kept[c].lu:
+        return library.kept[c].x_J
+    return jac.x

@@ -37,9 +37,8 @@ class EulerFlow:
 
     ``EulerFlow(section, mach=0.10, mesh='96x32')``; ``mesh`` is a label NIxNJ (NI cells around,
     NJ node rings) or a MeshParams.  ``factor`` is the tuned sparse LU factory for matrices of
-    the coupled system x = (q, q', w, v) and ``flow_factor`` for the flow block alone;
-    ``newton_factor`` and ``flow_newton_factor`` are the same in single precision, for the
-    Newton matrices of the BDF2 march (march_bdf2(..., factor=flow.newton_factor)).
+    the coupled system x = (q, q', w, v), to pass to march_bdf2(..., factor=flow.factor), and
+    ``flow_factor`` the same for the flow block alone.
     """
 
     linear = False
@@ -69,8 +68,6 @@ class EulerFlow:
         coupled_perm = coupled_permutation(self.flow_perm)
         self.factor = TunedFactory(coupled_perm)
         self.flow_factor = TunedFactory(self.flow_perm)
-        self.newton_factor = TunedFactory(coupled_perm, single=True)
-        self.flow_newton_factor = TunedFactory(self.flow_perm, single=True)
         self._scale = np.diag(normalisation(section)) / (math.pi * section.mu)
         self._geom_key = None
         self._geom = None
