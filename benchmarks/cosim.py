@@ -9,6 +9,7 @@ trip.  Acceptance (issue 3): the 3000-tau distributed run under 60 s.
 
     .venv/bin/python benchmarks/cosim.py [--t-end T] [--accel iqn-ils]
 """
+import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
 import argparse
 import tempfile
 import time

@@ -18,6 +18,7 @@ the same march keeping only the factor in use, in the same process, with the rat
 """
 from __future__ import annotations
 
+import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
 import argparse
 import statistics
 import time
@@ -169,6 +170,10 @@ def eigen_benchmarks(fl, sec):
     t_fl = time.perf_counter() - t0
     print(f"flutter boundary (bordered, fixed shift, {res.spectra} spectra + check): {t_fl:8.2f} s: "
           f"U*_F = {res.ustar_f:.5f}, omega_F = {res.omega_f:.5f} {res.message}")
+    t0 = time.perf_counter()
+    flutter_boundary(fl, sec, tr, 5.5, 10.0, 0.5, 1e-6, verify=False)
+    t_search = time.perf_counter() - t0
+    print(f"  of which the search ({res.spectra} spectra): {t_search:8.2f} s, the check: {t_fl - t_search:.2f} s")
     sigma = coalescence_shift(CoupledSystem(sec, tr, fl, 5.5))
 
     def rebuild_spectrum(system):
@@ -182,8 +187,8 @@ def eigen_benchmarks(fl, sec):
     t0 = time.perf_counter()
     res2 = generic_boundary(lambda u: CoupledSystem(sec, tr, fl, u), 5.5, 10.0, 0.5, 1e-6, spectrum=rebuild_spectrum)
     t_rb = time.perf_counter() - t0
-    print(f"flutter boundary, coupled matrix refactorised per U* ({res2.spectra} spectra): {t_rb:8.2f} s "
-          f"(ratio {t_rb / t_fl:.2f}x): U*_F = {res2.ustar_f:.5f}")
+    print(f"flutter boundary, coupled matrix refactorised per U* ({res2.spectra} spectra, no check): {t_rb:8.2f} s "
+          f"(ratio {t_rb / t_search:.2f}x the bordered search): U*_F = {res2.ustar_f:.5f}")
 
 
 def march_benchmark(fl, sec, baseline: bool):

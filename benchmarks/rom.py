@@ -5,6 +5,7 @@ Budgets (DESIGN.md section 6, issue 5): ROM march over 3000 tau <= 0.5 s.
 
     .venv/bin/python benchmarks/rom.py [--repeats N]
 """
+import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
 import argparse
 
 from aero_struct.integrate import march_bdf2, march_heun

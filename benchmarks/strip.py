@@ -7,6 +7,7 @@ Budgets (DESIGN.md section 6): flutter boundary < 50 ms, 3000-tau BDF2 march < 2
 
     .venv/bin/python benchmarks/strip.py [--repeats N]
 """
+import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
 import argparse
 
 import numpy as np

@@ -21,6 +21,7 @@ unset RMW_IMPLEMENTATION
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $$ % 200 + 1 ))}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export MPLBACKEND=Agg
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"  # one BLAS thread (aero_struct/__init__.py)
 export FASTDDS_DEFAULT_PROFILES_FILE="$ROOT/ros_ws/src/aero_struct/aero_struct/nodes/fastdds_fastdisc.xml"
 
 slow=0

@@ -282,6 +282,10 @@ def coalescence_shift(system: CoupledSystem) -> complex:
     return 0.5j * (w[0] + w[1])
 
 
+#: the verification spectrum of flutter_boundary: modes per shift, Arnoldi vectors, tolerance
+VERIFY_K, VERIFY_NCV, VERIFY_TOL = 3, 14, 1e-8
+
+
 def flutter_boundary(
     flow,
     section,
@@ -305,8 +309,10 @@ def flutter_boundary(
     solves Z^-1 C of each shift are made once, and each spectrum costs only its Arnoldi solves
     (ARPACK restarted at each shift from the previous leading Ritz vector).  Default: the one shift
     coalescence_shift at u_ref (default the scan's start), with the k eigenvalues nearest to it.
-    verify: at the boundary found, the spectrum about the three uncoupled structural frequencies
-    must have no oscillatory mode less stable than the one found (else the result says so).
+    verify: at the boundary found, the modes nearest the three uncoupled structural frequencies
+    (VERIFY_K about each, ARPACK tolerance VERIFY_TOL: only the sign of their damping matters) must
+    not include an oscillatory one less stable than the one found (else the result says so).  About
+    the search's own shift nothing is less stable, by construction.
     """
     from dataclasses import replace
 
@@ -319,7 +325,8 @@ def flutter_boundary(
                     spectrum=fe.as_spectrum(shifts, warm_start=True))
     if verify and res.ustar_f is not None:
         at = CoupledSystem(section, transducer, flow, res.ustar_f)
-        full = fe.spectrum(at, (*fe.default_shifts(at), *shifts), k=max(k, 6)).eigenvalues
+        check = FlowEigen(flow, k=VERIFY_K, ncv=VERIFY_NCV, tol=VERIFY_TOL)
+        full = check.spectrum(at, check.default_shifts(at)).eigenvalues
         osc = full[(full.imag > 1e-3) & (np.abs(full - res.eigenvalue) > 1e-6)]
         if osc.size and osc.real.max() > 1e-8:
             worst = osc[np.argmax(osc.real)]

@@ -6,6 +6,8 @@ of full-model states), tensors (matrix-free reduced quadratic and cubic tensors)
 reduced model, its builder and march), shape (orbit shape: plunge-to-pitch ratio and phase).
 """
 
+import aero_struct  # noqa: F401  first, so that it sets the BLAS threads before numpy loads
+
 __version__ = "0.1.0"
 
 from .basis import Basis, Outputs, make_basis, outputs, project_history
