@@ -1,6 +1,8 @@
 """Reduced-model timings on strip theory (plunge, chi 0.2, r 1.0, U* = 7.0, basis paper at 7.0):
 the ROM build and a 3000-tau reduced march with each scheme, each against the full model's march
-with the same scheme and step in the same process (the baseline), as medians of repeats.
+with the same scheme and step in the same process (the baseline), as medians of repeats, and the
+reduced cycle of each against Heun at dt 0.05 (the ROM has no stiff states: Heun at dt 0.2 is
+stable and accurate on it, unlike on the full model).
 Budgets (DESIGN.md section 6, issue 5): ROM march over 3000 tau <= 0.5 s.
 
     .venv/bin/python benchmarks/rom.py [--repeats N]
@@ -8,11 +10,13 @@ Budgets (DESIGN.md section 6, issue 5): ROM march over 3000 tau <= 0.5 s.
 import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
 import argparse
 
+from aero_struct.cycles import measure_cycle
 from aero_struct.integrate import march_bdf2, march_heun
 from timing import strip_case, timed
 from harvester_rom import build_rom
 
 BUDGET_MARCH_S = 0.5
+HEUN_DT_MAX_FULL = 0.05  # the full strip model's Heun step (its stiff lag states)
 
 
 def main():
@@ -26,10 +30,15 @@ def main():
     print(f"ROM build (dense eig of 15 states, selection, {rom.build['evaluations']} residual evaluations): "
           f"{1e3 * t_build:.1f} ms")
     x0 = s.initial_state()
-    for scheme, dt in (("heun", 0.05), ("bdf2", 0.2)):
+    amplitudes = {}
+    for scheme, dt in (("heun", 0.05), ("heun", 0.2), ("bdf2", 0.2)):
         steps = int(round(3000.0 / dt))
-        t_rom, _ = timed(lambda: rom.march(3000.0, dt, scheme), n)
-        if scheme == "heun":
+        t_rom, run = timed(lambda: rom.march(3000.0, dt, scheme), n)
+        amplitudes[(scheme, dt)] = measure_cycle(run.t, run.q[:, 1], run.q[:, 0], run.q[:, 2], run.v, run.power,
+                                                 1000.0, tr.common_factor(sec))
+        if scheme == "heun" and dt > HEUN_DT_MAX_FULL:
+            t_fom = None  # Heun is unstable on the full model's stiff states at this step
+        elif scheme == "heun":
             t_fom, _ = timed(lambda: march_heun(s.F, x0, dt, steps), max(1, n // 2))
         else:
             t_fom, _ = timed(lambda: march_bdf2(s.F, s.jacobian, x0, dt, steps), max(1, n // 2))
@@ -41,9 +50,15 @@ def main():
         else:
             t_floor, _ = timed(lambda: march_bdf2(lambda y, t: L @ y, lambda y: L, y0, dt, steps), max(1, n // 2))
         ok = "within" if t_rom <= BUDGET_MARCH_S else "OVER"
-        print(f"3000-tau march, {scheme} dt {dt}: ROM (m = {rom.m}) {t_rom:.3f} s | full model (n = {s.n}) "
-              f"{t_fom:.3f} s | ratio ROM/full {t_rom / t_fom:.2f} | stepper floor (y' = L y) {t_floor:.3f} s | "
-              f"budget {BUDGET_MARCH_S} s: {ok}")
+        full = "unstable at this step" if t_fom is None else f"{t_fom:.3f} s | ratio ROM/full {t_rom / t_fom:.2f}"
+        print(f"3000-tau march, {scheme} dt {dt}: ROM (m = {rom.m}) {t_rom:.3f} s | full model (n = {s.n}) {full} | "
+              f"stepper floor (y' = L y) {t_floor:.3f} s | budget {BUDGET_MARCH_S} s: {ok}")
+
+
+    ref = amplitudes[("heun", 0.05)]
+    for key, m in amplitudes.items():
+        print(f"  ROM cycle, {key[0]} dt {key[1]}: alpha {m.alpha:.6f} ({m.alpha / ref.alpha - 1:+.1e}), "
+              f"xi {m.xi:.6f} ({m.xi / ref.xi - 1:+.1e}), v {m.v:.6f} ({m.v / ref.v - 1:+.1e}) against heun dt 0.05")
 
 
 if __name__ == "__main__":
