@@ -68,7 +68,6 @@ BAD = [
     (["lco", "--scheme", "rk4"], "invalid choice"),
     (["lco", "--model", "hybrid"], "invalid choice"),
     (["lco", "--model", "rom", "--basis", "pairs:x"], "basis"),
-    (["project", "--aero", "euler"], "strip theory only"),
     (["lco", "--mach", "0.2"], "takes no options"),
     (["flutter", "--aero", "euler", "--mesh", "96by32"], "NIxNJ"),
     (["flutter", "--aero", "euler", "--mach", "1.5"], "Mach number"),

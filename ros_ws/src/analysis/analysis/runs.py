@@ -55,6 +55,7 @@ class LcoRun:
     v: np.ndarray
     power: np.ndarray
     march: MarchResult
+    extra: np.ndarray | None = None  # (N, k): what run_lco's `extra` recorded per level
 
 
 def march_steps(dt: float, t_end: float, window: float) -> int:
@@ -78,15 +79,20 @@ def march_steps(dt: float, t_end: float, window: float) -> int:
 
 def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end: float = 3000.0,
             window: float = 1000.0, alpha0: float = ALPHA0, progress=None, progress_every: int = 0,
-            checkpoint: str | None = None) -> LcoRun:
+            checkpoint: str | None = None, extra: Callable[[np.ndarray], np.ndarray] | None = None) -> LcoRun:
     """March from rest with alpha(0) = alpha0 and measure the cycle in the last `window`.
-    The flow model marches through euler_flow.march (tuned LU, progress, checkpoint/restart)."""
+    The flow model marches through euler_flow.march (tuned LU, progress, checkpoint/restart).
+    extra: x -> array, recorded at every level beside the structural states (LcoRun.extra), so
+    that nothing of the flow's n states need be kept."""
     n = march_steps(dt, t_end, window)
     if scheme not in SCHEMES:
         raise InputError(f"unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
     x0 = system.initial_state(check_finite("alpha0", alpha0))
     cols = np.r_[0:6, system.iv]
-    record = lambda x: x[cols]  # noqa: E731
+    if extra is None:
+        record = lambda x: x[cols]  # noqa: E731
+    else:
+        record = lambda x: np.concatenate((x[cols], extra(x)))  # noqa: E731
     if hasattr(system.aero, "factor"):  # the flow model
         if scheme != "bdf2":
             raise InputError("the euler model marches with bdf2 only (an explicit scheme is unstable on it)")
@@ -107,7 +113,8 @@ def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end:
     power = system.power(v)
     m = measure_cycle(res.t, q[:, 1], q[:, 0], q[:, 2], v, power, window,
                       system.transducer.common_factor(system.section))
-    return LcoRun(measure=m, t=res.t, q=q, qd=qd, v=v, power=power, march=res)
+    return LcoRun(measure=m, t=res.t, q=q, qd=qd, v=v, power=power, march=res,
+                  extra=None if extra is None else res.y[:, 7:])
 
 
 def rom_lco(rom, scheme: str = "heun", dt: float = 0.05, t_end: float = 3000.0, window: float = 1000.0,
@@ -124,22 +131,18 @@ def rom_lco(rom, scheme: str = "heun", dt: float = 0.05, t_end: float = 3000.0, 
 
 
 def project_cycle(system: CoupledSystem, rom, dt: float = 0.2, t_end: float = 3000.0, window: float = 1000.0,
-                  alpha0: float = ALPHA0) -> dict:
-    """Paper section 4.7: march the full model, project its state history onto the ROM's basis
-    (the best the basis can represent) and march the ROM; both measured like the full model and
-    given as percent differences from it."""
-    from harvester_rom import project_history
+                  alpha0: float = ALPHA0, progress=None) -> dict:
+    """Paper section 4.7: march the full model (BDF2), project its state at every level onto the
+    ROM's basis (the best the basis can represent: x_e + V W (x - x_e), recorded as the coordinates
+    W (x - x_e), so a flow model's states are never all kept) and march the ROM; all measured
+    like the full model and given as percent differences from it."""
+    from harvester_rom import outputs
 
-    n = march_steps(dt, t_end, window)
-    res = march_bdf2(system.F, system.jacobian, system.initial_state(check_finite("alpha0", alpha0)), dt, n)
+    run = run_lco(system, "bdf2", dt, t_end, window, alpha0, progress=progress, extra=rom.basis.coordinates)
     factor = system.transducer.common_factor(system.section)
-
-    def meas(t, q, v, power):
-        return measure_cycle(t, q[:, 1], q[:, 0], q[:, 2], v, power, window, factor).as_dict()
-
-    fom = meas(res.t, res.y[:, 0:3], res.y[:, system.iv], system.power(res.y[:, system.iv]))
-    pr = project_history(system, rom.basis, res.t, res.y)
-    projected = meas(pr.t, pr.q, pr.v, pr.power)
+    pr = outputs(system, run.t, run.extra, rom.basis)
+    projected = measure_cycle(pr.t, pr.q[:, 1], pr.q[:, 0], pr.q[:, 2], pr.v, pr.power, window, factor).as_dict()
+    fom = run.measure.as_dict()
     rom_m = rom_lco(rom, "bdf2", dt, t_end, window, alpha0).measure.as_dict()
     return {"fom": fom, "projected": projected, "rom": rom_m, "projected_error_percent": differences(projected, fom),
             "rom_error_percent": differences(rom_m, fom), "note": "phase errors in degrees, the others in percent"}
