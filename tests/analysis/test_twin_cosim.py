@@ -10,13 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aero_struct import SectionParams
+from aero_struct import CoupledSystem, SectionParams, Transducer
 from aero_struct.nodes import protocol
 from aero_struct.nodes.structure_node import StructureConfig
 from analysis import bag
 from analysis.launch import launch
 from analysis.report import compare
+from euler_flow import EulerFlow
 from euler_flow.nodes.flow_node import FlowConfig
+from harvester_rom import build_rom
 from harvester_rom.nodes.rom_node import RomConfig
 
 SEC = SectionParams().as_dict()
@@ -91,3 +93,24 @@ def test_a_twin_driven_by_replay_equals_the_live_twin(twin_run, tmp_path):
     assert [m.step for m in got] == list(range(3001))
     np.testing.assert_array_equal(np.array([m.q for m in got]), live.q)
     np.testing.assert_array_equal(np.array([m.v for m in got]), live.v)
+
+
+def test_a_twin_on_the_flow_model_keeps_up(tmp_path):
+    """The rom_node builds the reduced model of the flow model (16x6 here) and follows the
+    co-simulation window by window; its state is the reduced model's own march."""
+    run_dir = tmp_path / "run"
+    t_end = 40.0
+    rec = launch(run_dir, StructureConfig(section=SEC, t_end=t_end), FlowConfig(aero="euler", mesh="16x6", section=SEC),
+                 domain_id=domain(7), quiet=True,
+                 twin=RomConfig(aero="euler", mesh="16x6", section=SEC, t_end=t_end, basis_at=7.0))
+    assert rec["status"] == "ok", rec
+    res = compare(run_dir, window=20.0)
+    assert res["twin_windows"] == res["windows"] == 200 and res["gaps"] == 0
+    assert res["max_lag_windows"] <= 1
+    twin = bag.committed_states(run_dir / "bag", topic=protocol.TWIN_STATE)
+    sec = SectionParams()
+    flow = EulerFlow(sec, mach=0.10, mesh="16x6")
+    rom = build_rom(lambda u: CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), flow, u), 7.0, "paper", 7.0)
+    alone = rom.march(t_end, 0.2, "bdf2")
+    # the same reduced model and stepper in another process: equal to round-off
+    np.testing.assert_allclose(twin.q, alone.q, rtol=0, atol=1e-12)

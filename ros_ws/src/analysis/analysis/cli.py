@@ -191,11 +191,6 @@ def _aero_options(args) -> dict:
     return opts
 
 
-def _strip_only(args, what: str) -> None:
-    if args.aero != "strip":
-        raise InputError(f"{what} is available for strip theory only in this version")
-
-
 def _transducer(args) -> Transducer:
     """The transducer of the case; chi and r are validated even where the mounting is none."""
     return Transducer(args.mount, args.chi, args.r)
@@ -395,10 +390,9 @@ def cmd_cosim(args) -> int:
                       mach=args.mach, mesh=args.mesh)
     twin = None
     if args.twin != "off":
-        _strip_only(args, "the twin")
         from harvester_rom.nodes.rom_node import RomConfig
 
-        twin = RomConfig(aero=args.aero, ustar=args.ustar, mount=transducer.mount, chi=transducer.chi,
+        twin = RomConfig(aero=args.aero, mach=args.mach, mesh=args.mesh, ustar=args.ustar, mount=transducer.mount, chi=transducer.chi,
                          r=transducer.r, section=section.as_dict(), dt=args.dt, t_end=args.t_end, alpha0=args.alpha0,
                          basis=args.basis, basis_at=args.basis_at, mode=args.twin, every=args.twin_every,
                          peer_timeout=args.peer_timeout)

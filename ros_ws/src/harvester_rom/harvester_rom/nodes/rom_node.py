@@ -35,6 +35,8 @@ class RomConfig(CaseConfig):
     NAME = NAME
 
     aero: str = "strip"
+    mach: float | None = None  # euler: Mach number (default 0.10)
+    mesh: str | None = None  # euler: mesh label NIxNJ (default 96x32)
     basis: str = "paper"
     basis_at: float | None = None
     mode: str = "free"
@@ -63,7 +65,8 @@ class RomNode:
         self.cfg = cfg
         section = SectionParams().with_values(**cfg.section)
         transducer = Transducer(cfg.mount, cfg.chi, cfg.r)
-        aero = make_aero(cfg.aero, section)
+        options = {k: v for k, v in (("mach", cfg.mach), ("mesh", cfg.mesh)) if v is not None}
+        aero = make_aero(cfg.aero, section, **options)
         self.rom = build_rom(lambda u: CoupledSystem(section, transducer, aero, u), cfg.ustar, cfg.basis,
                              cfg.basis_at)
         self.twin = Twin(self.rom, cfg.dt, cfg.alpha0, cfg.mode, cfg.every)
