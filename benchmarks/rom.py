@@ -2,10 +2,11 @@
 the ROM build and a 3000-tau reduced march with each scheme, each against the full model's march
 with the same scheme and step in the same process (the baseline), as medians of repeats, and the
 reduced cycle of each against Heun at dt 0.05 (the ROM has no stiff states: Heun at dt 0.2 is
-stable and accurate on it, unlike on the full model).
-Budgets (DESIGN.md section 6, issue 5): ROM march over 3000 tau <= 0.5 s.
+stable and accurate on it, unlike on the full model).  With --euler, the same on the flow model:
+the build (eigen-analysis and tensors) and the reduced march against the full model's march.
+Budgets (DESIGN.md section 6, issue 5): ROM march over 3000 tau <= 0.5 s, build on 96x32 <= 30 s.
 
-    .venv/bin/python benchmarks/rom.py [--repeats N]
+    .venv/bin/python benchmarks/rom.py [--repeats N] [--euler [NIxNJ]]
 """
 import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
 import argparse
@@ -22,7 +23,40 @@ HEUN_DT_MAX_FULL = 0.05  # the full strip model's Heun step (its stiff lag state
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
-    n = ap.parse_args().repeats
+    ap.add_argument("--euler", metavar="NIxNJ", nargs="?", const="96x32",
+                    help="also the flow model (default mesh 96x32, M 0.1): build and reduced march (minutes)")
+    a = ap.parse_args()
+    strip(a.repeats)
+    if a.euler:
+        euler(a.euler)
+
+
+def euler(mesh: str):
+    """The flow model's ROM at U* 7 (plunge, chi 0.2, r 1, basis paper built at 7): the build with
+    its eigen-analysis and tensors, the reduced 3000-tau march, against 100 steps of the full
+    model's BDF2 march (dt 0.2) in the same process, scaled to 3000 tau."""
+    from aero_struct import CoupledSystem, SectionParams, Transducer
+    from euler_flow import EulerFlow
+    from euler_flow.march import march
+
+    sec, tr = SectionParams(), Transducer("plunge", 0.2, 1.0)
+    flow = EulerFlow(sec, mach=0.10, mesh=mesh)
+    at = lambda u: CoupledSystem(sec, tr, flow, u)  # noqa: E731
+    t_build, rom = timed(lambda: build_rom(at, 7.0, "paper", 7.0), 1)
+    b = rom.build
+    print(f"euler {mesh}: ROM build {t_build:.1f} s (eigen-analysis {b['eigen_s']:.1f} s, tensors {b['tensors_s']:.1f} s, "
+          f"{b['evaluations']} residual evaluations)")
+    s = rom.system
+    t_full, _ = timed(lambda: march(s, 0.2, 100, window=100), 1)
+    t_full *= 150.0
+    for scheme in ("heun", "bdf2"):
+        t_rom, _ = timed(lambda: rom.march(3000.0, 0.2, scheme), 3)
+        ok = "within" if t_rom <= BUDGET_MARCH_S else "OVER"
+        print(f"euler {mesh}: 3000-tau reduced march, {scheme} dt 0.2: {t_rom:.3f} s | full model's BDF2 march "
+              f"(100 steps x 150) {t_full:.0f} s | ratio full/ROM {t_full / t_rom:.0f} | budget {BUDGET_MARCH_S} s: {ok}")
+
+
+def strip(n: int):
     sec, tr, aero, at = strip_case()
 
     t_build, rom = timed(lambda: build_rom(at, 7.0, "paper", 7.0), max(5, n))
