@@ -178,3 +178,29 @@ def test_build_on_the_paper_mesh():
     # B_r is round-off: max|B_r| goes as h2^-2 (6.7e-5, 6.2e-7, 4.0e-9 at h2 = 1e-4, 1e-3, 1e-2) against
     # max|C_r| = 0.0162, so at the default h2 = 1e-3 the ratio is 3.8e-5 here (2.5e-7 at h2 = 1e-2)
     assert rom.b_over_c < 1e-4  # (the build time is measured by benchmarks/rom.py, never asserted here)
+
+
+@pytest.mark.slow  # the paper mesh: two 3000-tau flow marches (about 10 minutes) and two ROM builds
+def test_orbit_shape_error_does_not_depend_on_the_cycle_size():
+    """Paper section 4.8 on 96x32: beta_alpha 100 -> 6.25 makes the cycle four times larger.  The
+    full model's plunge to pitch ratio does not change with the size (measured 2.870 and 2.891;
+    paper 2.893 and 2.899), and neither does the reduced model's error in it (measured +25.7 % and
+    +26.8 %), as a property of the basis, not of the cubic expansion, would have it; a truncation of
+    the nonlinearity would grow the error about sixteenfold with the square of the amplitude."""
+    from analysis.runs import rom_lco, run_lco
+
+    fl = EulerFlow(SEC, mach=0.10, mesh="96x32")
+    out = {}
+    for beta in (100.0, 6.25):
+        sec = SEC.with_values(beta_alpha=beta)
+        at = lambda u, sec=sec: CoupledSystem(sec, TR, fl, u)  # noqa: E731
+        fom = run_lco(at(7.0), "bdf2", 0.2).measure
+        rom = rom_lco(build_rom(at, 7.0, "paper", 7.0), "bdf2", 0.2).measure
+        assert fom.status == rom.status == "settled"
+        out[beta] = (fom, rom)
+    (f1, r1), (f2, r2) = out[100.0], out[6.25]
+    assert f2.alpha / f1.alpha == pytest.approx(4.0, rel=0.15)  # four times larger, as sqrt(100 / 6.25)
+    assert f2.ratio_xi_alpha == pytest.approx(f1.ratio_xi_alpha, rel=0.015)
+    e1, e2 = r1.ratio_xi_alpha / f1.ratio_xi_alpha - 1.0, r2.ratio_xi_alpha / f2.ratio_xi_alpha - 1.0
+    assert e1 > 0.15  # the reduced orbit is differently shaped (paper: 3.507 against 2.893)
+    assert abs(e2 - e1) < 0.25 * e1  # nearly unchanged: not the 16-fold growth of a cubic truncation
