@@ -75,7 +75,7 @@ class Newton:
     """Modified Newton for y - gamma F(y) = rhs, keeping its factorised matrix between solves.
 
     The matrix I - gamma J is factorised at the first solve and kept while Newton converges;
-    a solve that stalls (contraction worse than rho_max, or max_iter iterations) refactorises at
+    a solve that stalls (contraction worse than 0.5, or max_iter iterations) refactorises at
     its current iterate and retries once.  An update d is accepted when the remaining error
     eta |d|, eta = rho/(1 - rho) for the contraction rho, is below atol + rtol max|y|
     (Hairer & Wanner, Solving ODEs II, IV.8): from the second iteration rho is the one observed in
@@ -84,14 +84,12 @@ class Newton:
     solve, so that a run of one-iteration solves soon measures rho again.  Carrying it makes the
     answer depend on the solver's history at the tolerance level, so the co-simulation partitions,
     whose interface iterations need a repeatable map from motion to loads, leave it off.
-    Where a factorisation costs many solves (the flow model: about 90), a larger rho_max trades a
-    few more iterations for fewer of them.
     """
 
     def __init__(self, factor: Callable = default_factor, rtol: float = 1e-10, atol: float = 1e-13,
-                 max_iter: int = 8, rho_max: float = 0.5, carry_contraction: bool = False):
+                 max_iter: int = 8, carry_contraction: bool = False):
         self.factor, self.rtol, self.atol, self.max_iter = factor, rtol, atol, max_iter
-        self.rho_max, self.carry_contraction = rho_max, carry_contraction
+        self.carry_contraction = carry_contraction
         self.lu = None
         self.gamma = None
         self.eta = 1.0  # rho/(1 - rho) of the last observed contraction (1: none observed)
@@ -123,7 +121,7 @@ class Newton:
                     break
                 if prev is not None:
                     rho = nd / prev
-                    if rho > self.rho_max:
+                    if rho > 0.5:
                         break
                     eta = rho / (1.0 - rho)
                 if eta * nd <= tol or nd == 0.0:

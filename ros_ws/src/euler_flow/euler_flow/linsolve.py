@@ -7,12 +7,12 @@ the structural and electrical unknowns go last, and SuperLU runs with
 
 (measured 0.27 s per factorisation on 96x32 against 1.2 s for scipy's default).  SuperLU is
 handed the transpose (P A P^T)^T, and A x = b is solved as a transposed solve of that factor:
-SuperLU's transposed triangular solves are 2-2.5x faster than its plain ones on the same factor
-(measured on 96x32: 7.5-7.8 ms against 14-17 ms real, 13-14 ms against 35-39 ms complex), and the
-solves bound the march and the Arnoldi iterations.  Adjoint solves get their own factor of
-P A P^T on first use, for the same reason.  Never combine a fill-reducing order with
-scipy's default threshold 1.0 (measured 4 s to 73 s).  After each factorisation the relative residual of one random solve is checked; above
-RELRES_MAX it falls back to scipy's default (COLAMD, threshold 1.0), which never collapses.
+SuperLU's transposed triangular solves are faster than its plain ones on the same factor
+(measured on 96x32 over several runs: 7.5-10 ms against 14-18 ms real, 13-26 ms against 29-39 ms
+complex), and the solves bound the march and the Arnoldi iterations.  Adjoint solves get their
+own factor of P A P^T on first use, for the same reason.  Never combine a fill-reducing order
+with scipy's default threshold 1.0 (measured 4 s to 73 s).  After each factorisation the
+relative residual of one random solve is checked; above RELRES_MAX it falls back to scipy's default (COLAMD, threshold 1.0), which never collapses.
 
 Nested dissection: two radial separators of two cell columns (the stencil has radius 2) at
 i = 0, 1 and i = NI/2, NI/2 + 1 open the ring into two blocks; each block is bisected
