@@ -392,8 +392,8 @@ def cmd_cosim(args) -> int:
     if args.twin != "off":
         from harvester_rom.nodes.rom_node import RomConfig
 
-        twin = RomConfig(aero=args.aero, mach=args.mach, mesh=args.mesh, ustar=args.ustar, mount=transducer.mount, chi=transducer.chi,
-                         r=transducer.r, section=section.as_dict(), dt=args.dt, t_end=args.t_end, alpha0=args.alpha0,
+        twin = RomConfig(aero=args.aero, mach=args.mach, mesh=args.mesh, ustar=args.ustar, mount=transducer.mount,
+                         chi=transducer.chi, r=transducer.r, section=section.as_dict(), dt=args.dt, t_end=args.t_end, alpha0=args.alpha0,
                          basis=args.basis, basis_at=args.basis_at, mode=args.twin, every=args.twin_every,
                          peer_timeout=args.peer_timeout)
     run_dir = Path(args.bag)
