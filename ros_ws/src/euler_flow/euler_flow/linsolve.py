@@ -12,7 +12,8 @@ SuperLU's transposed triangular solves are faster than its plain ones on the sam
 complex), and the solves bound the march and the Arnoldi iterations.  Adjoint solves get their
 own factor of P A P^T on first use, for the same reason.  Never combine a fill-reducing order
 with scipy's default threshold 1.0 (measured 4 s to 73 s).  After each factorisation the
-relative residual of one random solve is checked; above RELRES_MAX it falls back to scipy's default (COLAMD, threshold 1.0), which never collapses.
+relative residual of one random solve is checked; above RELRES_MAX it falls back to scipy's
+default (COLAMD, threshold 1.0), which never collapses.
 
 Nested dissection: two radial separators of two cell columns (the stencil has radius 2) at
 i = 0, 1 and i = NI/2, NI/2 + 1 open the ring into two blocks; each block is bisected

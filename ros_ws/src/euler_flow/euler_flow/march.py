@@ -240,7 +240,8 @@ def march(
         library.restore(cp, rebuild)
         if cp["has_lu"]:
             c = library.current
-            held = c is not None and np.array_equal(library.kept[c].x_J, cp["x_J"]) and library.kept[c].gamma == float(cp["gamma"])
+            held = (c is not None and np.array_equal(library.kept[c].x_J, cp["x_J"])
+                    and library.kept[c].gamma == float(cp["gamma"]))
             newton.lu = library.kept[c].lu if held else rebuild(cp["x_J"], float(cp["gamma"]))
             newton.gamma = float(cp["gamma"])
             newton._ident = ident
