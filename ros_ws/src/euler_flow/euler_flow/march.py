@@ -10,7 +10,8 @@ march takes the kept factor linearised nearest to the current motion (pitch, fla
 pitch rate).  A limit cycle revisits its states, so once the library covers it the march stops
 refactorising: a factorisation costs as much as about 60 Newton iterations on 96x32, where the
 3000-tau cycle at U* = 7 made 6 factorisations, all before tau = 1000, and kept 5 (1.22 Newton
-iterations per step, 258 s, against 143 factorisations and 345 s keeping only the factor in use).
+iterations per step, 247 s), against 158 factorisations, 1.43 iterations per step and 439 s
+keeping only the factor in use (benchmarks/euler.py --march --march-baseline).
 
 The march runs in windows of `window` steps.  After each window it may report progress
 (window, tau, Newton iterations, BDF2 residual) and write a checkpoint: both BDF2 levels
