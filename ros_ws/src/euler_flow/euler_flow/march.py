@@ -206,6 +206,8 @@ def march(
     (an interruption, for tests).  Returns MarchResult with t, y = record(x) per level, the final
     levels and stats (newton_iterations, factorisations, steps, wall_s, restarted_at).
     """
+    if int(keep_factors) < 1:
+        raise ValueError(f"keep_factors must be >= 1 (the factor in use), got {keep_factors}")
     x0 = system.initial_state() if x0 is None else np.asarray(x0, dtype=float)
     factor = factor if factor is not None else getattr(system.aero, "factor")
     rec = record if record is not None else record_structure(system)
