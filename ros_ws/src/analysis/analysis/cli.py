@@ -182,8 +182,7 @@ def _section(args) -> SectionParams:
 
 def _aero_options(args) -> dict:
     """--mach and --mesh for the flow model (strip theory takes none: the registry refuses them)."""
-    opts = {k: getattr(args, k, None) for k in ("mach", "mesh")}
-    opts = {k: v for k, v in opts.items() if v is not None}
+    opts = {k: getattr(args, k, None) for k in ("mach", "mesh")}  # None: unset (euler_flow.registry.make_aero)
     if args.aero == "euler" and not (getattr(args, "json", False)):
         opts["progress"] = lambda it, res, cfl: print(f"  euler steady state: Newton iteration {it}, residual "
                                                       f"{res:.2e} of the initial, CFL {cfl:.3g}", file=sys.stderr,

@@ -18,7 +18,8 @@ EULER_OPTIONS = ("mach", "mesh", "flow", "blend_x", "blend_r", "steady", "use_ca
 
 
 def make_aero(name: str, section: SectionParams, **options):
-    """The aerodynamic model called `name` for this section."""
+    """The aerodynamic model called `name` for this section (options given as None are unset)."""
+    options = {k: v for k, v in options.items() if v is not None}
     if name == "strip":
         if options:
             raise InputError(f"strip theory takes no options, got {', '.join(sorted(options))}")
@@ -29,6 +30,6 @@ def make_aero(name: str, section: SectionParams, **options):
             raise InputError(f"unknown option {unknown[0]!r} of the euler model; known: {', '.join(EULER_OPTIONS)}")
         from .model import EulerFlow
 
-        opts = {**EULER_DEFAULTS, **{k: v for k, v in options.items() if v is not None}}
+        opts = {**EULER_DEFAULTS, **options}
         return EulerFlow(section, **opts)
     raise InputError(f"unknown aerodynamic model {name!r}; choose one of {', '.join(AERO_MODELS)}")

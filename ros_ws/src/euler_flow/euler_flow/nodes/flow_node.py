@@ -60,8 +60,7 @@ class FlowNode:
         from aeroharvest_msgs.msg import FlowInfo, Loads, Motion, RunInfo
 
         self.cfg = cfg
-        options = {k: v for k, v in (("mach", cfg.mach), ("mesh", cfg.mesh)) if v is not None}
-        self.aero = make_aero(cfg.aero, SectionParams().with_values(**cfg.section), **options)
+        self.aero = make_aero(cfg.aero, SectionParams().with_values(**cfg.section), mach=cfg.mach, mesh=cfg.mesh)
         # the flow-only Newton matrix: the flow model's tuned LU for its own unknowns when it has one
         self.part = FlowPartition(self.aero, cfg.dt, Newton(getattr(self.aero, "flow_factor", default_factor)))
         self.rt = NodeRuntime(NAME, domain_id)

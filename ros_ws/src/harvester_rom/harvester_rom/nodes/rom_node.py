@@ -65,8 +65,7 @@ class RomNode:
         self.cfg = cfg
         section = SectionParams().with_values(**cfg.section)
         transducer = Transducer(cfg.mount, cfg.chi, cfg.r)
-        options = {k: v for k, v in (("mach", cfg.mach), ("mesh", cfg.mesh)) if v is not None}
-        aero = make_aero(cfg.aero, section, **options)
+        aero = make_aero(cfg.aero, section, mach=cfg.mach, mesh=cfg.mesh)
         self.rom = build_rom(lambda u: CoupledSystem(section, transducer, aero, u), cfg.ustar, cfg.basis,
                              cfg.basis_at)
         self.twin = Twin(self.rom, cfg.dt, cfg.alpha0, cfg.mode, cfg.every)
