@@ -193,3 +193,16 @@ def test_the_euler_backend_of_flow_node_reproduces_the_monolithic_march(tmp_path
     # on plunge displacements of 0.01 after 200 windows)
     np.testing.assert_allclose(st.q, mono.q, rtol=0, atol=1e-6)
     np.testing.assert_allclose(st.v, mono.v, rtol=0, atol=1e-6)
+
+
+@pytest.mark.slow  # the paper mesh: the flow node loads (or computes) its steady state first
+def test_the_euler_backend_runs_on_the_paper_mesh(tmp_path):
+    """On 96x32 the flow node needs the march's Newton settings (rtol 1e-8, 20 iterations): at the
+    default 1e-10 and 8 Newton failed in the second window.  50 windows, every one converged."""
+    s, _ = configs(t_end=10.0)
+    record = launch(tmp_path / "run", s, FlowConfig(aero="euler", section=SEC.as_dict()), domain_id=domain(6),
+                    quiet=True)
+    assert record["status"] == "ok", record
+    res = analyse(tmp_path / "run", window=5.0)
+    assert res["windows"] == res["windows_expected"] == 50 and res["gaps"] == 0
+    assert res["interface_residual_max"] < 1e-10

@@ -5,7 +5,7 @@ import pytest
 
 from aero_struct import CoupledSystem, SectionParams, Transducer
 from euler_flow import EulerFlow
-from euler_flow.march import FactorLibrary, Progress, march, read_checkpoint
+from euler_flow.march import Progress, march, read_checkpoint
 
 SEC = SectionParams()
 
@@ -63,40 +63,6 @@ def test_restart_equals_continuous_run(system16, tmp_path):
     with pytest.raises(ValueError, match="another case"):
         march(other, 0.2, n, window=win, checkpoint=cp)
 
-
-
-class _Newton:
-    def __init__(self, lu, gamma, eta=0.1):
-        self.lu, self.gamma, self.eta = lu, gamma, eta
-
-
-def _state(alpha, delta, xi_dot, alpha_dot, n=12):
-    x = np.zeros(n)
-    x[[1, 2, 3, 4]] = alpha, delta, xi_dot, alpha_dot
-    return x
-
-
-def test_factor_library_takes_the_nearest_kept_factor():
-    lib = FactorLibrary(capacity=3)
-    nw = _Newton("A", 0.1, eta=0.2)
-    lib.add(_state(0.05, 0, 0, 0), nw)
-    nw.lu, nw.eta = "B", 0.3
-    lib.add(_state(-0.05, 0, 0, 0), nw)
-    assert lib.current == 1
-    lib.select(_state(0.045, 0, 0, 0), nw)  # A is 0.005 away, B 0.095: switch, with A's own eta
-    assert nw.lu == "A" and nw.eta == 0.2 and lib.kept[1].eta == 0.3
-    lib.select(_state(0.0, 0, 0, 0.001), nw)  # equidistant: no switch (hysteresis)
-    assert nw.lu == "A"
-    lib.select(_state(0.0, 0, -0.04, 0), nw)  # the plunge rate counts like an incidence
-    assert nw.lu == "A"
-    nw.gamma = 0.2  # another step size: no kept factor applies
-    lib.select(_state(-0.05, 0, 0, 0), nw)
-    assert nw.lu == "A"
-    nw.gamma = 0.1
-    for name in ("C", "D"):
-        nw.lu = name
-        lib.add(_state(0.0, 0.01, 0, 0), nw)
-    assert [k.lu for k in lib.kept] == ["B", "C", "D"]  # capacity 3: the oldest dropped
 
 
 @pytest.fixture(scope="module")

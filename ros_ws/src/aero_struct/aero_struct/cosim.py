@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 
 from .aero_model import AeroModel
-from .integrate import BDF2, Newton
+from .integrate import BDF2, FactorLibrary, Newton, motion_key
 from .params import InputError, SectionParams
 from .section import SectionDynamics
 from .transducer import Transducer
@@ -163,11 +163,18 @@ class StructurePartition:
 
 
 class FlowPartition:
-    """The aerodynamic model over one window for a given motion at the new level."""
+    """The aerodynamic model over one window for a given motion at the new level.
 
-    def __init__(self, aero: AeroModel, dt: float, newton: Newton | None = None):
+    library: a FactorLibrary for Newton's factorisations (worth it where they are dear, the flow
+    model).  Newton takes the kept factor nearest to the committed motion when a window is
+    committed, so every trial of a window iterates with the same matrix unless Newton stalls.
+    """
+
+    def __init__(self, aero: AeroModel, dt: float, newton: Newton | None = None,
+                 library: FactorLibrary | None = None):
         self.aero, self.dt = aero, dt
         self.newton = newton if newton is not None else Newton()
+        self.library = library
         self.stepper = None
         self.q_n = self.qd_n = None
 
@@ -182,11 +189,18 @@ class FlowPartition:
         """(w_new, loads, Newton iterations, residual) for the motion (q, q') at level n+1."""
         aero, st = self.aero, self.stepper
         F = lambda w, t: aero.rhs(w, q, qd, t)  # noqa: E731
-        jac = lambda w: aero.jacobian_blocks(w, q, qd)["R_w"]  # noqa: E731
+        linearised_at = []
+
+        def jac(w):
+            linearised_at.append(np.array(w, dtype=float))
+            return aero.jacobian_blocks(w, q, qd)["R_w"]
+
         F_n = aero.rhs(st.x, self.q_n, self.qd_n, st.t) if st.x_prev is None else None
         its0 = self.newton.stats["newton_iterations"]
         w_new = st.trial(F, jac, F_n)
         iterations = self.newton.stats["newton_iterations"] - its0
+        if self.library is not None and linearised_at and st.x_prev is not None:
+            self.library.add(linearised_at[-1], motion_key(q, qd), self.newton)  # a BDF2 factorisation
         # residual of the step's equations at the accepted w_new
         h = self.dt
         if st.x_prev is None:
@@ -198,6 +212,8 @@ class FlowPartition:
     def commit(self, w_new: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
         self.stepper.commit(w_new)
         self.q_n, self.qd_n = np.array(q, dtype=float), np.array(qd, dtype=float)
+        if self.library is not None:
+            self.library.select(motion_key(self.q_n, self.qd_n), self.newton)
 
 
 # -- the window ---------------------------------------------------------------------------------

@@ -5,9 +5,10 @@ BDF2 at a fixed step (aero_struct.integrate.BDF2, trapezoidal first step),
 each step solved by modified Newton (aero_struct.integrate.Newton) on the tuned sparse LU of
 I - gamma h J, starting from the cubic extrapolation of the last four levels and carrying its
 contraction estimate from step to step (Newton's carry_contraction).  Newton refactorises
-only when it stalls, and every factorisation is kept in a FactorLibrary: before each step the
-march takes the kept factor linearised nearest to the current motion (pitch, flap, plunge rate,
-pitch rate).  A limit cycle revisits its states, so once the library covers it the march stops
+only when it stalls, and every factorisation is kept in a FactorLibrary (aero_struct.integrate):
+before each step the march takes the kept factor linearised nearest to the current motion (pitch,
+flap, plunge rate, pitch rate).  A limit cycle revisits its states, so once the library covers it
+the march stops
 refactorising: a factorisation costs as much as about 60 Newton iterations on 96x32, where the
 3000-tau cycle at U* = 7 made 6 factorisations, all before tau = 1000, and kept 5 (1.22 Newton
 iterations per step, 247 s), against 158 factorisations, 1.43 iterations per step and 439 s
@@ -37,9 +38,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from aero_struct.coupled import CoupledSystem
-from aero_struct.integrate import BDF2, MarchError, MarchResult, Newton
+from aero_struct.integrate import BDF2, FactorLibrary, MarchError, MarchResult, Newton, motion_key
 
 CHECKPOINT_SCHEMA = "euler_flow-march-checkpoint-v2"
+#: Newton's relative tolerance and iteration limit on the flow model (march() documents the
+#: measurements); flow_node's partition uses the same
+NEWTON_RTOL, NEWTON_MAX_ITER = 1e-8, 20
 
 
 @dataclass(frozen=True)
@@ -110,65 +114,6 @@ class _TrackedJacobian:
         return self.jac(x)
 
 
-#: the motion a kept factorisation is matched on: alpha, delta, xi', alpha' (angles and rates of
-#: one scale, b/tau ~ rad: the plunge rate is an incidence), indices in x = (q, q', w, v)
-MOTION = np.array([1, 2, 3, 4])
-
-
-@dataclass
-class _Kept:
-    x_J: np.ndarray
-    gamma: float
-    lu: object
-    eta: float
-
-
-class FactorLibrary:
-    """The factorisations of I - gamma J(x_J) made so far (at most `capacity`, oldest dropped).
-
-    select(x, newton) hands Newton the kept factor of its gamma whose x_J is nearest to x in the
-    MOTION coordinates, when it is less than half as far as the one Newton holds (hysteresis:
-    no flapping between two neighbours); each factor keeps its own contraction estimate eta.
-    """
-
-    def __init__(self, capacity: int = 16):
-        self.capacity = capacity
-        self.kept: list[_Kept] = []
-        self.current: int | None = None
-
-    def add(self, x_J: np.ndarray, newton: Newton) -> None:
-        """Keep the factor Newton has just made at x_J (newton.eta is already its own)."""
-        self.kept.append(_Kept(np.array(x_J, dtype=float), float(newton.gamma), newton.lu, newton.eta))
-        if len(self.kept) > self.capacity:
-            self.kept.pop(0)
-        self.current = len(self.kept) - 1
-
-    def select(self, x: np.ndarray, newton: Newton) -> None:
-        if not self.kept or newton.lu is None:
-            return
-        m = x[MOTION]
-        d = np.array([np.linalg.norm(k.x_J[MOTION] - m) if k.gamma == newton.gamma else np.inf for k in self.kept])
-        best = int(np.argmin(d))
-        here = d[self.current] if self.current is not None and newton.lu is self.kept[self.current].lu else np.inf
-        if best != self.current and d[best] < 0.5 * here:
-            if self.current is not None:
-                self.kept[self.current].eta = newton.eta
-            self.current = best
-            newton.lu, newton.eta = self.kept[best].lu, self.kept[best].eta
-
-    def arrays(self, n: int) -> dict:
-        k = self.kept
-        return {"lib_x": np.array([e.x_J for e in k]).reshape(len(k), n),
-                "lib_gamma": np.array([e.gamma for e in k]), "lib_eta": np.array([e.eta for e in k]),
-                "lib_current": np.array(-1 if self.current is None else self.current)}
-
-    def restore(self, cp: dict, rebuild: Callable[[np.ndarray, float], object]) -> None:
-        self.kept = [_Kept(x, float(g), rebuild(x, float(g)), float(e))
-                     for x, g, e in zip(cp["lib_x"], cp["lib_gamma"], cp["lib_eta"])]
-        c = int(cp["lib_current"])
-        self.current = None if c < 0 else c
-
-
 def march(
     system: CoupledSystem,
     dt: float,
@@ -184,9 +129,9 @@ def march(
     restart: bool = True,
     stop_after: int | None = None,
     record: Callable[[np.ndarray], np.ndarray] | None = None,
-    rtol: float = 1e-8,
+    rtol: float = NEWTON_RTOL,
     atol: float = 1e-13,
-    max_iter: int = 20,
+    max_iter: int = NEWTON_MAX_ITER,
     keep_factors: int = 16,
 ) -> MarchResult:
     """March n_steps of BDF2 from x0 (default system.initial_state(): alpha(0) = 0.01); with x_prev
@@ -206,8 +151,6 @@ def march(
     (an interruption, for tests).  Returns MarchResult with t, y = record(x) per level, the final
     levels and stats (newton_iterations, factorisations, steps, wall_s, restarted_at).
     """
-    if int(keep_factors) < 1:
-        raise ValueError(f"keep_factors must be >= 1 (the factor in use), got {keep_factors}")
     x0 = system.initial_state() if x0 is None else np.asarray(x0, dtype=float)
     factor = factor if factor is not None else getattr(system.aero, "factor")
     rec = record if record is not None else record_structure(system)
@@ -262,11 +205,11 @@ def march(
             x_n = stepper.x
             made = newton.stats["factorisations"]
             if stepper.x_prev is not None:
-                library.select(stepper.x, newton)
+                library.select(motion_key(stepper.x), newton)
             stepper.commit(stepper.trial(system.F, jac))
             step += 1
             if newton.stats["factorisations"] != made and x_nm1 is not None:
-                library.add(jac.x, newton)  # a BDF2 factorisation (the trapezoidal one is not kept)
+                library.add(jac.x, motion_key(jac.x), newton)  # a BDF2 factorisation (not the trapezoidal one)
             Y[step] = rec(stepper.x)
         # BDF2 (or trapezoidal) residual of the last step, in the scale of F
         Fx = system.F(stepper.x, stepper.t)
