@@ -27,5 +27,5 @@ def test_projection_recorded_during_the_march_equals_projecting_every_state():
     on_the_fly = outputs(s, run.t, run.extra, rom.basis)
     assert np.abs(on_the_fly.q - full.q).max() <= 1e-12 * np.abs(full.q).max()
     assert np.abs(on_the_fly.v - full.v).max() <= 1e-12 * np.abs(full.v).max()
-    out = project_cycle(s, rom, 0.2, 150.0, 75.0)
+    out = project_cycle(rom, 0.2, 150.0, 75.0)
     assert out["fom"]["alpha"] == pytest.approx(run.measure.alpha, rel=1e-12)

@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 
 from .aero_model import AeroModel
-from .integrate import BDF2, FactorLibrary, Newton, motion_key
+from .integrate import BDF2, FactorLibrary, Newton, TrackedJacobian, motion_key
 from .params import InputError, SectionParams
 from .section import SectionDynamics
 from .transducer import Transducer
@@ -189,18 +189,13 @@ class FlowPartition:
         """(w_new, loads, Newton iterations, residual) for the motion (q, q') at level n+1."""
         aero, st = self.aero, self.stepper
         F = lambda w, t: aero.rhs(w, q, qd, t)  # noqa: E731
-        linearised_at = []
-
-        def jac(w):
-            linearised_at.append(np.array(w, dtype=float))
-            return aero.jacobian_blocks(w, q, qd)["R_w"]
-
+        jac = TrackedJacobian(lambda w: aero.jacobian_blocks(w, q, qd)["R_w"])
         F_n = aero.rhs(st.x, self.q_n, self.qd_n, st.t) if st.x_prev is None else None
         its0 = self.newton.stats["newton_iterations"]
         w_new = st.trial(F, jac, F_n)
         iterations = self.newton.stats["newton_iterations"] - its0
-        if self.library is not None and linearised_at and st.x_prev is not None:
-            self.library.add(linearised_at[-1], motion_key(q, qd), self.newton)  # a BDF2 factorisation
+        if self.library is not None and jac.x is not None and st.x_prev is not None:
+            self.library.add(jac.x, motion_key(q, qd), self.newton)  # Newton factorised (BDF2 step)
         # residual of the step's equations at the accepted w_new
         h = self.dt
         if st.x_prev is None:

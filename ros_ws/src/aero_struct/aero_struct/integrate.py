@@ -124,7 +124,7 @@ class Newton:
                     if rho > 0.5:
                         break
                     eta = rho / (1.0 - rho)
-                if eta * nd <= tol or nd == 0.0:
+                if eta * nd <= tol:
                     self.eta = eta
                     return yk
                 prev = nd
@@ -134,6 +134,17 @@ class Newton:
                 y = yk
             self.lu = None
             eta = 1.0
+
+
+class TrackedJacobian:
+    """jac(x) that remembers its last linearisation point x (the point of Newton's factor)."""
+
+    def __init__(self, jac: Callable[[np.ndarray], object]):
+        self.jac, self.x = jac, None
+
+    def __call__(self, x):
+        self.x = np.array(x, dtype=float)
+        return self.jac(x)
 
 
 def motion_key(x: np.ndarray, qd: np.ndarray | None = None) -> np.ndarray:

@@ -334,9 +334,8 @@ def cmd_project(args) -> int:
     from .runs import project_cycle
 
     section, transducer = _section(args), _transducer(args)
-    system_at = system_factory(args.aero, section, transducer, **_aero_options(args))
-    rom = _build_rom(args, system_at)
-    out = project_cycle(system_at(check_ustar(args.ustar)), rom, args.dt, args.t_end, args.window, args.alpha0,
+    rom = _build_rom(args, system_factory(args.aero, section, transducer, **_aero_options(args)))
+    out = project_cycle(rom, args.dt, args.t_end, args.window, args.alpha0,
                         progress=_progress if args.aero == "euler" else None)
     out.update(_case(args, section, transducer), basis=args.basis)
     if args.json:

@@ -130,14 +130,15 @@ def rom_lco(rom, scheme: str = "heun", dt: float = 0.05, t_end: float = 3000.0, 
     return LcoRun(measure=m, t=run.t, q=run.q, qd=run.qd, v=run.v, power=run.power, march=run.march)
 
 
-def project_cycle(system: CoupledSystem, rom, dt: float = 0.2, t_end: float = 3000.0, window: float = 1000.0,
+def project_cycle(rom, dt: float = 0.2, t_end: float = 3000.0, window: float = 1000.0,
                   alpha0: float = ALPHA0, progress=None) -> dict:
-    """Paper section 4.7: march the full model (BDF2), project its state at every level onto the
+    """Paper section 4.7: march the full model at the ROM's U* (rom.system, BDF2), project its state at every level onto the
     ROM's basis (the best the basis can represent: x_e + V W (x - x_e), recorded as the coordinates
     W (x - x_e), so a flow model's states are never all kept) and march the ROM; all measured
     like the full model and given as percent differences from it."""
     from harvester_rom import outputs
 
+    system = rom.system
     run = run_lco(system, "bdf2", dt, t_end, window, alpha0, progress=progress, extra=rom.basis.coordinates)
     factor = system.transducer.common_factor(system.section)
     pr = outputs(system, run.t, run.extra, rom.basis)

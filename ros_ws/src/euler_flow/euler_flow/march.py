@@ -38,7 +38,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from aero_struct.coupled import CoupledSystem
-from aero_struct.integrate import BDF2, FactorLibrary, MarchError, MarchResult, Newton, motion_key
+from aero_struct.integrate import BDF2, FactorLibrary, MarchError, MarchResult, Newton, TrackedJacobian, motion_key
 
 CHECKPOINT_SCHEMA = "euler_flow-march-checkpoint-v2"
 #: Newton's relative tolerance and iteration limit on the flow model (march() documents the
@@ -103,17 +103,6 @@ def record_structure(system: CoupledSystem) -> Callable[[np.ndarray], np.ndarray
     return lambda x: x[idx]
 
 
-class _TrackedJacobian:
-    """jac(x) that remembers the last linearisation point (to rebuild a factorisation exactly)."""
-
-    def __init__(self, jac):
-        self.jac, self.x = jac, None
-
-    def __call__(self, x):
-        self.x = np.array(x, dtype=float)
-        return self.jac(x)
-
-
 def march(
     system: CoupledSystem,
     dt: float,
@@ -156,7 +145,7 @@ def march(
     rec = record if record is not None else record_structure(system)
     opts = dict(rtol=rtol, atol=atol, max_iter=max_iter, keep_factors=keep_factors)
     chash = case_hash(system, dt, opts, x0 if x_prev is None else np.concatenate([x0, x_prev]))
-    jac = _TrackedJacobian(system.jacobian)
+    jac = TrackedJacobian(system.jacobian)
     newton = Newton(factor, rtol, atol, max_iter, carry_contraction=True)
     library = FactorLibrary(keep_factors)
     first = np.asarray(rec(x0))
@@ -247,7 +236,7 @@ def march(
                        older=list(stepper.older))
 
 
-def library_point(library: FactorLibrary, newton: Newton, jac: _TrackedJacobian) -> np.ndarray:
+def library_point(library: FactorLibrary, newton: Newton, jac: TrackedJacobian) -> np.ndarray:
     """x_J of the factor Newton holds: a kept one's, else the last linearisation point."""
     c = library.current
     if c is not None and newton.lu is library.kept[c].lu:
