@@ -4,6 +4,7 @@ import pytest
 import scipy.linalg as sla
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
+from aero_struct import integrate
 from aero_struct.integrate import BDF2, FactorLibrary, MarchError, march_bdf2, march_heun, motion_key
 
 SEC = SectionParams()
@@ -105,3 +106,19 @@ def test_factor_library_takes_the_nearest_kept_factor():
     assert [k.lu for k in lib.kept] == ["B", "C", "D"]  # capacity 3: the oldest dropped
     x = _state(0.01, 0.02, 0.03, 0.04)
     assert np.array_equal(motion_key(x), motion_key(x[0:3], x[3:6]))  # a state, or its q and q'
+
+
+def test_a_step_newton_cannot_take_whole_is_split(monkeypatch):
+    """x' = -x^3 from x0 = 3 at dt 0.5: the first steps are too stiff and too nonlinear for one
+    modified-Newton solve (h J = -13.5 at the start); each is retaken as a fresh march of 2, 4, ...
+    substeps and the march follows the exact 1/sqrt(2 t + 1/x0^2) (measured 5.4e-3 at t = 20, the
+    error of the coarse steps through the transient).  Without splitting the same march fails."""
+    F = lambda x, t: -x**3  # noqa: E731
+    J = lambda x: np.array([[-3.0 * x[0] ** 2]])  # noqa: E731
+    x0 = np.array([3.0])
+    r = march_bdf2(F, J, x0, 0.5, 40)
+    assert r.stats["split_steps"] >= 1
+    assert r.y[-1, 0] == pytest.approx(1.0 / np.sqrt(2.0 * 20.0 + 1.0 / 9.0), rel=0.01)
+    monkeypatch.setattr(integrate, "START_SPLIT_MAX", 1)
+    with pytest.raises(MarchError, match="did not converge"):
+        march_bdf2(F, J, x0, 0.5, 40)

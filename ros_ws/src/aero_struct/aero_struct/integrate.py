@@ -15,6 +15,7 @@ Heun (explicit trapezoid): x* = x_n + h F(x_n), x_{n+1} = x_n + (h/2)(F(x_n) + F
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -94,7 +95,7 @@ class Newton:
         self.gamma = None
         self.eta = 1.0  # rho/(1 - rho) of the last observed contraction (1: none observed)
         self._ident = None
-        self.stats = {"newton_iterations": 0, "factorisations": 0}
+        self.stats = {"newton_iterations": 0, "factorisations": 0, "split_steps": 0}
 
     def solve(self, F, jac, y: np.ndarray, rhs: np.ndarray, gamma: float, t: float) -> np.ndarray:
         tol = self.atol + self.rtol * np.abs(y).max()
@@ -117,7 +118,7 @@ class Newton:
                 yk -= d
                 self.stats["newton_iterations"] += 1
                 nd = np.abs(d).max()
-                if not np.isfinite(nd):
+                if not math.isfinite(nd):
                     break
                 if prev is not None:
                     rho = nd / prev
@@ -220,8 +221,10 @@ class FactorLibrary:
 
 #: degree of the polynomial extrapolation that starts Newton (1: linear 2 x_n - x_{n-1})
 PREDICTOR_DEGREE = 3
+#: The most substeps the first (trapezoidal) step is split into when Newton fails on it.
+START_SPLIT_MAX = 64
 #: coefficients of x_n, x_{n-1}, ... in the extrapolation of degree p: (-1)^k C(p+1, k+1)
-_EXTRAPOLATION = {1: (2.0, -1.0), 2: (3.0, -3.0, 1.0), 3: (4.0, -6.0, 4.0, -1.0)}
+_EXTRAPOLATION = {k: np.array(c) for k, c in {1: (2.0, -1.0), 2: (3.0, -3.0, 1.0), 3: (4.0, -6.0, 4.0, -1.0)}.items()}
 
 
 class BDF2:
@@ -245,25 +248,51 @@ class BDF2:
     def predictor(self) -> np.ndarray:
         """Extrapolation of the committed levels to t_{n+1} (degree 1 to PREDICTOR_DEGREE)."""
         levels = [self.x, self.x_prev, *self.older]
-        coef = _EXTRAPOLATION[len(levels) - 1]
-        guess = coef[0] * levels[0]
-        for c, x in zip(coef[1:], levels[1:]):
-            guess += c * x
-        return guess
+        return _EXTRAPOLATION[len(levels) - 1] @ np.array(levels)
 
     def trial(self, F, jac, F_n: np.ndarray | None = None) -> np.ndarray:
         """Level n+1 with x' = F(x, t) at t_{n+1}; F_n = F at level n (first step only)."""
         h, t1 = self.dt, self.t + self.dt
         if self.x_prev is None:
-            if F_n is None:
-                F_n = F(self.x, self.t)
-            # guess x_n: on a stiff system the explicit guess x_n + h F_n is far off
-            x_new = self.newton.solve(F, jac, self.x, self.x + 0.5 * h * F_n, 0.5 * h, t1)
+            x_new = self._start(F, jac, F(self.x, self.t) if F_n is None else F_n)
         else:
-            x_new = self.newton.solve(F, jac, self.predictor(), (4.0 * self.x - self.x_prev) / 3.0, 2.0 * h / 3.0, t1)
-        if not np.all(np.isfinite(x_new)):
+            try:
+                x_new = self.newton.solve(F, jac, self.predictor(), (4.0 * self.x - self.x_prev) / 3.0, 2.0 * h / 3.0,
+                                          t1)
+            except MarchError:
+                x_new = self._start(F, jac, F(self.x, self.t), 2)
+        if not np.isfinite(x_new).all():
             raise MarchError(f"the state became non-finite at tau = {t1:.6g}")
         return x_new
+
+    def _start(self, F, jac, F_n: np.ndarray, parts: int = 1) -> np.ndarray:
+        """The step from x_n as a fresh march of `parts` substeps: the first by the trapezoidal rule,
+        Newton started from x_n (on a stiff system the explicit guess x_n + h F_n is far off), the
+        rest by BDF2.  With parts = 1 this is the first step of every march.  Where Newton fails,
+        the step is taken again in twice as many substeps, up to START_SPLIT_MAX (counted in
+        Newton's stats as split_steps); a BDF2 step Newton fails on is retaken so from x_n.  The
+        start from rest with alpha(0) is impulsive for a flow model (the wall turns, the flow has
+        not): on meshes finer than 96x32 its first steps are beyond one Newton solve (128x48: the
+        second step).  BDF2 substeps after the first damp the stiff flow modes that the
+        trapezoidal rule alone would leave ringing."""
+        split = parts > 1
+        while True:
+            h = self.dt / parts
+            try:
+                x = self.newton.solve(F, jac, self.x, self.x + 0.5 * h * F_n, 0.5 * h, self.t + h)
+                x_prev, t = self.x, self.t + h
+                for _ in range(parts - 1):
+                    x, x_prev = self.newton.solve(F, jac, 2.0 * x - x_prev, (4.0 * x - x_prev) / 3.0, 2.0 * h / 3.0,
+                                                  t + h), x
+                    t += h
+                if split:
+                    self.newton.stats["split_steps"] += 1
+                return x
+            except MarchError:
+                if parts >= START_SPLIT_MAX:
+                    raise
+                parts *= 2
+                split = True
 
     def commit(self, x_new: np.ndarray) -> None:
         if self.x_prev is not None:
