@@ -34,8 +34,8 @@ class CoupledSystem:
         self.j = transducer.j
         self.lam = self.dyn.lam
         # x'[3:6] gains -M^-1 e_alpha beta alpha^3 from the cubic pitch spring.
-        self._b_nl = np.zeros(self.n)
-        self._b_nl[3:6] = -self.dyn.Minv[:, 1] * self.dyn.beta
+        self.b_nl = np.zeros(self.n)
+        self.b_nl[3:6] = -self.dyn.Minv[:, 1] * self.dyn.beta
         self._fast = aero.linear and getattr(aero, "gust", None) is None
         self.A = self.jacobian(self.equilibrium()) if aero.linear else None
 
@@ -63,7 +63,7 @@ class CoupledSystem:
     def F(self, x: np.ndarray, tau: float = 0.0) -> np.ndarray:
         """x' = F(x); for linear aerodynamics A x + b_nl alpha^3 (the same function)."""
         if self._fast:
-            return self.A @ x + self._b_nl * x[1] ** 3
+            return self.A @ x + self.b_nl * x[1] ** 3
         return self.F_blocks(x, tau)
 
     def F_blocks(self, x: np.ndarray, tau: float = 0.0) -> np.ndarray:

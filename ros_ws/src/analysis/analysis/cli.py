@@ -114,6 +114,9 @@ def build_parser() -> Parser:
     p = sub.add_parser("rom", help="build the reduced model and report its modes and tensors")
     _common(p, ustar=True, lco=True)
     _basis_options(p)
+    p.add_argument("--harmonic", action="store_true",
+                   help="also the first-harmonic cycle of the cubic spring on the full model and on the basis "
+                        "(no march; euler: one complex factorisation per frequency, about 20 s on 96x32)")
 
     p = sub.add_parser("project", help="project the full model's settled cycle onto a basis (what it can represent)")
     _common(p, ustar=True, lco=True)
@@ -315,6 +318,9 @@ def cmd_rom(args) -> int:
     section, transducer = _section(args), _transducer(args)
     rom = _build_rom(args, system_factory(args.aero, section, transducer, **_aero_options(args)))
     out = {**rom.summary(), **_case(args, section, transducer)}
+    if args.harmonic:
+        full, red = rom.first_harmonic()
+        out["first_harmonic"] = {"fom": full.as_dict(), "rom": red.as_dict(), "rom_error_percent": red.errors_pct(full)}
     if args.json:
         print(json.dumps(out))
         return 0
@@ -327,7 +333,18 @@ def cmd_rom(args) -> int:
         sh = mode["shares"]
         print(f"  {mode['role']:<12s} {_fmt_eig(z):<26s} {mode['type']:<5s} {sh['plunge']:.3f}   {sh['pitch']:.3f}"
               f"   {sh['flap']:.3f}")
+    if args.harmonic:
+        h = out["first_harmonic"]
+        print("  first-harmonic cycle of the cubic spring (no march); the basis's difference in percent")
+        print(f"  {'quantity':<24s} {'full model':>12s} {'basis':>12s} {'difference':>11s}")
+        for label, key in HARMONIC_ROWS:
+            print(f"  {label:<24s} {h['fom'][key]:12.6g} {h['rom'][key]:12.6g} {h['rom_error_percent'][key]:+11.2f}")
     return 0
+
+
+HARMONIC_ROWS = (("alpha [rad]", "alpha"), ("xi", "xi"), ("delta [rad]", "delta"), ("v", "v"),
+                 ("<p> own reference", "power"), ("period", "period"), ("xi/alpha amplitude ratio", "ratio_xi_alpha"),
+                 ("phase of xi on alpha [deg]", "phase_xi_alpha_deg"))
 
 
 def cmd_project(args) -> int:

@@ -28,6 +28,7 @@ from aero_struct.params import InputError, check_finite
 
 from .basis import Basis, Outputs, make_basis, outputs
 from .eigen import Eigensolver, eigenpairs, equilibrium_jacobian, flow_eigensolver, is_flow_model
+from .harmonic import Harmonic, first_harmonic, full_response, reduced_response
 from .selection import SelectionParams, classify, parse_basis, select
 from .tensors import DifferenceParams, power_sums, reduced_tensors
 
@@ -111,6 +112,14 @@ class ReducedModel:
     def eigenvalues(self) -> np.ndarray:
         """Eigenvalues of L (at U* = U0 the retained eigenvalues and their conjugates)."""
         return np.linalg.eigvals(self.L)
+
+    def first_harmonic(self) -> tuple[Harmonic, Harmonic]:
+        """(full model, reduced model): the cycles of the first-harmonic balance of the cubic spring
+        at this U* (harmonic.py), scanned about the frequency of the least damped pair of L."""
+        lam = self.eigenvalues()
+        omega = float(lam[lam.imag > 0.0][np.argmax(lam.real[lam.imag > 0.0])].imag)
+        return (first_harmonic(self.system, full_response(self.system), omega),
+                first_harmonic(self.system, reduced_response(self.system, self.basis, self.L), omega))
 
     @property
     def b_over_c(self) -> float:

@@ -1,0 +1,113 @@
+"""The first-harmonic balance of the cubic pitch spring: the limit cycle a model and a basis
+predict without a march (describing function; an a-priori check of a basis).
+
+The coupled model is x' = A x + b_nl alpha^3 + (the aerodynamic model's own nonlinear terms),
+b_nl the cubic pitch spring's column (CoupledSystem.b_nl).  On a cycle alpha = a cos(omega tau)
+the fundamental of alpha^3 is (3/4) a^2 alpha, so, keeping the spring's cubic alone, the cycle
+is where A + (3/4) a^2 b_nl e_alpha^T has the eigenvalue i omega:
+
+    X(omega) = (i omega I - A)^-1 b_nl,      g(omega) = X_alpha(omega)  real and positive,
+    a^2 = 4 / (3 g(omega)),                  x ~ Re(x_hat e^{i omega tau}),  x_hat = a X / g.
+
+The reduced model on a basis (V, W) gives the same with A replaced by its restriction:
+X_r(omega) = V (i omega I - L)^-1 W b_nl.  The comparison of the two separates what the
+linear subspace does to the cycle (its shape, its voltage) from the rest of the reduced march:
+the third harmonic, and the flow's own cubic terms, which neither side keeps.  The mean power of
+the fundamental is chi |v_hat|^2 / (2 r) on the mounting's own reference.
+
+On the flow model each frequency costs one complex factorisation of the flow block, bordered by
+the structure (euler_flow.eigen.ShiftInvert); on strip theory a dense solve.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from aero_struct.coupled import CoupledSystem
+from aero_struct.params import InputError
+
+from .basis import Basis
+from .eigen import equilibrium_jacobian, is_flow_model
+
+#: The frequency scan, in units of the flutter pair's frequency: the cubic spring stiffens the
+#: pitch, so the cycle runs faster than the flutter pair (U* 7, plunge: 1.12 times).
+SCAN = (0.8, 1.6, 9)
+
+
+class HarmonicBalanceError(InputError):
+    """No frequency at which g(omega) is real and positive: no cycle in the first harmonic (a case
+    below the flutter boundary: the command line reports it as a bad case, exit code 2)."""
+
+
+@dataclass(frozen=True)
+class Harmonic:
+    """The first-harmonic cycle: frequency, amplitudes of q and v, mean power and orbit shape."""
+
+    omega: float
+    period: float
+    alpha: float
+    xi: float
+    delta: float
+    v: float
+    power: float
+    ratio_xi_alpha: float
+    phase_xi_alpha_deg: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    def errors_pct(self, ref: "Harmonic") -> dict:
+        """Percent differences from ref (the phase in degrees)."""
+        out = {k: 100.0 * (getattr(self, k) / getattr(ref, k) - 1.0)
+               for k in ("alpha", "xi", "delta", "v", "power", "period", "ratio_xi_alpha")}
+        out["phase_xi_alpha_deg"] = self.phase_xi_alpha_deg - ref.phase_xi_alpha_deg
+        return out
+
+
+def full_response(system: CoupledSystem):
+    """omega -> X(omega) = (i omega I - A)^-1 b_nl of the full model."""
+    b = system.b_nl.astype(complex)
+    if is_flow_model(system):
+        from euler_flow.eigen import ShiftedFlow, ShiftInvert
+
+        return lambda omega: -ShiftInvert(system, ShiftedFlow(system.aero, 1j * omega)).solve(b)
+    A = np.asarray(equilibrium_jacobian(system))
+    eye = np.eye(system.n)
+    return lambda omega: np.linalg.solve(1j * omega * eye - A, b)
+
+
+def reduced_response(system: CoupledSystem, basis: Basis, L: np.ndarray):
+    """omega -> X_r(omega) = V (i omega I - L)^-1 W b_nl on the basis, L the reduced operator."""
+    Wb = basis.W @ system.b_nl
+    eye = np.eye(basis.m)
+    return lambda omega: basis.V @ np.linalg.solve(1j * omega * eye - L, Wb)
+
+
+def first_harmonic(system: CoupledSystem, response, omega_flutter: float) -> Harmonic:
+    """The cycle of X = response(omega): the root of Im g near the flutter frequency (scanned over
+    SCAN times omega_flutter, then bracketed to 1e-9) at which Re g > 0."""
+    lo, hi, n = SCAN
+    grid = omega_flutter * np.linspace(lo, hi, n)
+    g = [complex(response(w)[1]) for w in grid]
+    roots = []
+    for k in range(n - 1):
+        if g[k].imag * g[k + 1].imag < 0.0:
+            w = brentq(lambda x: response(x)[1].imag, grid[k], grid[k + 1], xtol=1e-9 * omega_flutter)
+            X = response(w)
+            if X[1].real > 0.0:
+                roots.append((abs(w - omega_flutter), w, X))
+    if not roots:
+        raise HarmonicBalanceError(f"no first-harmonic cycle for omega in [{grid[0]:.4g}, {grid[-1]:.4g}] "
+                                   f"(below the flutter boundary, or the spring softens)")
+    _, w, X = min(roots, key=lambda r: r[0])
+    gr = float(X[1].real)
+    a = math.sqrt(4.0 / (3.0 * gr))
+    x = X * (a / gr)
+    v = abs(x[system.iv])
+    ratio = complex(x[0] / x[1])
+    return Harmonic(omega=float(w), period=2.0 * math.pi / float(w), alpha=a, xi=abs(x[0]), delta=abs(x[2]), v=v,
+                    power=0.5 * float(system.power(v)), ratio_xi_alpha=abs(ratio),
+                    phase_xi_alpha_deg=math.degrees(math.atan2(ratio.imag, ratio.real)))
