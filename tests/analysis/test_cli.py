@@ -35,6 +35,19 @@ def test_lco_json_keys(capsys):
     assert out["section"]["beta_alpha"] == 100.0 and out["dt"] == 0.2
 
 
+def test_rom_json_with_the_first_harmonic(capsys):
+    """The paper basis at 7.0 (rom_method.md's table) and the first-harmonic cycles: the full
+    model's period within 1 % of its marched 74.32 (measured 73.98)."""
+    assert main(["rom", "--mount", "plunge", "--basis", "paper", "--basis-at", "7.0", "--harmonic", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [m["role"] for m in out["modes"]] == ["flutter", "second"]
+    assert out["modes"][1]["real"] == pytest.approx(-0.071964, abs=1e-6)
+    assert out["biorthonormality_error"] < 1e-12
+    h = out["first_harmonic"]
+    assert h["fom"]["period"] == pytest.approx(74.32, rel=0.01)
+    assert h["rom_error_percent"]["v"] == pytest.approx(100.0 * (h["rom"]["v"] / h["fom"]["v"] - 1.0))
+
+
 def test_set_changes_the_section(capsys):
     assert main(["flutter", "--set", "omega_delta=1000", "--json"]) == 0
     assert round(json.loads(capsys.readouterr().out)["ustar_f"], 4) == 6.2851  # the flap-locked 2-DOF section

@@ -221,7 +221,7 @@ class FactorLibrary:
 
 #: degree of the polynomial extrapolation that starts Newton (1: linear 2 x_n - x_{n-1})
 PREDICTOR_DEGREE = 3
-#: The most substeps the first (trapezoidal) step is split into when Newton fails on it.
+#: The most substeps a step Newton fails on (the first, or a BDF2 step) is split into (BDF2._start).
 START_SPLIT_MAX = 64
 #: coefficients of x_n, x_{n-1}, ... in the extrapolation of degree p: (-1)^k C(p+1, k+1)
 _EXTRAPOLATION = {k: np.array(c) for k, c in {1: (2.0, -1.0), 2: (3.0, -3.0, 1.0), 3: (4.0, -6.0, 4.0, -1.0)}.items()}

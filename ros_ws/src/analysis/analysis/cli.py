@@ -337,14 +337,9 @@ def cmd_rom(args) -> int:
         h = out["first_harmonic"]
         print("  first-harmonic cycle of the cubic spring (no march); the basis's difference in percent")
         print(f"  {'quantity':<24s} {'full model':>12s} {'basis':>12s} {'difference':>11s}")
-        for label, key in HARMONIC_ROWS:
+        for label, key in (row for row in LCO_ROWS if row[1] != "power_common"):
             print(f"  {label:<24s} {h['fom'][key]:12.6g} {h['rom'][key]:12.6g} {h['rom_error_percent'][key]:+11.2f}")
     return 0
-
-
-HARMONIC_ROWS = (("alpha [rad]", "alpha"), ("xi", "xi"), ("delta [rad]", "delta"), ("v", "v"),
-                 ("<p> own reference", "power"), ("period", "period"), ("xi/alpha amplitude ratio", "ratio_xi_alpha"),
-                 ("phase of xi on alpha [deg]", "phase_xi_alpha_deg"))
 
 
 def cmd_project(args) -> int:
