@@ -204,3 +204,22 @@ def test_orbit_shape_error_does_not_depend_on_the_cycle_size():
     e1, e2 = r1.ratio_xi_alpha / f1.ratio_xi_alpha - 1.0, r2.ratio_xi_alpha / f2.ratio_xi_alpha - 1.0
     assert e1 > 0.15  # the reduced orbit is differently shaped (paper: 3.507 against 2.893)
     assert abs(e2 - e1) < 0.25 * e1  # nearly unchanged: not the 16-fold growth of a cubic truncation
+
+
+@pytest.mark.slow  # two flow meshes: eigen-analyses and first-harmonic balances, about 2 minutes
+def test_second_pair_and_voltage_error_move_with_the_cell_layers():
+    """The README's mesh table: the retained second pair is a flow-dominated mode that the 31 cell
+    layers of 96x32 under-resolve.  With 47 layers (96x48) it moves up in frequency (measured
+    0.07658 -> 0.08090) and the first-harmonic voltage error of the paper basis falls (measured
+    +9.8 -> +4.9 %), while the full model's first-harmonic cycle moves by about 1 % (alpha 0.05091
+    -> 0.05050, v 0.07622 -> 0.07662)."""
+    res = {}
+    for mesh in ("96x32", "96x48"):
+        fl = EulerFlow(SEC, mach=0.10, mesh=mesh)
+        rom = build_rom(lambda u, fl=fl: CoupledSystem(SEC, TR, fl, u), 7.0, "paper", 7.0)
+        full, reduced = rom.first_harmonic()
+        res[mesh] = (rom.basis.modes[1][1].eigenvalue, full, reduced.errors_pct(full))
+    (s32, f32, e32), (s48, f48, e48) = res["96x32"], res["96x48"]
+    assert s32.imag == pytest.approx(0.07658, abs=2e-4) and s48.imag == pytest.approx(0.08090, abs=2e-4)
+    assert e32["v"] == pytest.approx(9.8, abs=0.5) and e48["v"] == pytest.approx(4.9, abs=0.5)
+    assert f48.alpha == pytest.approx(f32.alpha, rel=0.02) and f48.v == pytest.approx(f32.v, rel=0.02)
