@@ -116,7 +116,7 @@ def build_parser() -> Parser:
     _basis_options(p)
     p.add_argument("--harmonic", action="store_true",
                    help="also the first-harmonic cycle of the cubic spring on the full model and on the basis "
-                        "(no march; euler: one complex factorisation per frequency, about 20 s on 96x32)")
+                        "(no march; euler: one complex factorisation per frequency, about 15 s on 96x32)")
 
     p = sub.add_parser("project", help="project the full model's settled cycle onto a basis (what it can represent)")
     _common(p, ustar=True, lco=True)
