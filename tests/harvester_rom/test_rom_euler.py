@@ -145,6 +145,14 @@ def test_small_amplitude_reduced_march_follows_full_march(rom16, system_at):
         assert err < (5e-3 if j == 1 else 4e-2), j
 
 
+def test_the_flow_adds_its_own_cubic_terms(rom16, system_at):
+    """On the flow model C_r holds more than the spring: the flow's own cubic terms are 3.3 % of
+    max|C_r| on 16x6 (measured; 2.6 % on 96x32, 10.0 % on 128x48, 16.9 % on 192x64, README)."""
+    spring = build_rom(system_at, 7.0, basis="paper", basis_at=7.0, cubic="spring")
+    share = np.abs(rom16.C_r - spring.C_r).max() / np.abs(rom16.C_r).max()
+    assert 0.01 < share < 0.1
+
+
 @pytest.mark.slow  # 32x10: about 10 s on a quiet machine
 def test_electrical_mode_on_32x10():
     """The transducer pole of the flow model, found from the real shift -1/(U* r) alone: the real

@@ -6,7 +6,7 @@ from math import comb
 import numpy as np
 import pytest
 
-from aero_struct import SectionParams, Transducer
+from aero_struct import InputError, SectionParams, Transducer
 from analysis.runs import system_factory
 from harvester_rom import DifferenceParams, build_rom
 
@@ -103,3 +103,18 @@ def test_power_sums_represent_any_symmetric_quadratic_and_cubic(m):
         z = Q @ y
         assert np.allclose(P2 @ z ** 2, 0.5 * np.einsum("ijk,j,k->i", B, y, y), atol=1e-12)
         assert np.allclose(P3 @ z ** 3, np.einsum("ijkl,j,k,l->i", C, y, y, y) / 6, atol=1e-12)
+
+
+def test_spring_cubic_is_all_of_the_strip_cubic(rom7):
+    """cubic='spring' keeps the spring's part 6 W b_nl (V_alpha)^3 alone and no residual is
+    differenced; on strip theory, whose only nonlinearity is the spring, that is the whole C_r."""
+    spring = build_rom(AT, 7.0, "paper", 7.0, cubic="spring")
+    Cx = exact_cubic(rom7)
+    assert np.abs(spring.C_r - Cx).max() <= 1e-13 * np.abs(Cx).max()
+    assert not spring.B_r.any() and spring.summary()["residual_evaluations"] == 0
+    assert np.abs(rom7.C_r - spring.C_r).max() <= 1e-9 * np.abs(Cx).max()
+
+
+def test_unknown_cubic_is_refused():
+    with pytest.raises(InputError, match="unknown cubic"):
+        build_rom(AT, 7.0, "paper", 7.0, cubic="quartic")

@@ -27,6 +27,7 @@ from aero_struct.integrate import MarchError
 from aero_struct.params import check_ustar
 from aero_struct.stability import modes as eigen_modes
 from euler_flow.registry import AERO_MODELS
+from harvester_rom.model import CUBICS
 
 from . import __version__
 from .runs import SCHEMES, flutter, march_steps, rom_lco, run_lco, system_factory
@@ -85,6 +86,12 @@ def _basis_options(p: argparse.ArgumentParser) -> None:
                    help="U* of the eigenvectors (default: the march velocity); operators at the march U*")
 
 
+def _cubic_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cubic", choices=CUBICS, default="residual",
+                   help="reduced cubic: residual (differences of F, the paper's method; default) or spring (the "
+                        "cubic spring's part alone, B_r = 0: what the flow's own cubic terms do)")
+
+
 def build_parser() -> Parser:
     top = Parser(prog="aeroharvest", description="Piezoelectric harvesting from the post-flutter limit cycle "
                  "of a pitch-plunge-flap aerofoil.")
@@ -101,6 +108,7 @@ def build_parser() -> Parser:
     _common(p, ustar=True, lco=True)
     p.add_argument("--model", choices=("fom", "rom"), default="fom", help="full model (fom) or reduced model (rom)")
     _basis_options(p)
+    _cubic_option(p)
     p.add_argument("--scheme", choices=SCHEMES, default="bdf2")
     p.add_argument("--dt", type=finite, default=0.2, help="time step in tau (default 0.2)")
     p.add_argument("--t-end", type=finite, default=3000.0, help="length of the march (default 3000)")
@@ -114,6 +122,7 @@ def build_parser() -> Parser:
     p = sub.add_parser("rom", help="build the reduced model and report its modes and tensors")
     _common(p, ustar=True, lco=True)
     _basis_options(p)
+    _cubic_option(p)
     p.add_argument("--harmonic", action="store_true",
                    help="also the first-harmonic cycle of the cubic spring on the full model and on the basis "
                         "(no march; euler: one complex factorisation per frequency, about 15 s on 96x32)")
@@ -121,6 +130,7 @@ def build_parser() -> Parser:
     p = sub.add_parser("project", help="project the full model's settled cycle onto a basis (what it can represent)")
     _common(p, ustar=True, lco=True)
     _basis_options(p)
+    _cubic_option(p)
     p.add_argument("--dt", type=finite, default=0.2)
     p.add_argument("--t-end", type=finite, default=3000.0)
     p.add_argument("--window", type=finite, default=1000.0)
@@ -243,6 +253,8 @@ def cmd_lco(args) -> int:
     section, transducer = _section(args), _transducer(args)
     if args.checkpoint and args.aero != "euler":
         raise InputError("--checkpoint is for the euler model (a strip-theory march takes about a second)")
+    if args.cubic != "residual" and args.model != "rom":
+        raise InputError("--cubic is for the reduced model (--model rom)")
     system_at = system_factory(args.aero, section, transducer, **_aero_options(args))
     system = system_at(check_ustar(args.ustar))
     wall = time.perf_counter()
@@ -250,7 +262,7 @@ def cmd_lco(args) -> int:
     if args.model == "rom":
         rom = _build_rom(args, system_at)
         run = rom_lco(rom, args.scheme, args.dt, args.t_end, args.window, args.alpha0)
-        extra = {"basis": args.basis, "basis_at": rom.summary()["basis_at"], "rom_modes": rom.m}
+        extra = {"basis": args.basis, "basis_at": rom.summary()["basis_at"], "rom_modes": rom.m, "cubic": args.cubic}
     elif args.aero == "euler":
         # minutes long: progress lines (stderr) also with --json
         run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
@@ -311,7 +323,7 @@ def _build_rom(args, system_at):
     from harvester_rom import build_rom
 
     basis_at = None if args.basis_at is None else check_ustar(args.basis_at)
-    return build_rom(system_at, check_ustar(args.ustar), basis=args.basis, basis_at=basis_at)
+    return build_rom(system_at, check_ustar(args.ustar), basis=args.basis, basis_at=basis_at, cubic=args.cubic)
 
 
 def cmd_rom(args) -> int:

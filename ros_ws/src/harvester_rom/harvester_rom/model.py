@@ -30,9 +30,13 @@ from .basis import Basis, Outputs, make_basis, outputs
 from .eigen import Eigensolver, eigenpairs, equilibrium_jacobian, flow_eigensolver, is_flow_model
 from .harmonic import Harmonic, first_harmonic, full_response, reduced_response
 from .selection import SelectionParams, classify, parse_basis, select
-from .tensors import DifferenceParams, power_sums, reduced_tensors
+from .tensors import DifferenceParams, power_sums, reduced_tensors, spring_tensor
 
 SCHEMES = ("heun", "bdf2")
+#: What the reduced cubic holds: "residual", the directional differences of F (the paper's method),
+#: or "spring", the cubic pitch spring's part alone (B_r = 0), which separates what the flow's own
+#: cubic terms do to the reduced march from what the basis does.
+CUBICS = ("residual", "spring")
 
 
 @dataclass
@@ -133,6 +137,7 @@ class ReducedModel:
             "ustar": self.ustar,
             "basis_at": self.basis.ustar,
             "basis": self.build.get("basis"),
+            "cubic": self.build.get("cubic", "residual"),
             "m": self.m,
             "modes": [{"role": role, **mode.as_dict()} for role, mode in self.basis.modes],
             "coordinates": list(self.basis.labels),
@@ -153,7 +158,7 @@ class ReducedModel:
 def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: str = "paper",
               basis_at: float | None = None, *, eigensolver: Eigensolver | None = None,
               selection: SelectionParams = SelectionParams(), differences: DifferenceParams = DifferenceParams(),
-              weights: np.ndarray | None = None, measure: str = "auto") -> ReducedModel:
+              weights: np.ndarray | None = None, measure: str = "auto", cubic: str = "residual") -> ReducedModel:
     """The reduced model at the march velocity `ustar` on the named basis of eigenvectors taken at
     `basis_at` (default: `ustar`).  system_at: U* -> CoupledSystem (same section, transducer and
     aerodynamic model); eigensolver: system -> (lam, Phi, Psi), default the dense solve, or for
@@ -162,7 +167,10 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     when the basis needs the flap pair and the transducer pole -1/(U* r) when it needs the
     electrical mode; weights: the structural-fraction weights (default
     selection.state_weights); measure: what decides "structural" (selection.structural_measure:
-    by default the weighted norm fraction on strip theory, the participation on the flow model)."""
+    by default the weighted norm fraction on strip theory, the participation on the flow model);
+    cubic: one of CUBICS."""
+    if cubic not in CUBICS:
+        raise InputError(f"unknown cubic {cubic!r}; choose one of {', '.join(CUBICS)}")
     t0 = time.perf_counter()
     ustar = check_finite("U*", ustar)
     u0 = ustar if basis_at is None else check_finite("basis-at", basis_at)
@@ -180,8 +188,11 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     b = make_basis(construction, eig, retained)
     L = reduced_linear(system, b)
     t_ten = time.perf_counter()
-    B_r, C_r, evals = reduced_tensors(lambda x: system.F(x, 0.0), b.x_eq, b.V, b.W, differences)
+    if cubic == "spring":
+        B_r, C_r, evals = np.zeros((b.m,) * 3), spring_tensor(system.b_nl, b.V, b.W), 0
+    else:
+        B_r, C_r, evals = reduced_tensors(lambda x: system.F(x, 0.0), b.x_eq, b.V, b.W, differences)
     t_ten = time.perf_counter() - t_ten
-    build = {"basis": basis, "evaluations": evals, "h2": differences.h2, "h3": differences.h3,
+    build = {"basis": basis, "cubic": cubic, "evaluations": evals, "h2": differences.h2, "h3": differences.h3,
              "build_s": time.perf_counter() - t0, "eigen_s": t_eig, "tensors_s": t_ten}
     return ReducedModel(system, b, L, B_r, C_r, build)

@@ -113,6 +113,14 @@ def reduced_tensors(F: Callable[[np.ndarray], np.ndarray], x_eq: np.ndarray, V: 
     return B, C, WF.evaluations
 
 
+def spring_tensor(b_nl: np.ndarray, V: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """C_r of the cubic pitch spring alone: the term b_nl alpha^3 of F gives C(u, v, w) =
+    6 b_nl u_alpha v_alpha w_alpha, so C_r[:, j, k, l] = 6 (W b_nl) V_alpha,j V_alpha,k V_alpha,l
+    (V_alpha = V[1], the alpha row).  On strip theory this is all of C_r; on the flow model the
+    difference from reduced_tensors' C_r is the flow's own cubic terms."""
+    return 6.0 * np.einsum("i,j,k,l->ijkl", W @ b_nl, V[1], V[1], V[1])
+
+
 def polarisation_forms(m: int) -> np.ndarray:
     """The linear forms a_d (rows) of the polarisation: e_i; e_i + e_j, e_i - e_j (i < j);
     e_i + e_j + e_k, e_i + e_j - e_k, e_i - e_j + e_k, e_i - e_j - e_k (i < j < k)."""
