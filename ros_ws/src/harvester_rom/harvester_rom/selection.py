@@ -47,8 +47,9 @@ BASES = ("paper", "+flap", "+electrical", "+lag", "+all", "pairs:N")
 FREEDOMS = ("plunge", "pitch", "flap")
 
 
-class ModeSelectionError(ValueError):
-    """The spectrum holds no mode that a basis asks for."""
+class ModeSelectionError(InputError):
+    """The spectrum holds no mode that a basis asks for (a basis the case cannot have: the command
+    line reports it in one line with exit code 2)."""
 
 
 @dataclass(frozen=True)
