@@ -65,3 +65,11 @@ def test_flow_model_response_equals_the_dense_solve():
     omega = 0.08
     dense = np.linalg.solve(1j * omega * np.eye(s.n) - A, s.b_nl.astype(complex))
     np.testing.assert_allclose(full_response(s)(omega), dense, rtol=0, atol=1e-9 * np.abs(dense).max())
+
+
+def test_strip_cubic_is_the_spring_and_has_no_slaved_part(rom7):
+    """Strip theory's only nonlinearity is the spring: the direct cubic of the flutter pair is the
+    spring's, and B = 0 leaves no slaved quadratic terms."""
+    c = rom7.flutter_cubic_terms()
+    assert c.direct == pytest.approx(c.spring, rel=1e-9)
+    assert abs(c.slaved) <= 1e-12 * abs(c.direct)

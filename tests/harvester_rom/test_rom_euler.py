@@ -145,6 +145,19 @@ def test_small_amplitude_reduced_march_follows_full_march(rom16, system_at):
         assert err < (5e-3 if j == 1 else 4e-2), j
 
 
+def test_flutter_cubic_by_complex_differences_equals_the_reduced_tensor(rom16):
+    """harmonic.cubic_terms' direct cubic psi^H C(phi, phi, phi*), by differences along complex
+    directions, equals the same combination of the real tensor C_r (phi = (V_0 - i V_1) / 2,
+    psi^H = W_0 + i W_1): measured 3.3e-5 relative on 16x6, the two difference schemes' error.
+    The slaved quadratic terms do not vanish on the flow model (16x6: 0.94 + 0.27i times the flow's
+    part of the direct cubic; on finer meshes they cancel it, README)."""
+    c = rom16.flutter_cubic_terms()
+    a = np.array([0.5, -0.5j])
+    Cz = rom16.C_r[0] + 1j * rom16.C_r[1]
+    assert c.direct == pytest.approx(np.einsum("jkl,j,k,l->", Cz[:2, :2, :2], a, a, a.conj()), rel=1e-4)
+    assert abs(c.slaved) > 0.1 * abs(c.flow) > 0.0
+
+
 def test_the_flow_adds_its_own_cubic_terms(rom16, system_at):
     """On the flow model C_r holds more than the spring: the flow's own cubic terms are 3.3 % of
     max|C_r| on 16x6 (measured; 2.6 % on 96x32, 10.0 % on 128x48, 16.9 % on 192x64, README)."""

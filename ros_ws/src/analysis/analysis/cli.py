@@ -124,8 +124,9 @@ def build_parser() -> Parser:
     _basis_options(p)
     _cubic_option(p)
     p.add_argument("--harmonic", action="store_true",
-                   help="also the first-harmonic cycle of the cubic spring on the full model and on the basis "
-                        "(no march; euler: one complex factorisation per frequency, about 15 s on 96x32)")
+                   help="also the first-harmonic cycle of the cubic spring on the full model and on the basis, and "
+                        "the flutter pair's cubic split into direct and slaved quadratic terms (no march; euler: "
+                        "one complex factorisation per frequency, about 20 s on 96x32)")
 
     p = sub.add_parser("project", help="project the full model's settled cycle onto a basis (what it can represent)")
     _common(p, ustar=True, lco=True)
@@ -332,7 +333,8 @@ def cmd_rom(args) -> int:
     out = {**rom.summary(), **_case(args, section, transducer)}
     if args.harmonic:
         full, red = rom.first_harmonic()
-        out["first_harmonic"] = {"fom": full.as_dict(), "rom": red.as_dict(), "rom_error_percent": red.errors_pct(full)}
+        out["first_harmonic"] = {"fom": full.as_dict(), "rom": red.as_dict(), "rom_error_percent": red.errors_pct(full),
+                                 "flutter_cubic": rom.flutter_cubic_terms().as_dict()}
     if args.json:
         print(json.dumps(out))
         return 0
@@ -351,6 +353,10 @@ def cmd_rom(args) -> int:
         print(f"  {'quantity':<24s} {'full model':>12s} {'basis':>12s} {'difference':>11s}")
         for label, key in (row for row in LCO_ROWS if row[1] != "power_common"):
             print(f"  {label:<24s} {h['fom'][key]:12.6g} {h['rom'][key]:12.6g} {h['rom_error_percent'][key]:+11.2f}")
+        c = {k: complex(*v) for k, v in h["flutter_cubic"].items()}
+        print(f"  cubic of the flutter pair on the full model (psi^H ...): direct {c['direct']:.4e} (spring "
+              f"{c['spring']:.4e}, flow {c['flow']:.4e}); slaved quadratic, not in the ROM, {c['slaved']:.4e} = "
+              f"{c['slaved_over_flow']:.3f} x flow")
     return 0
 
 

@@ -31,6 +31,7 @@ from aero_struct.params import InputError
 
 from .basis import Basis
 from .eigen import equilibrium_jacobian, is_flow_model
+from .tensors import DifferenceParams, _Projected, second_differences, third_differences
 
 #: The frequency scan, in units of the flutter pair's frequency: the cubic spring stiffens the
 #: pitch, so the cycle runs faster than the flutter pair (U* 7, plunge: 1.12 times).
@@ -67,16 +68,21 @@ class Harmonic:
         return out
 
 
-def full_response(system: CoupledSystem):
-    """omega -> X(omega) = (i omega I - A)^-1 b_nl of the full model."""
-    b = system.b_nl.astype(complex)
+def shifted_solver(system: CoupledSystem, sigma: complex):
+    """b -> (A - sigma I)^-1 b of the full model: on the flow model the bordered factorisation of
+    the flutter solver (euler_flow.eigen.ShiftInvert), on strip theory a dense solve."""
     if is_flow_model(system):
         from euler_flow.eigen import ShiftedFlow, ShiftInvert
 
-        return lambda omega: -ShiftInvert(system, ShiftedFlow(system.aero, 1j * omega)).solve(b)
-    A = np.asarray(equilibrium_jacobian(system))
-    eye = np.eye(system.n)
-    return lambda omega: np.linalg.solve(1j * omega * eye - A, b)
+        return ShiftInvert(system, ShiftedFlow(system.aero, sigma)).solve
+    M = np.asarray(equilibrium_jacobian(system)) - sigma * np.eye(system.n)
+    return lambda b: np.linalg.solve(M, np.asarray(b, dtype=complex))
+
+
+def full_response(system: CoupledSystem):
+    """omega -> X(omega) = (i omega I - A)^-1 b_nl of the full model."""
+    b = system.b_nl.astype(complex)
+    return lambda omega: -shifted_solver(system, 1j * omega)(b)
 
 
 def reduced_response(system: CoupledSystem, basis: Basis, L: np.ndarray):
@@ -111,3 +117,53 @@ def first_harmonic(system: CoupledSystem, response, omega_flutter: float) -> Har
     return Harmonic(omega=float(w), period=2.0 * math.pi / float(w), alpha=a, xi=abs(x[0]), delta=abs(x[2]), v=v,
                     power=0.5 * float(system.power(v)), ratio_xi_alpha=abs(ratio),
                     phase_xi_alpha_deg=math.degrees(math.atan2(ratio.imag, ratio.real)))
+
+
+@dataclass(frozen=True)
+class CubicTerms:
+    """The cubic coefficient of one mode on the full model, split (complex, per psi^H):
+    direct = psi^H C(phi, phi, phi*), of which spring (the cubic spring's 6 b_nl |phi_a|^2 phi_a)
+    and flow (the rest), and slaved = psi^H [B(phi*, h20) + 2 B(phi, h11)]."""
+
+    direct: complex
+    spring: complex
+    slaved: complex
+
+    @property
+    def flow(self) -> complex:
+        return self.direct - self.spring
+
+    def as_dict(self) -> dict:
+        ratio = self.slaved / self.flow if self.flow != 0 else complex("nan")
+        return {name: [z.real, z.imag] for name, z in
+                (("direct", self.direct), ("spring", self.spring), ("flow", self.flow), ("slaved", self.slaved),
+                 ("slaved_over_flow", ratio))}
+
+
+def cubic_terms(system: CoupledSystem, phi: np.ndarray, psi: np.ndarray, omega: float,
+                differences: DifferenceParams = DifferenceParams()) -> CubicTerms:
+    """The terms of the first Lyapunov coefficient of a pair (phi, psi; psi^H phi = 1) at the
+    frequency omega (Kuznetsov, Elements of Applied Bifurcation Theory, section 3.5):
+
+        l1 = (1/2) Re psi^H [C(phi, phi, phi*) + B(phi*, h20) + 2 B(phi, h11)],
+        h20 = (2 i omega I - A)^-1 B(phi, phi),      h11 = -A^-1 B(phi, phi*),
+
+    B and C by the central differences of tensors.py along complex directions (F is complex-safe),
+    the mixed ones by polarisation.  A reduced model on eigenvectors holds the direct cubic (its
+    C_r) but not the slaved quadratic terms through the second-order response h20, h11 of the
+    modes it leaves out; psi^H B(phi, phi) vanishes for the symmetric section, B(phi, phi) need not."""
+    F = _Projected(lambda x: system.F(x, 0.0), system.equilibrium(), None)
+    h2, h3 = differences.h2, differences.h3
+
+    def B(a, b):
+        return (second_differences(F, np.array([a + b]), h2)[0] - second_differences(F, np.array([a - b]), h2)[0]) / 4.0
+
+    phib = phi.conj()
+    c = third_differences(F, np.array([phi + phib, phi - phib, phib]), h3)
+    C = (c[0] - c[1] - 2.0 * c[2]) / 6.0  # C(phi, phi, phi*)
+    h20 = -shifted_solver(system, 2j * omega)(second_differences(F, np.array([phi]), h2)[0])
+    h11 = -shifted_solver(system, 0.0)(B(phi, phib))
+    spring = 6.0 * system.b_nl * (phi[1] ** 2 * phib[1])
+    psih = psi.conj()
+    return CubicTerms(direct=complex(psih @ C), spring=complex(psih @ spring),
+                      slaved=complex(psih @ (B(phib, h20) + 2.0 * B(phi, h11))))

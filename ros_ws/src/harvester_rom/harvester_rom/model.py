@@ -28,7 +28,7 @@ from aero_struct.params import InputError, check_finite
 
 from .basis import Basis, Outputs, make_basis, outputs
 from .eigen import Eigensolver, eigenpairs, equilibrium_jacobian, flow_eigensolver, is_flow_model
-from .harmonic import Harmonic, first_harmonic, full_response, reduced_response
+from .harmonic import CubicTerms, Harmonic, cubic_terms, first_harmonic, full_response, reduced_response
 from .selection import SelectionParams, classify, parse_basis, select
 from .tensors import DifferenceParams, power_sums, reduced_tensors, spring_tensor
 
@@ -124,6 +124,14 @@ class ReducedModel:
         omega = float(lam[lam.imag > 0.0][np.argmax(lam.real[lam.imag > 0.0])].imag)
         return (first_harmonic(self.system, full_response(self.system), omega),
                 first_harmonic(self.system, reduced_response(self.system, self.basis, self.L), omega))
+
+    def flutter_cubic_terms(self) -> CubicTerms:
+        """harmonic.cubic_terms of the retained flutter pair (eigenvectors at the construction
+        velocity) on the full model at this U*: the direct cubic the reduced model holds against
+        the slaved quadratic terms it leaves out."""
+        mode = self.basis.modes[0][1]
+        eig = self.basis.eig
+        return cubic_terms(self.system, eig.phi[:, mode.index], eig.psi[:, mode.index], mode.eigenvalue.imag)
 
     @property
     def b_over_c(self) -> float:

@@ -29,21 +29,27 @@ class DifferenceParams:
 
 
 class _Projected:
-    """W F(x_e + x) for the projection of residual evaluations; counts them."""
+    """W F(x_e + x) for the projection of residual evaluations (F itself with W None); counts them."""
 
-    def __init__(self, F: Callable[[np.ndarray], np.ndarray], x_eq: np.ndarray, W: np.ndarray):
+    def __init__(self, F: Callable[[np.ndarray], np.ndarray], x_eq: np.ndarray, W: np.ndarray | None):
         self.F, self.x_eq, self.W = F, x_eq, W
         self.evaluations = 0
         self.at_eq = self(np.zeros_like(x_eq))
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
         self.evaluations += 1
-        return self.W @ self.F(self.x_eq + u)
+        f = self.F(self.x_eq + u)
+        return f if self.W is None else self.W @ f
+
+    def out(self, U: np.ndarray) -> np.ndarray:
+        """Room for one result per row of U (complex directions give complex results: F is
+        complex-safe)."""
+        return np.empty((U.shape[0], self.at_eq.shape[0]), dtype=np.result_type(U, self.at_eq))
 
 
 def second_differences(WF: _Projected, U: np.ndarray, h: float) -> np.ndarray:
     """W B(u, u) for each row u of U:  |u|^2 [F(h u_hat) - 2 F(0) + F(-h u_hat)] / h^2."""
-    out = np.empty((U.shape[0], WF.W.shape[0]))
+    out = WF.out(U)
     for k, u in enumerate(U):
         nu = np.linalg.norm(u)
         d = (h / nu) * u
@@ -54,7 +60,7 @@ def second_differences(WF: _Projected, U: np.ndarray, h: float) -> np.ndarray:
 def third_differences(WF: _Projected, U: np.ndarray, h: float) -> np.ndarray:
     """W C(u, u, u) for each row u of U:
     |u|^3 [F(2h u_hat) - 2 F(h u_hat) + 2 F(-h u_hat) - F(-2h u_hat)] / (2 h^3)."""
-    out = np.empty((U.shape[0], WF.W.shape[0]))
+    out = WF.out(U)
     for k, u in enumerate(U):
         nu = np.linalg.norm(u)
         d = (h / nu) * u
