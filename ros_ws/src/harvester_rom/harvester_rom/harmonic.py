@@ -17,6 +17,10 @@ the fundamental is chi |v_hat|^2 / (2 r) on the mounting's own reference.
 
 On the flow model each frequency costs one complex factorisation of the flow block, bordered by
 the structure (euler_flow.eigen.ShiftInvert); on strip theory a dense solve.
+
+cubic_terms splits the cubic coefficient of a pair on the full model (its first Lyapunov
+coefficient) into the direct cubic, which a reduced model on eigenvectors holds, and the slaved
+quadratic terms through the second-order response of the other modes, which it does not.
 """
 from __future__ import annotations
 
@@ -31,7 +35,7 @@ from aero_struct.params import InputError
 
 from .basis import Basis
 from .eigen import equilibrium_jacobian, is_flow_model
-from .tensors import DifferenceParams, _Projected, second_differences, third_differences
+from .tensors import DifferenceParams, Projected, second_differences, third_differences
 
 #: The frequency scan, in units of the flutter pair's frequency: the cubic spring stiffens the
 #: pitch, so the cycle runs faster than the flutter pair (U* 7, plunge: 1.12 times).
@@ -152,7 +156,7 @@ def cubic_terms(system: CoupledSystem, phi: np.ndarray, psi: np.ndarray, omega: 
     the mixed ones by polarisation.  A reduced model on eigenvectors holds the direct cubic (its
     C_r) but not the slaved quadratic terms through the second-order response h20, h11 of the
     modes it leaves out; psi^H B(phi, phi) vanishes for the symmetric section, B(phi, phi) need not."""
-    F = _Projected(lambda x: system.F(x, 0.0), system.equilibrium(), None)
+    F = Projected(lambda x: system.F(x, 0.0), system.equilibrium(), None)
     h2, h3 = differences.h2, differences.h3
 
     def B(a, b):

@@ -28,7 +28,7 @@ class DifferenceParams:
     h3: float = 1e-2
 
 
-class _Projected:
+class Projected:
     """W F(x_e + x) for the projection of residual evaluations (F itself with W None); counts them."""
 
     def __init__(self, F: Callable[[np.ndarray], np.ndarray], x_eq: np.ndarray, W: np.ndarray | None):
@@ -47,7 +47,7 @@ class _Projected:
         return np.empty((U.shape[0], self.at_eq.shape[0]), dtype=np.result_type(U, self.at_eq))
 
 
-def second_differences(WF: _Projected, U: np.ndarray, h: float) -> np.ndarray:
+def second_differences(WF: Projected, U: np.ndarray, h: float) -> np.ndarray:
     """W B(u, u) for each row u of U:  |u|^2 [F(h u_hat) - 2 F(0) + F(-h u_hat)] / h^2."""
     out = WF.out(U)
     for k, u in enumerate(U):
@@ -57,7 +57,7 @@ def second_differences(WF: _Projected, U: np.ndarray, h: float) -> np.ndarray:
     return out
 
 
-def third_differences(WF: _Projected, U: np.ndarray, h: float) -> np.ndarray:
+def third_differences(WF: Projected, U: np.ndarray, h: float) -> np.ndarray:
     """W C(u, u, u) for each row u of U:
     |u|^3 [F(2h u_hat) - 2 F(h u_hat) + 2 F(-h u_hat) - F(-2h u_hat)] / (2 h^3)."""
     out = WF.out(U)
@@ -84,7 +84,7 @@ def reduced_tensors(F: Callable[[np.ndarray], np.ndarray], x_eq: np.ndarray, V: 
     C(u)^3 = C(u, u, u); C(b, b, a) reuses C(a+b)^3 and C(a-b)^3 (C is odd: C(-u)^3 = -C(u)^3).
     """
     m = V.shape[1]
-    WF = _Projected(F, np.asarray(x_eq, dtype=float), W)
+    WF = Projected(F, np.asarray(x_eq, dtype=float), W)
     cols = V.T  # rows: basis vectors
     pairs = list(combinations(range(m), 2))
     triples = list(combinations(range(m), 3))
