@@ -35,7 +35,7 @@ from aero_struct.params import InputError
 
 from .basis import Basis
 from .eigen import equilibrium_jacobian, is_flow_model
-from .tensors import DifferenceParams, Projected, second_differences, third_differences
+from .tensors import DifferenceParams, Projected, second_differences, spring_tensor, third_differences
 
 #: The frequency scan, in units of the flutter pair's frequency: the cubic spring stiffens the
 #: pitch, so the cycle runs faster than the flutter pair (U* 7, plunge: 1.12 times).
@@ -167,7 +167,7 @@ def cubic_terms(system: CoupledSystem, phi: np.ndarray, psi: np.ndarray, omega: 
     C = (c[0] - c[1] - 2.0 * c[2]) / 6.0  # C(phi, phi, phi*)
     h20 = -shifted_solver(system, 2j * omega)(second_differences(F, np.array([phi]), h2)[0])
     h11 = -shifted_solver(system, 0.0)(B(phi, phib))
-    spring = 6.0 * system.b_nl * (phi[1] ** 2 * phib[1])
     psih = psi.conj()
-    return CubicTerms(direct=complex(psih @ C), spring=complex(psih @ spring),
+    spring = spring_tensor(system.b_nl, np.column_stack([phi, phib]), psih[None, :])[0, 0, 0, 1]
+    return CubicTerms(direct=complex(psih @ C), spring=complex(spring),
                       slaved=complex(psih @ (B(phib, h20) + 2.0 * B(phi, h11))))
