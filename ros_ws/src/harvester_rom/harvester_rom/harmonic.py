@@ -99,14 +99,21 @@ def reduced_response(system: CoupledSystem, basis: Basis, L: np.ndarray):
 def first_harmonic(system: CoupledSystem, response, omega_flutter: float) -> Harmonic:
     """The cycle of X = response(omega): the root of Im g near the flutter frequency (scanned over
     SCAN times omega_flutter, then bracketed to 1e-9) at which Re g > 0."""
+    seen: dict[float, np.ndarray] = {}  # brentq's root is a point it evaluated: no second solve there
+
+    def X_at(w: float) -> np.ndarray:
+        if w not in seen:
+            seen[w] = response(w)
+        return seen[w]
+
     lo, hi, n = SCAN
     grid = omega_flutter * np.linspace(lo, hi, n)
-    g = [complex(response(w)[1]) for w in grid]
+    g = [complex(X_at(w)[1]) for w in grid]
     roots = []
     for k in range(n - 1):
         if g[k].imag * g[k + 1].imag < 0.0:
-            w = brentq(lambda x: response(x)[1].imag, grid[k], grid[k + 1], xtol=1e-9 * omega_flutter)
-            X = response(w)
+            w = brentq(lambda x: X_at(x)[1].imag, grid[k], grid[k + 1], xtol=1e-9 * omega_flutter)
+            X = X_at(w)
             if X[1].real > 0.0:
                 roots.append((abs(w - omega_flutter), w, X))
     if not roots:

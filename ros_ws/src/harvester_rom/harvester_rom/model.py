@@ -119,9 +119,8 @@ class ReducedModel:
 
     def first_harmonic(self) -> tuple[Harmonic, Harmonic]:
         """(full model, reduced model): the cycles of the first-harmonic balance of the cubic spring
-        at this U* (harmonic.py), scanned about the frequency of the least damped pair of L."""
-        lam = self.eigenvalues()
-        omega = float(lam[lam.imag > 0.0][np.argmax(lam.real[lam.imag > 0.0])].imag)
+        at this U* (harmonic.py), scanned about the frequency of the retained flutter pair."""
+        omega = self.basis.modes[0][1].eigenvalue.imag
         return (first_harmonic(self.system, full_response(self.system), omega),
                 first_harmonic(self.system, reduced_response(self.system, self.basis, self.L), omega))
 
