@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from aero_struct.params import InputError
 from euler_flow import mesh as msh
 from euler_flow.geometry import MeshMotion
 from euler_flow.params import FlowParams, MeshParams, MotionParams
@@ -32,8 +33,26 @@ def test_metric_closure_and_positive_areas(label):
     assert np.abs(msh.metric_closure(x)).max() < 40 * 1e-15 * 4
     assert np.abs(msh.metric_closure(x)).max() < 1e-12 * smax
     assert msh.cell_areas(x).min() > 0.0
-    # far-field radius 20 chords, first ring at the requested height
+    # far-field radius 20 chords
     assert np.allclose(np.hypot(x[:, -1, 0], x[:, -1, 1]), 40.0)
+
+
+@pytest.mark.parametrize("label", ["16x6", "64x24", "96x32", "192x64"])
+def test_radial_distribution_meets_both_end_heights(label):
+    """The two-sided stretching takes the first interval R s_1 = first_height at the wall and the last
+    R (1 - s_{NJ-2}) = far_height (default 2 pi R / NI: square cells at the far field), to round-off."""
+    mp = MeshParams.from_label(label)
+    s = msh.two_sided_stretching(mp.nj - 1, mp.first_height / mp.radius, mp.far_height / mp.radius)
+    assert s[0] == 0.0 and s[-1] == 1.0 and np.all(np.diff(s) > 0.0)
+    assert mp.radius * s[1] == pytest.approx(mp.first_height, rel=1e-12)
+    assert mp.radius * (1.0 - s[-2]) == pytest.approx(2.0 * np.pi * mp.radius / mp.ni, rel=1e-12)
+
+
+def test_radial_distribution_rejects_unreachable_heights():
+    with pytest.raises(InputError, match="far_height"):
+        MeshParams(ni=96, nj=32, far_height=600.0)
+    with pytest.raises(InputError, match="finer than a uniform spacing"):
+        msh.two_sided_stretching(10, 0.2, 0.2)
 
 
 def test_closed_trailing_edge_and_thickness():

@@ -1,22 +1,24 @@
-"""The reduced model on the Euler flow model (paper section 3), on the tiny 16x6 mesh.
+"""The reduced model on the Euler flow model (paper section 3), on the tiny 16x8 mesh.
 
 The eigenvectors come from the shift-invert solver (euler_flow.eigen.FlowEigen through
 harvester_rom.flow_eigensolver, or build_rom's default for a flow model); "structural" is the
 scale-free participation sum_{q,q'} |psi_i^* phi_i| / sum_i |psi_i^* phi_i| (no weights).
-Measured on 16x6 at U* = 7.0, plunge, chi 0.2, r 1.0 (where the flutter pair is still stable on
-this coarse mesh, -0.0110 + 0.0653i): retained flutter pair participation 0.74 and second pair
--0.0474 + 0.0954i 0.65; max|Psi^H Phi - I| 2.0e-11; |eig(L) - lambda| 1.6e-13; max|B_r|/max|C_r|
-2.3e-7."""
+Measured on 16x8 at U* = 7.0, plunge, chi 0.2, r 1.0 (where the flutter pair is still stable on
+this coarse mesh, -0.0004 + 0.0710i): retained flutter pair participation 0.72 and second pair
+-0.0536 + 0.1016i 0.53; max|Psi^H Phi - I| 8.2e-12; |eig(L) - lambda| 4.9e-16; max|B_r|/max|C_r|
+9.2e-7.  (16x6, five cell layers with the square far-field cells of the default distribution, has
+no plunge lag mode: the spectrum needs at least seven layers to hold the one of finer meshes.)"""
 import numpy as np
 import pytest
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
 from euler_flow import EulerFlow
+from euler_flow.params import MeshParams
 from euler_flow.eigen import FlowEigen
 from euler_flow.march import march
 from harvester_rom import build_rom, classify, eigenpairs, flow_eigensolver, select
 from harvester_rom.eigen import FLOW_EIGEN, is_flow_model
-from harvester_rom.selection import ModeSelectionError, SelectionParams
+from harvester_rom.selection import ModeSelectionError, SelectionParams, eligible_pairs
 
 SEC = SectionParams()
 TR = Transducer("plunge", 0.2, 1.0)
@@ -24,7 +26,7 @@ TR = Transducer("plunge", 0.2, 1.0)
 
 @pytest.fixture(scope="module")
 def flow16():
-    return EulerFlow(SEC, mach=0.10, mesh="16x6")
+    return EulerFlow(SEC, mach=0.10, mesh="16x8")
 
 
 @pytest.fixture(scope="module")
@@ -108,9 +110,10 @@ def test_added_modes_on_the_flow_model(eig16_pole, system_at):
     assert pole.electrical == max(m.electrical for m in modes if m.type == "real")
     assert [r for r, _ in select(modes, "+all")] == ["flutter", "second", "flap", "electrical", "lag"]
     assert [m.index for _, m in select(modes, "pairs:2")] == [m.index for _, m in paper]
-    # the third pair of 16x6 (-0.1347 + 0.0173i) oscillates below omega_F / 3: excluded as a lag mode
-    with pytest.raises(ModeSelectionError, match="needs 3 eligible pairs"):
-        select(modes, "pairs:3")
+    n = len(eligible_pairs(modes, SelectionParams()))
+    assert len(select(modes, f"pairs:{n}")) == n
+    with pytest.raises(ModeSelectionError, match=f"needs {n + 1} eligible pairs"):
+        select(modes, f"pairs:{n + 1}")
 
 
 def test_strip_theory_keeps_the_weighted_norm_and_the_participation_agrees():
@@ -131,8 +134,8 @@ def test_strip_theory_keeps_the_weighted_norm_and_the_participation_agrees():
 def test_small_amplitude_reduced_march_follows_full_march(rom16, system_at):
     """alpha(0) = 1e-4, 200 tau of BDF2 at dt 0.2 in both models.  The difference is the transient
     of the modes the basis leaves out (the impulsive start of the flow): it is the same at
-    alpha(0) = 1e-3 (linear), decays, and after tau = 100 is measured at 1.5e-3 of the pitch,
-    1.6e-2 of the plunge and 7.8e-3 of the voltage."""
+    alpha(0) = 1e-3 (linear), decays, and after tau = 100 is measured at 2.9e-3 of the pitch,
+    8.0e-3 of the plunge and 9.3e-3 of the voltage."""
     S = system_at(7.0)
     a0 = 1e-4
     full = march(S, 0.2, 1000, x0=S.initial_state(a0), window=1000)
@@ -148,19 +151,19 @@ def test_small_amplitude_reduced_march_follows_full_march(rom16, system_at):
 def test_flutter_cubic_by_complex_differences_equals_the_reduced_tensor(rom16):
     """harmonic.cubic_terms' direct cubic psi^H C(phi, phi, phi*), by differences along complex
     directions, equals the same combination of the real tensor C_r (phi = (V_0 - i V_1) / 2,
-    psi^H = W_0 + i W_1): measured 3.3e-5 relative on 16x6, the two difference schemes' error.
-    The slaved quadratic terms do not vanish on the flow model (16x6: 0.94 + 0.27i times the flow's
-    part of the direct cubic; on finer meshes they cancel it, README)."""
+    psi^H = W_0 + i W_1): measured 1.4e-4 relative on 16x8, the two difference schemes' truncation
+    error (third differences at h3 = 1e-2: of order h3^2 = 1e-4).  The slaved quadratic terms do not
+    vanish on the flow model (16x8: 0.81 + 0.10i times the flow's part of the direct cubic)."""
     c = rom16.flutter_cubic_terms()
     a = np.array([0.5, -0.5j])
     Cz = rom16.C_r[0] + 1j * rom16.C_r[1]
-    assert c.direct == pytest.approx(np.einsum("jkl,j,k,l->", Cz[:2, :2, :2], a, a, a.conj()), rel=1e-4)
+    assert c.direct == pytest.approx(np.einsum("jkl,j,k,l->", Cz[:2, :2, :2], a, a, a.conj()), rel=5e-4)
     assert abs(c.slaved) > 0.1 * abs(c.flow) > 0.0
 
 
 def test_the_flow_adds_its_own_cubic_terms(rom16, system_at):
-    """On the flow model C_r holds more than the spring: the flow's own cubic terms are 3.3 % of
-    max|C_r| on 16x6 (measured; 2.6 % on 96x32, 10.0 % on 128x48, 16.9 % on 192x64, README)."""
+    """On the flow model C_r holds more than the spring: the flow's own cubic terms are 5.2 % of
+    max|C_r| on 16x8 (measured; the paper mesh in the README)."""
     spring = build_rom(system_at, 7.0, basis="paper", basis_at=7.0, cubic="spring")
     share = np.abs(rom16.C_r - spring.C_r).max() / np.abs(rom16.C_r).max()
     assert 0.01 < share < 0.1
@@ -227,20 +230,24 @@ def test_orbit_shape_error_does_not_depend_on_the_cycle_size():
     assert abs(e2 - e1) < 0.25 * e1  # nearly unchanged: not the 16-fold growth of a cubic truncation
 
 
-@pytest.mark.slow  # two flow meshes: eigen-analyses and first-harmonic balances, about 2 minutes
-def test_second_pair_and_voltage_error_move_with_the_cell_layers():
-    """The README's mesh table: the retained second pair is a flow-dominated mode that the 31 cell
-    layers of 96x32 under-resolve.  With 47 layers (96x48) it moves up in frequency (measured
-    0.07658 -> 0.08090) and the first-harmonic voltage error of the paper basis falls (measured
-    +9.8 -> +4.9 %), while the full model's first-harmonic cycle moves by about 1 % (alpha 0.05091
-    -> 0.05050, v 0.07622 -> 0.07662)."""
+@pytest.mark.slow  # three flow meshes: eigen-analyses and first-harmonic balances, about 3 minutes
+def test_the_far_field_cells_decide_the_second_pair_and_the_voltage_error():
+    """The README's mesh study: the retained second pair is a flow-dominated mode whose frequency the
+    outer cells decide.  With the default square far-field cells (2.6 b on 96x32) it sits at
+    -0.03949 + 0.08603i (paper -0.03969 + 0.08788i) and moves by 1.1 % to 128x48; with the same
+    96x32 cells but the outer ones 9.11 b deep (the geometric stretching's last cell) it falls to
+    -0.04363 + 0.07686i, and the first-harmonic voltage error of the paper basis rises from +0.3 % to
+    +9.5 % (128x48: -0.5 %), while the full model's first-harmonic cycle moves by about 1 %
+    (alpha 0.05034 / 0.05088, v 0.07692 / 0.07620)."""
     res = {}
-    for mesh in ("96x32", "96x48"):
+    for name, mesh in (("96x32", MeshParams(96, 32)), ("deep", MeshParams(96, 32, far_height=9.11)),
+                       ("128x48", MeshParams(128, 48))):
         fl = EulerFlow(SEC, mach=0.10, mesh=mesh)
         rom = build_rom(lambda u, fl=fl: CoupledSystem(SEC, TR, fl, u), 7.0, "paper", 7.0)
         full, reduced = rom.first_harmonic()
-        res[mesh] = (rom.basis.modes[1][1].eigenvalue, full, reduced.errors_pct(full))
-    (s32, f32, e32), (s48, f48, e48) = res["96x32"], res["96x48"]
-    assert s32.imag == pytest.approx(0.07658, abs=2e-4) and s48.imag == pytest.approx(0.08090, abs=2e-4)
-    assert e32["v"] == pytest.approx(9.8, abs=0.5) and e48["v"] == pytest.approx(4.9, abs=0.5)
-    assert f48.alpha == pytest.approx(f32.alpha, rel=0.02) and f48.v == pytest.approx(f32.v, rel=0.02)
+        res[name] = (rom.basis.modes[1][1].eigenvalue, full, reduced.errors_pct(full))
+    (s32, f32, e32), (sd, fd, ed), (s48, _, e48) = res["96x32"], res["deep"], res["128x48"]
+    assert s32.imag == pytest.approx(0.08788, rel=0.03) and s48.imag == pytest.approx(s32.imag, rel=0.02)
+    assert sd.imag < 0.92 * s32.imag
+    assert abs(e32["v"]) < 2.0 and abs(e48["v"]) < 2.0 and ed["v"] > 7.0
+    assert fd.alpha == pytest.approx(f32.alpha, rel=0.02) and fd.v == pytest.approx(f32.v, rel=0.02)

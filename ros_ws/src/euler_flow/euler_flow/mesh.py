@@ -9,8 +9,18 @@ Surface: theta_i = -2 pi i / NI (clockwise from the trailing edge, lower surface
   x = cos(theta),  y = sign(sin theta) 2 y_t((1 + cos theta)/2),
   y_t(X) = 5 t (0.2969 sqrt X - 0.1260 X - 0.3516 X^2 + 0.2843 X^3 - 0.1036 X^4)   (per chord,
   the -0.1036 coefficient closes the trailing edge), so (i, j outward) is right-handed.
-Far field: (R cos theta_i, R sin theta_i).  Rings: x_ij = x_s + (x_f - x_s) s_j with geometric
-stretching s_j = (r^j - 1)/(r^(NJ-1) - 1), r by bisection so that R s_1 = first_height.
+Far field: (R cos theta_i, R sin theta_i).  Rings: x_ij = x_s + (x_f - x_s) s_j with the
+two-sided tanh stretching of Vinokur (J. Comput. Phys. 50, 1983) over xi = j/(NJ-1),
+
+  u = 1/2 [1 + tanh(d (xi - 1/2)) / tanh(d/2)],   s = u / (A + (1 - A) u),
+  A = sqrt(S1/S0),   sinh(d)/d = 1/sqrt(S0 S1),
+
+whose end slopes ds/dxi are S0 and S1; they are corrected until the first and last intervals are
+exactly R s_1 = first_height and R (1 - s_{NJ-2}) = far_height (by default the spacing around the
+far-field circle, 2 pi R / NI, so the outer cells are square).  A geometric distribution from the
+same first height grows the outer cells to 9.1 b on 96x32 (aspect ratio 3.5) and under-resolves
+the flow's wake modes: the second pitch-plunge pair at U* 7 then sits at 0.0766 instead of 0.0860
+in frequency (paper 0.0879; 128x48 with square outer cells 0.0870).
 
 Metrics, from the node coordinates only (so they are complex-safe in the mesh motion):
   i-face of cell i (its i - 1/2 face) = edge node (i, j) -> (i, j+1), S = (dy, -dx), along +i;
@@ -20,7 +30,12 @@ Metric closure: S_i[i+1] - S_i[i] + S_j[j+1] - S_j[j] = 0 per cell (edges telesc
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from scipy.optimize import brentq
+
+from aero_struct.params import InputError
 
 from .params import MeshParams
 
@@ -30,21 +45,29 @@ def naca00_half_thickness(X: np.ndarray, t: float) -> np.ndarray:
     return 5.0 * t * (0.2969 * np.sqrt(X) - 0.1260 * X - 0.3516 * X**2 + 0.2843 * X**3 - 0.1036 * X**4)
 
 
-def stretching_ratio(n: int, length: float, h1: float) -> float:
-    """Ratio r of the geometric distribution with n intervals over length whose first is h1."""
-    if h1 * n >= length:
-        raise ValueError("first height too large for a stretched distribution")
-    lo, hi = 1.0 + 1e-12, 2.0
-    f = lambda r: length * (r - 1.0) / (r**n - 1.0) - h1  # noqa: E731  (decreasing in r)
-    while f(hi) > 0.0:
-        hi *= 2.0
+def two_sided_stretching(n: int, h0: float, h1: float) -> np.ndarray:
+    """s_0..s_n on [0, 1] (s_0 = 0, s_n = 1) with first interval s_1 = h0 and last 1 - s_{n-1} = h1
+    (Vinokur's tanh form, module doc).  The form needs sinh(d)/d > 1, i.e. the ends finer than a
+    uniform spacing on average: n^2 h0 h1 < 1."""
+    if not (0.0 < h0 and 0.0 < h1 and n * n * h0 * h1 < 1.0):
+        raise InputError(f"the first and last heights must be finer than a uniform spacing of the {n} intervals")
+    xi = np.arange(n + 1) / n
+    S0, S1 = n * h0, n * h1  # first guesses of the end slopes ds/dxi
     for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if f(mid) > 0.0:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+        A, B = math.sqrt(S1 / S0), 1.0 / math.sqrt(S0 * S1)
+        d = brentq(lambda d: math.sinh(d) / d - B, 1e-12, 2.0 * math.log(2.0 * B) + 2.0, xtol=1e-15)
+        u = 0.5 * (1.0 + np.tanh(d * (xi - 0.5)) / math.tanh(0.5 * d))
+        s = u / (A + (1.0 - A) * u)
+        e0, e1 = s[1] / h0, (1.0 - s[-2]) / h1
+        if abs(e0 - 1.0) < 1e-13 and abs(e1 - 1.0) < 1e-13:
+            break
+        S0, S1 = S0 / e0, S1 / e1
+        if S0 * S1 >= 1.0:
+            raise InputError(f"the first and last heights cannot be met with {n} intervals")
+    else:
+        raise InputError(f"the first and last heights cannot be met with {n} intervals (no convergence)")
+    s[0], s[-1] = 0.0, 1.0
+    return s
 
 
 def o_mesh_nodes(mp: MeshParams) -> np.ndarray:
@@ -55,9 +78,7 @@ def o_mesh_nodes(mp: MeshParams) -> np.ndarray:
     ys = np.sign(np.sin(theta)) * 2.0 * naca00_half_thickness(X, mp.thickness)
     ys[0] = 0.0  # the trailing edge (closed)
     xf, yf = mp.radius * np.cos(theta), mp.radius * np.sin(theta)
-    n = mp.nj - 1
-    r = stretching_ratio(n, mp.radius, mp.first_height)
-    s = (r ** np.arange(mp.nj) - 1.0) / (r**n - 1.0)
+    s = two_sided_stretching(mp.nj - 1, mp.first_height / mp.radius, mp.far_height / mp.radius)
     nodes = np.empty((mp.ni, mp.nj, 2))
     nodes[..., 0] = xs[:, None] + (xf - xs)[:, None] * s[None, :]
     nodes[..., 1] = ys[:, None] + (yf - ys)[:, None] * s[None, :]

@@ -29,6 +29,8 @@ class MeshParams:
     radius        far-field circle radius in semichords (40 b = 20 chords)
     thickness     thickness-to-chord ratio t/c (NACA 0012: 0.12)
     first_height  first cell height at the wall in b; None gives 0.1024 / nj (0.0032 b on 96x32)
+    far_height    last cell height at the far field in b; None gives the spacing around the far-field
+                  circle, 2 pi radius / ni (square outer cells: 2.62 b on 96x32)
     """
 
     ni: int = 96
@@ -36,6 +38,7 @@ class MeshParams:
     radius: float = 40.0
     thickness: float = 0.12
     first_height: float | None = None
+    far_height: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("ni", "nj"):
@@ -59,6 +62,13 @@ class MeshParams:
         if not 0.0 < h1 < self.radius / (self.nj - 1):
             raise InputError(f"first_height must lie in (0, radius / (nj - 1)), got {h1:g}")
         object.__setattr__(self, "first_height", h1)
+        if self.far_height is None:
+            object.__setattr__(self, "far_height", 2.0 * math.pi * self.radius / self.ni)
+        hf = check_finite("far_height", self.far_height)
+        if not 0.0 < hf or (self.nj - 1) ** 2 * h1 * hf >= self.radius**2:
+            raise InputError(f"far_height must be positive and, with first_height {h1:g}, finer than a uniform "
+                             f"spacing of the radius on average ((nj - 1)^2 h1 h_far < R^2), got {hf:g}")
+        object.__setattr__(self, "far_height", hf)
 
     @classmethod
     def from_label(cls, label: str, **kw) -> "MeshParams":
