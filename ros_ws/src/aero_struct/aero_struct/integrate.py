@@ -272,8 +272,8 @@ class BDF2:
         the step is taken again in twice as many substeps, up to START_SPLIT_MAX (counted in
         Newton's stats as split_steps); a BDF2 step Newton fails on is retaken so from x_n.  The
         start from rest with alpha(0) is impulsive for a flow model (the wall turns, the flow has
-        not): on meshes finer than 96x32 its first steps are beyond one Newton solve (128x48: the
-        second step).  BDF2 substeps after the first damp the stiff flow modes that the
+        not): on flow meshes finer than 96x32 its first steps can be beyond one Newton solve
+        (measured on 96x48 and 128x48 with geometric rings: the first and the second step).  BDF2 substeps after the first damp the stiff flow modes that the
         trapezoidal rule alone would leave ringing."""
         split = parts > 1
         while True:

@@ -59,8 +59,10 @@ class SelectionParams:
     electrical_min: smallest electrical participation of the electrical mode under the 'norm'
     measure (strip theory, U* = 7, r = 1: 0.865 for the transducer pole, <= 0.017 for every other
     mode); electrical_min_participation: the same under the 'participation' measure, where the pole
-    is the real mode of largest electrical participation (U* = 7: 32x10 0.773 at -0.1447 against
-    <= 0.03; 96x32 0.222 at -0.1400, next 0.095 at -0.1475; 16x6 0.222 at -0.1530); participation_min: smallest structural participation of a
+    is the real mode of largest electrical participation (U* = 7: 16x8 0.711 at -0.1439, 32x10 0.620
+    at -0.1449, 96x32 0.912 at -0.1430, every other real mode <= 0.02; on 96x32 with the geometric
+    rings of before it hybridised with the flow's real modes, 0.222 at -0.1400, next 0.095 at
+    -0.1475); participation_min: smallest structural participation of a
     structural mode under the 'participation' measure (euler_flow.eigen.STRUCTURAL_MIN: the
     flow's convected modes have < 1e-3, the coupled pairs 0.02 to 0.95)."""
 
