@@ -93,9 +93,9 @@ def test_mode_table_at_the_construction_point(flow96):
     assert second.shares[0] == pytest.approx(0.75, abs=0.05) and second.shares[1] == pytest.approx(0.24, abs=0.05)
     third = min(table, key=lambda m: abs(m.eigenvalue - (-0.06270 + 0.14394j)))
     assert third.type == "pair" and third.shares[1] > 0.5 and third.eigenvalue.imag == pytest.approx(0.14394, rel=0.05)
-    # the transducer pole is one mode (paper -0.14344; measured -0.14301, electrical participation 0.38)
+    # the transducer pole is one mode (paper -0.14344; measured -0.14301, electrical participation 0.912)
     pole = table[-1]
-    assert pole.type == "real" and pole.kind == "electrical" and pole.participation["electrical"] > 0.3
+    assert pole.type == "real" and pole.kind == "electrical" and pole.participation["electrical"] > 0.8
     assert pole.eigenvalue.real == pytest.approx(-1.0 / (ustar * r), rel=0.01)
 
 
