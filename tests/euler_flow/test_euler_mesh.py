@@ -22,6 +22,10 @@ def test_label_convention():
     # the paper's n = 6 + 4 n_c + 1 = 11 911 on 96x32 (NJ node rings = NJ - 1 cell layers)
     assert 6 + 4 * mp.n_cells + 1 == 11911
     assert MeshParams.from_label("64x24").n_cells == 64 * 23
+    # the far-field cell height: square by default (2 pi R / NI), or set by the label's :far=H
+    assert mp.far_height == pytest.approx(2.0 * np.pi * 40.0 / 96) and mp.label == "96x32"
+    deep = MeshParams.from_label("96x32:far=9.11")
+    assert deep.far_height == 9.11 and deep.label == "96x32:far=9.11" and MeshParams.from_label(deep.label) == deep
 
 
 @pytest.mark.parametrize("label", ["16x6", "32x10", "96x32", "128x48"])

@@ -66,7 +66,8 @@ def _common(p: argparse.ArgumentParser, ustar: bool, lco: bool = False) -> None:
     p.add_argument("--aero", choices=AERO_MODELS, default="strip", help="aerodynamic model (default strip)")
     p.add_argument("--mach", type=finite, default=None, help="euler: Mach number (default 0.10)")
     p.add_argument("--mesh", default=None, metavar="NIxNJ",
-                   help="euler: NI cells around, NJ node rings (default 96x32, the paper's mesh)")
+                   help="euler: NI cells around, NJ node rings (default 96x32, the paper's mesh); "
+                        "NIxNJ:far=H sets the far-field cell height H in b (default square cells)")
     if ustar:
         p.add_argument("--ustar", type=finite, default=PAPER["ustar"], help="reduced velocity U* (default 7.0)")
     p.add_argument("--mount", choices=tuple(MOUNTS), default=PAPER["mount"] if ustar else "none",

@@ -6,7 +6,8 @@ semichord b, so tau = U t / b is also the flow's time, the freestream is
 
 Mesh label convention (the paper's, see DESIGN.md section 4): ``NIxNJ`` means NI cells around
 the aerofoil and NJ node rings outward, i.e. NJ - 1 cell layers.  ``96x32`` therefore has
-96 x 31 = 2976 cells and the coupled system n = 6 + 4 * 2976 + 1 = 11 911 states.
+96 x 31 = 2976 cells and the coupled system n = 6 + 4 * 2976 + 1 = 11 911 states.  A suffix
+``:far=H`` sets the last cell height at the far field in b (``96x32:far=9.11``; default square cells).
 """
 from __future__ import annotations
 
@@ -72,15 +73,23 @@ class MeshParams:
 
     @classmethod
     def from_label(cls, label: str, **kw) -> "MeshParams":
-        """``'96x32'`` -> MeshParams(ni=96, nj=32) (NI cells around, NJ node rings)."""
-        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", str(label))
+        """``'96x32'`` -> MeshParams(ni=96, nj=32) (NI cells around, NJ node rings);
+        ``'96x32:far=9.11'`` also sets far_height = 9.11 b."""
+        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*(?::\s*far\s*=\s*([^\s]+)\s*)?", str(label))
         if m is None:
-            raise InputError(f"mesh label must look like NIxNJ (e.g. 96x32), got {label!r}")
+            raise InputError(f"mesh label must look like NIxNJ or NIxNJ:far=H (e.g. 96x32), got {label!r}")
+        if m.group(3) is not None:
+            try:
+                kw = {**kw, "far_height": float(m.group(3))}
+            except ValueError:
+                raise InputError(f"far-field cell height in the mesh label must be a number, got {m.group(3)!r}") from None
         return cls(ni=int(m.group(1)), nj=int(m.group(2)), **kw)
 
     @property
     def label(self) -> str:
-        return f"{self.ni}x{self.nj}"
+        """NIxNJ, with :far=H when the far-field cells are not the default square ones."""
+        square = 2.0 * math.pi * self.radius / self.ni
+        return f"{self.ni}x{self.nj}" + ("" if self.far_height == square else f":far={self.far_height:g}")
 
     @property
     def ncj(self) -> int:
