@@ -31,6 +31,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from aero_struct.coupled import CoupledSystem
+from aero_struct.cycles import differences
 from aero_struct.params import InputError
 
 from .basis import Basis
@@ -65,11 +66,8 @@ class Harmonic:
         return asdict(self)
 
     def errors_pct(self, ref: "Harmonic") -> dict:
-        """Percent differences from ref (the phase in degrees)."""
-        out = {k: 100.0 * (getattr(self, k) / getattr(ref, k) - 1.0)
-               for k in ("alpha", "xi", "delta", "v", "power", "period", "ratio_xi_alpha")}
-        out["phase_xi_alpha_deg"] = self.phase_xi_alpha_deg - ref.phase_xi_alpha_deg
-        return out
+        """Percent differences from ref (the phase in degrees): aero_struct.cycles.differences."""
+        return differences(self.as_dict(), ref.as_dict())
 
 
 def shifted_solver(system: CoupledSystem, sigma: complex):
