@@ -4,9 +4,9 @@ Prints medians (min-max) over repeats of: one residual (real, complex), the geom
 mesh, the coloured complex-step flow Jacobian, the motion columns, the factorisation and one solve
 of the BDF2 matrix I - (2/3) dt J of the coupled system with the tuned sparse LU and with scipy's
 default splu (ratio printed), the complex shifted factorisation, and one BDF2 step of the coupled
-model at dt = 0.2 (march_bdf2 with factor=flow.factor, continuing from rest).
+model at dt = 0.2 (march_bdf2 with factor=flow.coupled_factor, continuing from rest).
 
-Then the eigen-analysis (euler_flow.eigen): one spectrum at U* = 7 (plunge, chi 0.2, r 1) about the
+Then the eigen-analysis (euler_flow.spectrum, flutter): one spectrum at U* = 7 (plunge, chi 0.2, r 1) about the
 three uncoupled structural frequencies, bordered on the U*-independent flow factorisation, against
 scipy's eigs(J, sigma) on the assembled coupled matrix (its default LU) in the same run; one
 baseline flutter boundary, against the same search with the coupled matrix J(U*) - sigma I
@@ -90,14 +90,14 @@ def kernels(fl, sec, a, rep):
     dt = 0.2
     A = (sp.identity(S.n, format="csc") - (2.0 * dt / 3.0) * J).tocsc()
     show("coupled Jacobian assembly (cached blocks)", timeit(lambda: S.jacobian(x0), rep))
-    tt = timeit(lambda: fl.factor(A), rep)
+    tt = timeit(lambda: fl.coupled_factor(A), rep)
     show("factor BDF2 matrix, tuned (ND + NATURAL, 0.001)", tt)
     td = timeit(lambda: SparseFactor(A), max(2, rep // 2))
     show("factor BDF2 matrix, scipy default splu", td)
     b = np.random.default_rng(1).standard_normal(S.n)
     st = timeit(lambda: tt[3].solve(b), 10 * rep)
     sd = timeit(lambda: td[3].solve(b), 10 * rep)
-    perm = fl.factor.perm
+    perm = fl.coupled_factor.perm
     plain = spla.splu(A[perm][:, perm].tocsc(), **TUNED_OPTIONS)  # the same factor, not transposed
     bp = b[perm]
     sp_ = timeit(lambda: plain.solve(bp), 10 * rep)
@@ -109,15 +109,15 @@ def kernels(fl, sec, a, rep):
           f"default: {(td[3]._lu.L.nnz + td[3]._lu.U.nnz) / 1e6:.2f} M")
     print(f"ratio default/tuned: factor {td[0] / tt[0]:.2f}x, solve {sd[0] / st[0]:.2f}x")
     Ac = (J - 0.08j * sp.identity(S.n, format="csc")).tocsc()
-    tc = timeit(lambda: fl.factor(Ac), max(2, rep // 2))
+    tc = timeit(lambda: fl.coupled_factor(Ac), max(2, rep // 2))
     show("factor J - 0.08i I (complex), tuned", tc)
     show("complex solve, tuned", timeit(lambda: tc[3].solve(b.astype(complex)), 5 * rep))
     x1 = S.initial_state()
-    r = march_bdf2(S.F, S.jacobian, x1, dt, 2, x_prev=x1, factor=fl.factor)
+    r = march_bdf2(S.F, S.jacobian, x1, dt, 2, x_prev=x1, factor=fl.coupled_factor)
     xs, xp = r.x, r.x_prev
 
     def one_step():
-        return march_bdf2(S.F, S.jacobian, xs, dt, 1, x_prev=xp, factor=fl.factor)
+        return march_bdf2(S.F, S.jacobian, xs, dt, 1, x_prev=xp, factor=fl.coupled_factor)
 
     # the first call includes the one factorisation of a march (held by the Newton object of that call)
     t1 = timeit(one_step, rep)
@@ -125,7 +125,7 @@ def kernels(fl, sec, a, rep):
     print(f"  Newton iterations of the step: {t1[3].stats['newton_iterations']}")
     # the steady-state cost of a march: Newton iterations on a held factorisation
     F = S.F
-    lu = fl.factor((sp.identity(S.n, format="csc") - (2 * dt / 3) * S.jacobian(xs)).tocsc())
+    lu = fl.coupled_factor((sp.identity(S.n, format="csc") - (2 * dt / 3) * S.jacobian(xs)).tocsc())
     guess, rhs = 2 * xs - xp, (4 * xs - xp) / 3
 
     def held_step():
@@ -140,7 +140,8 @@ def kernels(fl, sec, a, rep):
 def eigen_benchmarks(fl, sec):
     from aero_struct.stability import leading_oscillatory
     from aero_struct.stability import flutter_boundary as generic_boundary
-    from euler_flow.eigen import FlowEigen, coalescence_shift, flutter_boundary
+    from euler_flow.flutter import coalescence_shift, flutter_boundary
+    from euler_flow.spectrum import FlowEigen
 
     S = CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), fl, 7.0)
     k = 6
@@ -179,7 +180,7 @@ def eigen_benchmarks(fl, sec):
     def rebuild_spectrum(system):
         """The unexploited path: factor the coupled J(U*) - sigma I for every U* (tuned LU)."""
         A = (system.jacobian(system.equilibrium()).astype(complex) - sigma * sp.identity(system.n, format="csc")).tocsc()
-        lu = fl.factor(A)
+        lu = fl.coupled_factor(A)
         op = spla.LinearOperator(A.shape, matvec=lu.solve, dtype=complex)
         return spla.eigs(spla.LinearOperator(A.shape, matvec=lambda x: x, dtype=complex), k=4, sigma=sigma, OPinv=op,
                          ncv=20, tol=1e-10, v0=np.ones(system.n, complex), return_eigenvectors=False)

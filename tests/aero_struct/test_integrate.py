@@ -5,7 +5,7 @@ import scipy.linalg as sla
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
 from aero_struct import integrate
-from aero_struct.integrate import BDF2, FactorLibrary, MarchError, march_bdf2, march_heun, motion_key
+from aero_struct.integrate import BDF2, MarchError, march_bdf2, march_heun
 
 SEC = SectionParams()
 SYS = CoupledSystem(SEC, Transducer("plunge", 0.2, 1.0), StripTheory(SEC), 6.0)  # below flutter: decays
@@ -72,40 +72,6 @@ def test_predictor_extrapolates_a_cubic_exactly():
         assert st.predictor()[0] == pytest.approx(through_levels, abs=1e-12)
         if n >= 3:
             assert st.predictor()[0] == pytest.approx(p((n + 1) * h), abs=1e-13)
-
-
-class _Newton:
-    def __init__(self, lu, gamma, eta=0.1):
-        self.lu, self.gamma, self.eta = lu, gamma, eta
-
-
-def _state(alpha, delta, xi_dot, alpha_dot, n=12):
-    x = np.zeros(n)
-    x[[1, 2, 3, 4]] = alpha, delta, xi_dot, alpha_dot
-    return x
-
-
-def test_factor_library_takes_the_nearest_kept_factor():
-    lib = FactorLibrary(capacity=3)
-    nw = _Newton("A", 0.1, eta=0.2)
-    lib.add(_state(0.05, 0, 0, 0), motion_key(_state(0.05, 0, 0, 0)), nw)
-    nw.lu, nw.eta = "B", 0.3
-    lib.add(_state(-0.05, 0, 0, 0), motion_key(_state(-0.05, 0, 0, 0)), nw)
-    assert lib.current == 1
-    lib.select(motion_key(_state(0.045, 0, 0, 0)), nw)  # A is 0.005 away, B 0.095: switch, with A's own eta
-    assert nw.lu == "A" and nw.eta == 0.2 and lib.kept[1].eta == 0.3
-    lib.select(motion_key(_state(0.0, 0, 0, 0.001)), nw)  # equidistant: no switch (hysteresis)
-    assert nw.lu == "A"
-    nw.gamma = 0.2  # another step size: no kept factor applies
-    lib.select(motion_key(_state(-0.05, 0, 0, 0)), nw)
-    assert nw.lu == "A"
-    nw.gamma = 0.1
-    for name in ("C", "D"):
-        nw.lu = name
-        lib.add(_state(0.0, 0.01, 0, 0), motion_key(_state(0.0, 0.01, 0, 0)), nw)
-    assert [k.lu for k in lib.kept] == ["B", "C", "D"]  # capacity 3: the oldest dropped
-    x = _state(0.01, 0.02, 0.03, 0.04)
-    assert np.array_equal(motion_key(x), motion_key(x[0:3], x[3:6]))  # a state, or its q and q'
 
 
 def test_a_step_newton_cannot_take_whole_is_split(monkeypatch):

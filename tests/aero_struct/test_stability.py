@@ -5,7 +5,7 @@ import pytest
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
 from aero_struct.stability import flutter_boundary, leading_oscillatory, modes
 from aero_struct.strip import WAGNER_EPS, WAGNER_PSI
-from aero_struct.structure import normalisation
+from aero_struct.section import normalisation
 
 SEC = SectionParams()
 AERO = StripTheory(SEC)
@@ -140,7 +140,7 @@ def _eight_state_matrix(section, transducer, ustar):
     if transducer.j is not None:
         A[3:6, 8] = -Minv[:, transducer.j] * transducer.kappa(section, ustar)
         A[8, 3 + transducer.j] = 1.0
-    A[8, 8] = -transducer.lam(ustar)
+    A[8, 8] = -transducer.decay_rate(ustar)
     return A, s15.A
 
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from aero_struct import SectionParams, Transducer
-from aero_struct.structure import stiffness_diagonal
+from aero_struct.section import stiffness_diagonal
 from analysis.runs import run_lco, system_factory
 
 SEC = SectionParams()

@@ -8,7 +8,9 @@ import pytest
 from aero_struct import CoupledSystem, InputError, SectionParams, StripTheory, Transducer
 from aero_struct.stability import leading_oscillatory, modes
 from euler_flow import EulerFlow
-from euler_flow.eigen import FlowEigen, ShiftInvert, flutter_boundary
+from euler_flow.flutter import flutter_boundary
+from euler_flow.shift_invert import ShiftInvert
+from euler_flow.spectrum import FlowEigen
 from euler_flow.registry import AERO_MODELS, make_aero
 
 SEC = SectionParams()
@@ -63,11 +65,9 @@ def test_shift_invert_modes_equal_the_dense_spectrum(flow16, mount):
         assert np.linalg.norm(J @ phi - z * phi) <= 1e-9 * scale * np.linalg.norm(phi)
         assert np.linalg.norm(J.conj().T @ psi - np.conj(z) * psi) <= 1e-9 * scale * np.linalg.norm(psi)
         assert abs(np.vdot(psi, phi) - 1.0) < 1e-10
-    # the mode table fields equal those of the dense path (aero_struct.stability.modes), also through
-    # the spectrum= hook of stability.modes
-    dense_modes = modes(S, A=J.toarray())
-    hooked = modes(S, spectrum=FlowEigen(flow16, k=6, tol=1e-14).as_spectrum(vectors=True))
-    for m in fe.modes(S, k=6) + hooked:
+    # the mode table fields equal those of the dense path (aero_struct.stability.modes)
+    dense_modes = modes(S)
+    for m in fe.modes(S, k=6):
         d = min(dense_modes, key=lambda x: abs(x.eigenvalue - m.eigenvalue))
         assert abs(d.eigenvalue - m.eigenvalue) <= 1e-10 * scale
         assert d.type == m.type and d.kind == m.kind

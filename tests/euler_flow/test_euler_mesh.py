@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from aero_struct.params import InputError
+from aero_struct.checks import InputError
 from euler_flow import mesh as msh
 from euler_flow.geometry import MeshMotion
 from euler_flow.params import FlowParams, MeshParams, MotionParams

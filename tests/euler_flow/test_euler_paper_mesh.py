@@ -9,7 +9,8 @@ import pytest
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
 from aero_struct.stability import flutter_boundary as strip_boundary
 from euler_flow import EulerFlow
-from euler_flow.eigen import flutter_boundary, mode_table
+from euler_flow.flutter import flutter_boundary
+from euler_flow.modes import mode_table
 
 pytestmark = pytest.mark.slow
 SEC = SectionParams()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from aero_struct import SectionParams, StripTheory
-from aero_struct.structure import normalisation
+from aero_struct.section import normalisation
 from euler_flow import EulerFlow
 
 SEC = SectionParams()
@@ -110,8 +110,8 @@ def test_cache_round_trip(tmp_path, monkeypatch):
     ba, bb = a.jacobian_blocks(a.w_s, np.zeros(3), np.zeros(3)), b.jacobian_blocks(b.w_s, np.zeros(3), np.zeros(3))
     assert (ba["R_w"] != bb["R_w"]).nnz == 0 and np.array_equal(ba["R_q"], bb["R_q"])
     # another Mach number or another section geometry is another entry
-    assert EulerFlow(SEC, mach=0.3, mesh="16x6").cache_key != a.cache_key
-    assert EulerFlow(SEC.with_values(a_h=-0.4), mach=0.2, mesh="16x6").cache_key != a.cache_key
+    assert EulerFlow(SEC, mach=0.3, mesh="16x6").fingerprint != a.fingerprint
+    assert EulerFlow(SEC.with_values(a_h=-0.4), mach=0.2, mesh="16x6").fingerprint != a.fingerprint
     assert len(list((tmp_path / "euler_flow").glob("*.npz"))) == 3
     # the cached flow block equals a fresh coloured complex-step evaluation at the equilibrium
     fresh = b.cj.flow_jacobian(b.w_s, b.g0, b.flow)

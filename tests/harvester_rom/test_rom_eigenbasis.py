@@ -5,8 +5,8 @@ import pytest
 
 from aero_struct import InputError, SectionParams, Transducer
 from analysis.runs import system_factory
-from harvester_rom import (ModeSelectionError, build_rom, classify, dense_eigensolver, eigenpairs, make_basis,
-                           select)
+from aero_struct.stability import dense_eigensolver
+from harvester_rom import ModeSelectionError, build_rom, classify, eigenpairs, make_basis, select
 
 AT = system_factory("strip", SectionParams(), Transducer("plunge", 0.2, 1.0))
 # research/rom_method.md, step 2 (printed to 6 decimals)

@@ -1,7 +1,7 @@
 """The reduced model on the Euler flow model (paper section 3), on the tiny 16x8 mesh.
 
-The eigenvectors come from the shift-invert solver (euler_flow.eigen.FlowEigen through
-harvester_rom.flow_eigensolver, or build_rom's default for a flow model); "structural" is the
+The eigenvectors come from the shift-invert solver (euler_flow.spectrum.FlowEigen.eigensolver,
+or build_rom's default for a flow model); "structural" is the
 scale-free participation sum_{q,q'} |psi_i^* phi_i| / sum_i |psi_i^* phi_i| (no weights).
 Measured on 16x8 at U* = 7.0, plunge, chi 0.2, r 1.0 (where the flutter pair is still stable on
 this coarse mesh, -0.0004 + 0.0710i): retained flutter pair participation 0.72 and second pair
@@ -14,10 +14,10 @@ import pytest
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
 from euler_flow import EulerFlow
 from euler_flow.params import MeshParams
-from euler_flow.eigen import FlowEigen
+from euler_flow.modes import TABLE_EIGEN
+from euler_flow.spectrum import FlowEigen
 from euler_flow.march import march
-from harvester_rom import build_rom, classify, eigenpairs, flow_eigensolver, select
-from harvester_rom.eigen import FLOW_EIGEN, is_flow_model
+from harvester_rom import build_rom, classify, eigenpairs, select
 from harvester_rom.selection import ModeSelectionError, SelectionParams, eligible_pairs
 
 SEC = SectionParams()
@@ -43,8 +43,7 @@ def rom16(system_at):
 @pytest.fixture(scope="module")
 def eig16_pole(flow16, system_at):
     """Eigenpairs at U* = 7.0 about the structural shifts and the transducer pole."""
-    fe = FlowEigen(flow16, **FLOW_EIGEN)
-    return eigenpairs(system_at(7.0), flow_eigensolver(fe, transducer_pole=True))
+    return eigenpairs(system_at(7.0), FlowEigen(flow16, **TABLE_EIGEN).eigensolver(transducer_pole=True))
 
 
 def _retained_lambda(rom):
@@ -53,7 +52,7 @@ def _retained_lambda(rom):
 
 
 def test_default_eigensolver_and_participation_measure(rom16, system_at):
-    assert is_flow_model(system_at(7.0)) and not is_flow_model(CoupledSystem(SEC, TR, StripTheory(SEC), 7.0))
+    assert system_at(7.0).aero.has_flow_states and not StripTheory(SEC).has_flow_states
     roles = [r for r, _ in rom16.basis.modes]
     assert roles == ["flutter", "second"] and rom16.m == 4
     flutter, second = (m for _, m in rom16.basis.modes)
@@ -106,7 +105,7 @@ def test_added_modes_on_the_flow_model(eig16_pole, system_at):
     # -0.1439, against -1/(U* r) = -0.1429; the next real mode 0.017)
     r, pole = select(modes, "+electrical")[2]
     assert r == "electrical" and pole.type == "real" and pole.electrical >= SelectionParams().electrical_min_participation
-    assert pole.eigenvalue.real == pytest.approx(-S.lam, rel=0.02)
+    assert pole.eigenvalue.real == pytest.approx(-S.decay_rate, rel=0.02)
     assert pole.electrical == max(m.electrical for m in modes if m.type == "real")
     assert [r for r, _ in select(modes, "+all")] == ["flutter", "second", "flap", "electrical", "lag"]
     assert [m.index for _, m in select(modes, "pairs:2")] == [m.index for _, m in paper]
@@ -175,11 +174,11 @@ def test_electrical_mode_on_32x10():
     mode of largest electrical participation (measured -0.14469, participation 0.773, against
     -1/(U* r) = -0.14286; every other mode <= 0.03)."""
     S = CoupledSystem(SEC, TR, EulerFlow(SEC, mach=0.10, mesh="32x10"), 7.0)
-    fe = FlowEigen(S.aero, **FLOW_EIGEN)
-    modes = classify(eigenpairs(S, flow_eigensolver(fe, shifts=(complex(-S.lam),))), S)
+    fe = FlowEigen(S.aero, **TABLE_EIGEN)
+    modes = classify(eigenpairs(S, fe.eigensolver(shifts=(complex(-S.decay_rate),))), S)
     pole = max(modes, key=lambda m: m.electrical)
     assert pole.type == "real" and pole.electrical > 0.5
-    assert pole.eigenvalue.real == pytest.approx(-S.lam, rel=0.03)
+    assert pole.eigenvalue.real == pytest.approx(-S.decay_rate, rel=0.03)
     assert sorted(m.electrical for m in modes)[-2] < 0.1
 
 

@@ -12,8 +12,9 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from .coupled import ALPHA0, CoupledSystem
-from .params import InputError, SectionParams
+from .checks import InputError
+from .section import SectionParams
 from .strip import StripTheory
-from .transducer import MOUNTS, Transducer
+from .section import MOUNTS, Transducer
 
 __all__ = ["ALPHA0", "CoupledSystem", "InputError", "MOUNTS", "SectionParams", "StripTheory", "Transducer"]

@@ -23,10 +23,9 @@ from typing import Callable
 import numpy as np
 
 from .aero_model import AeroModel
-from .integrate import BDF2, FactorLibrary, Newton, TrackedJacobian, motion_key
-from .params import InputError, SectionParams
-from .section import SectionDynamics
-from .transducer import Transducer
+from .integrate import BDF2, Newton, TrackedJacobian
+from .checks import InputError
+from .section import SectionDynamics, SectionParams, Transducer
 
 COUPLINGS = ("explicit", "implicit")
 ACCELERATIONS = ("none", "aitken", "iqn-ils")
@@ -165,16 +164,17 @@ class StructurePartition:
 class FlowPartition:
     """The aerodynamic model over one window for a given motion at the new level.
 
-    library: a FactorLibrary for Newton's factorisations (worth it where they are dear, the flow
-    model).  Newton takes the kept factor nearest to the committed motion when a window is
-    committed, so every trial of a window iterates with the same matrix unless Newton stalls.
+    Newton runs with the model's factor of the flow block and its settings (AeroModel.flow_factor,
+    newton_options) unless one is given, and keeps its factorisations in the model's factor library
+    where it has one (the flow model): Newton takes the kept factor nearest to the committed motion
+    when a window is committed, so every trial of a window iterates with the same matrix unless
+    Newton stalls.
     """
 
-    def __init__(self, aero: AeroModel, dt: float, newton: Newton | None = None,
-                 library: FactorLibrary | None = None):
+    def __init__(self, aero: AeroModel, dt: float, newton: Newton | None = None):
         self.aero, self.dt = aero, dt
-        self.newton = newton if newton is not None else Newton()
-        self.library = library
+        self.newton = newton if newton is not None else Newton(aero.flow_factor, **aero.newton_options)
+        self.library = aero.factor_library()
         self.stepper = None
         self.q_n = self.qd_n = None
 
@@ -195,7 +195,7 @@ class FlowPartition:
         w_new = st.trial(F, jac, F_n)
         iterations = self.newton.stats["newton_iterations"] - its0
         if self.library is not None and jac.x is not None and st.x_prev is not None:
-            self.library.add(jac.x, motion_key(q, qd), self.newton)  # Newton factorised (BDF2 step)
+            self.library.add(jac.x, q, qd, self.newton)  # Newton factorised (BDF2 step)
         # residual of the step's equations at the accepted w_new
         h = self.dt
         if st.x_prev is None:
@@ -208,7 +208,7 @@ class FlowPartition:
         self.stepper.commit(w_new)
         self.q_n, self.qd_n = np.array(q, dtype=float), np.array(qd, dtype=float)
         if self.library is not None:
-            self.library.select(motion_key(self.q_n, self.qd_n), self.newton)
+            self.library.select(self.q_n, self.qd_n, self.newton)
 
 
 # -- the window ---------------------------------------------------------------------------------

@@ -10,9 +10,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .aero_model import AeroModel
-from .params import SectionParams
-from .section import SectionDynamics
-from .transducer import Transducer
+from .section import SectionDynamics, SectionParams, Transducer
 
 #: Default initial disturbance of a march: alpha(0) = 0.01 rad, the rest at rest.
 ALPHA0 = 0.01
@@ -32,11 +30,11 @@ class CoupledSystem:
         self.iw = slice(6, 6 + na)
         self.iv = 6 + na
         self.j = transducer.j
-        self.lam = self.dyn.lam
+        self.decay_rate = self.dyn.decay_rate
         # x'[3:6] gains -M^-1 e_alpha beta alpha^3 from the cubic pitch spring.
         self.b_nl = np.zeros(self.n)
         self.b_nl[3:6] = -self.dyn.Minv[:, 1] * self.dyn.beta
-        self._fast = aero.linear and getattr(aero, "gust", None) is None
+        self._fast = aero.linear and aero.gust is None
         self.A = self.jacobian(self.equilibrium()) if aero.linear else None
 
     def at(self, ustar: float) -> "CoupledSystem":
@@ -83,7 +81,7 @@ class CoupledSystem:
         b = self.aero.jacobian_blocks(w, q, qd)
         a_q, a_qd, a_v, v_qd = self.dyn.blocks(q, b["f_q"], b["f_qd"])
         a_w = self.dyn.Minv @ b["f_w"]
-        lam = np.array([[-self.lam]])
+        lam = np.array([[-self.decay_rate]])
         if sp.issparse(b["R_w"]):
             na = self.aero.n
             z = sp.csr_matrix
@@ -98,8 +96,13 @@ class CoupledSystem:
         J[3:6, 0:3], J[3:6, 3:6], J[3:6, self.iw], J[3:6, self.iv] = a_q, a_qd, a_w, a_v
         J[self.iw, 0:3], J[self.iw, 3:6], J[self.iw, self.iw] = b["R_q"], b["R_qd"], b["R_w"]
         J[self.iv, 3:6] = v_qd
-        J[self.iv, self.iv] = -self.lam
+        J[self.iv, self.iv] = -self.decay_rate
         return J
+
+    def equilibrium_jacobian(self):
+        """A = dF/dx at the equilibrium: the stored A of a linear model, else assembled (sparse for a
+        flow model)."""
+        return self.A if self.A is not None else self.jacobian(self.equilibrium())
 
     # -- outputs ----------------------------------------------------------------------
     def power(self, v):

@@ -26,6 +26,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 
+#: The time-marching schemes of the command line (BDF2 first: the default).
+SCHEMES = ("bdf2", "heun")
+
+
 class MarchError(RuntimeError):
     """The march could not continue (Newton failure or a non-finite state)."""
 
@@ -146,77 +150,6 @@ class TrackedJacobian:
     def __call__(self, x):
         self.x = np.array(x, dtype=float)
         return self.jac(x)
-
-
-def motion_key(x: np.ndarray, qd: np.ndarray | None = None) -> np.ndarray:
-    """The motion a kept factorisation is matched on: (alpha, delta, xi', alpha') of a coupled
-    state x = (q, q', ...), or of q = x and q' = qd.  Angles and rates of one scale (b/tau is an
-    incidence in rad for the plunge rate)."""
-    x = np.asarray(x)
-    if qd is None:
-        return x[[1, 2, 3, 4]]
-    return np.array([x[1], x[2], qd[0], qd[1]])
-
-
-@dataclass
-class _Kept:
-    x_J: np.ndarray
-    key: np.ndarray
-    gamma: float
-    lu: object
-    eta: float
-
-
-class FactorLibrary:
-    """Newton's factorisations of I - gamma J(x_J) made so far (at most `capacity`, oldest
-    dropped), each with the motion key of its linearisation point (motion_key).
-
-    select(key, newton) hands Newton the kept factor of its gamma whose key is nearest, when it is
-    less than half as far as the one Newton holds (hysteresis: no flapping between neighbours);
-    each factor keeps its own contraction estimate eta.  Where factorisations are dear and the
-    motion revisits its states (a limit cycle of the flow model), Newton then stops refactorising.
-    """
-
-    def __init__(self, capacity: int = 16):
-        if int(capacity) < 1:
-            raise ValueError(f"the capacity must be >= 1 (the factor in use), got {capacity}")
-        self.capacity = int(capacity)
-        self.kept: list[_Kept] = []
-        self.current: int | None = None
-
-    def add(self, x_J: np.ndarray, key: np.ndarray, newton: Newton) -> None:
-        """Keep the factor Newton has just made at x_J (newton.eta is already its own)."""
-        self.kept.append(_Kept(np.array(x_J, dtype=float), np.array(key, dtype=float), float(newton.gamma),
-                               newton.lu, newton.eta))
-        if len(self.kept) > self.capacity:
-            self.kept.pop(0)
-        self.current = len(self.kept) - 1
-
-    def select(self, key: np.ndarray, newton: Newton) -> None:
-        if not self.kept or newton.lu is None:
-            return
-        d = np.array([np.linalg.norm(k.key - key) if k.gamma == newton.gamma else np.inf for k in self.kept])
-        best = int(np.argmin(d))
-        here = d[self.current] if self.current is not None and newton.lu is self.kept[self.current].lu else np.inf
-        if best != self.current and d[best] < 0.5 * here:
-            if self.current is not None:
-                self.kept[self.current].eta = newton.eta
-            self.current = best
-            newton.lu, newton.eta = self.kept[best].lu, self.kept[best].eta
-
-    def arrays(self, n: int) -> dict:
-        """The kept linearisation points, for a checkpoint (restore rebuilds the factors)."""
-        k = self.kept
-        return {"lib_x": np.array([e.x_J for e in k]).reshape(len(k), n),
-                "lib_key": np.array([e.key for e in k]).reshape(len(k), -1) if k else np.zeros((0, 4)),
-                "lib_gamma": np.array([e.gamma for e in k]), "lib_eta": np.array([e.eta for e in k]),
-                "lib_current": np.array(-1 if self.current is None else self.current)}
-
-    def restore(self, cp: dict, rebuild: Callable[[np.ndarray, float], object]) -> None:
-        self.kept = [_Kept(x, k, float(g), rebuild(x, float(g)), float(e))
-                     for x, k, g, e in zip(cp["lib_x"], cp["lib_key"], cp["lib_gamma"], cp["lib_eta"])]
-        c = int(cp["lib_current"])
-        self.current = None if c < 0 else c
 
 
 #: degree of the polynomial extrapolation that starts Newton (1: linear 2 x_n - x_{n-1})

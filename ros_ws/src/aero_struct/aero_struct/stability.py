@@ -1,9 +1,11 @@
 """Eigen-analysis of the coupled Jacobian and the linear flutter boundary.
 
 The flutter target is the least stable oscillatory eigenvalue of A = dF/dx at the
-equilibrium: the largest real part among eigenvalues with |Im| > 1e-3
-(research/strip_theory.md A.9).  The boundary is bracketed by a scan in U* and
-refined by the Illinois rule (regula falsi that halves the retained end's value).
+equilibrium: the largest real part among eigenvalues with |Im| > 1e-3 (docs/strip_theory.md).
+The boundary is bracketed by a scan in U* and refined by the Illinois rule (regula falsi that
+halves the retained end's value).  DenseEigenAnalysis is the eigen-analysis of a small model
+(AeroModel.eigen_analysis): the dense solve of the whole spectrum; the flow model has its own
+(euler_flow.analysis), which plugs its spectra into the same search.
 """
 from __future__ import annotations
 
@@ -12,11 +14,15 @@ from typing import Callable
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.sparse as sp
 
 from .coupled import CoupledSystem
 
 #: Eigenvalues with |Im| above this are oscillatory (per unit tau).
 IMAG_MIN = 1e-3
+#: |Im lambda| <= REAL_IMAG max(1, |lambda|) counts as a real eigenvalue: dense LAPACK returns exact
+#: zeros; ARPACK in complex arithmetic (the flow model's spectra) leaves about 1e-14.
+REAL_IMAG = 1e-9
 
 
 @dataclass(frozen=True)
@@ -50,19 +56,19 @@ class Mode:
         }
 
 
-def modes(system: CoupledSystem, A: np.ndarray | None = None, spectrum: Callable | None = None) -> list[Mode]:
-    """All modes of the coupled Jacobian at equilibrium, least stable first.
+def dense_eigensolver(system: CoupledSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every eigenvalue of the dense coupled Jacobian at the equilibrium with its right and left
+    eigenvectors (columns; scipy.linalg.eig): (lam, Phi, Psi)."""
+    A = system.equilibrium_jacobian()
+    if sp.issparse(A):
+        A = A.toarray()
+    lam, vl, vr = sla.eig(A, left=True, right=True)
+    return lam, vr, vl
 
-    spectrum: optional callable system -> (eigenvalues, left, right) (columns, as scipy.linalg.eig
-    returns them) for a model whose Jacobian is too large for a dense solve (the flow model's
-    shift-invert modes); by default the dense eigen-solve of A.
-    """
-    if spectrum is not None:
-        lam, left, right = spectrum(system)
-        return modes_from_eigenvectors(system, lam, left, right)
-    if A is None:
-        A = system.A if system.A is not None else system.jacobian(system.equilibrium())
-    lam, left, right = sla.eig(A, left=True, right=True)
+
+def modes(system: CoupledSystem) -> list[Mode]:
+    """All modes of the dense coupled Jacobian at equilibrium, least stable first."""
+    lam, right, left = dense_eigensolver(system)
     return modes_from_eigenvectors(system, lam, left, right)
 
 
@@ -191,3 +197,27 @@ def flutter_boundary(
             side = +1
     _, lam = g(c)
     return FlutterResult(float(c), float(lam.imag), lam, count, (u_lo, u_hi))
+
+
+class DenseEigenAnalysis:
+    """The eigen-analysis of a small model (AeroModel.eigen_analysis): every eigenvalue of the dense
+    coupled Jacobian, whatever the shifts a caller names."""
+
+    #: the flutter scan (low, high, step) in U*: a spectrum costs a fraction of a millisecond
+    scan = (3.0, 12.0, 0.1)
+
+    def __init__(self, aero):
+        self.aero = aero
+
+    def flutter_boundary(self, section, transducer, u_lo: float, u_hi: float, du: float) -> FlutterResult:
+        """flutter_boundary on the dense spectra, to 1e-10 in U*."""
+        return flutter_boundary(lambda u: CoupledSystem(section, transducer, self.aero, u), u_lo, u_hi, du)
+
+    def mode_table(self, system: CoupledSystem) -> list[Mode]:
+        """Every mode of the coupled Jacobian (the paper's Table 1 holds the structural ones)."""
+        return modes(system)
+
+    def eigensolver(self, freedoms=None, transducer_pole: bool = False) -> Callable:
+        """The eigen-solver of the reduced model's basis: the dense solve (it finds every mode, the
+        flap pair and the transducer pole among them, so freedoms and transducer_pole change nothing)."""
+        return dense_eigensolver

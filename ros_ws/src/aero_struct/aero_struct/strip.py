@@ -28,8 +28,8 @@ from typing import Callable
 
 import numpy as np
 
-from .params import SectionParams
-from .structure import normalisation
+from .aero_model import AeroModel
+from .section import SectionParams, normalisation
 from .theodorsen import theodorsen_functions
 
 #: Jones' approximation of the Wagner function: phi = 1 - psi1 e^(-eps1 tau) - psi2 e^(-eps2 tau).
@@ -40,16 +40,19 @@ KUSSNER_PSI = (0.5, 0.5)
 KUSSNER_EPS = (0.13, 1.0)
 
 
-class StripTheory:
-    """Strip-theory aerodynamic model with 6 Wagner and 2 Kussner states.
+class StripTheory(AeroModel):
+    """Strip-theory aerodynamic model with 6 Wagner and 2 Kussner states (aero_model.AeroModel with
+    the dense defaults: linear, no flow field).
 
     State order: w = (w_xi^1, w_xi^2, w_alpha^1, w_alpha^2, w_delta^1, w_delta^2, g1, g2),
-    w_i^k the lag state of freedom i with exponent eps_k.
+    w_i^k the lag state of freedom i with exponent eps_k.  gust: tau -> w_G/U drives the Kussner
+    states (None: they stay inert, as in the paper).
     """
 
     n = 8
     state_names = ("w_xi_1", "w_xi_2", "w_alpha_1", "w_alpha_2", "w_delta_1", "w_delta_2", "g_1", "g_2")
     linear = True
+    fingerprint = "strip-theory"
 
     def __init__(self, section: SectionParams, gust: Callable[[float], float] | None = None):
         self.section = section
@@ -144,6 +147,12 @@ class StripTheory:
 
     def loads(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return self._W @ w
+
+    def norm_weights(self) -> np.ndarray:
+        """eps_k for each Wagner state w_i^(k), 1 for the Kussner states: without them the Wagner
+        entries dominate the norm of the coupled modes (the structural fraction of the flutter pair
+        would be 0.009)."""
+        return np.r_[np.tile(self._eps, 3), 1.0, 1.0]
 
     def jacobian_blocks(self, w=None, q=None, qd=None) -> dict[str, np.ndarray]:
         z3 = np.zeros((3, 3))

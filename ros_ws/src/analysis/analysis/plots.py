@@ -29,3 +29,27 @@ def plot_response(t: np.ndarray, alpha: np.ndarray, xi: np.ndarray, v: np.ndarra
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_twin(t: np.ndarray, full: dict[str, np.ndarray], twin: dict[str, np.ndarray], path: str | Path,
+              title: str = "", window: tuple[float, float] | None = None) -> Path:
+    """The twin beside the full model: alpha, xi and v of both against tau (full solid, twin dashed),
+    the measured span shaded."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for ax, key, label in zip(axes, ("alpha", "xi", "v"), (r"$\alpha$ [rad]", r"$\xi = h/b$", r"$v$")):
+        ax.plot(t, full[key], lw=0.7, color="C0", label="full model")
+        ax.plot(t, twin[key], lw=0.7, color="C3", ls="--", label="twin (reduced model)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if window is not None:
+            ax.axvspan(*window, color="C1", alpha=0.12, lw=0)
+    axes[0].legend(loc="upper left", fontsize=8)
+    axes[-1].set_xlabel(r"$\tau = Ut/b$")
+    if title:
+        axes[0].set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -120,6 +120,26 @@ def compare(path: str | Path, window: float | None = None) -> dict:
             "gaps": int(np.count_nonzero(np.diff(rom.step) != 1))}
 
 
+def plot_compare(path: str | Path, out_png: str | Path, res: dict) -> Path:
+    """The twin beside the full model from the recording (alpha, xi, v against tau), the window that
+    compare() measured shaded; res is compare()'s result."""
+    from .plots import plot_twin
+
+    bdir = bag_dir(path)
+    params = run_parameters(bdir)
+    fom = bag.committed_states(bdir)
+    rom = bag.committed_states(bdir, topic=protocol.TWIN_STATE)
+    n = min(len(fom.step), len(rom.step))
+
+    def series(st):
+        return {"alpha": st.q[:n, 1], "xi": st.q[:n, 0], "v": st.v[:n]}
+
+    title = (f"twin ({res['mode']}, basis {res['basis']}) beside the full model, U* = {params['ustar']:g}, "
+             f"{params['mount']}, chi {params['chi']:g}, r {params['r']:g} (from the recording)")
+    span = (res["fom"]["t_start"], res["fom"]["t_end"]) if res["fom"]["cycles"] else None
+    return plot_twin(fom.tau[:n], series(fom), series(rom), out_png, title, span)
+
+
 def last_cycle(fom, rom, n: int) -> dict | None:
     """The twin's live per-cycle figures at the full model's last completed cycle, recomputed from
     the recording with the twin's own code (harvester_rom.twin.cycle_comparison): they equal the

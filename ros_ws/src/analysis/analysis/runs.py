@@ -10,40 +10,35 @@ import numpy as np
 
 from aero_struct import ALPHA0, CoupledSystem, InputError, SectionParams, Transducer
 from aero_struct.cycles import CycleMeasure, differences, measure_cycle
-from aero_struct.integrate import MarchResult, march_bdf2, march_heun
-from aero_struct.params import check_finite
-from aero_struct.stability import FlutterResult, flutter_boundary
+from aero_struct.aero_model import AeroModel
+from aero_struct.integrate import SCHEMES, MarchResult, march_bdf2, march_heun
+from aero_struct.checks import check_finite
+from aero_struct.stability import FlutterResult
 from euler_flow.registry import make_aero
 
-SCHEMES = ("bdf2", "heun")
 #: Largest march the command line accepts (steps); 3000 tau at dt 0.05 is 60 000.
 MAX_STEPS = 10_000_000
 
 
-def system_factory(aero: str, section: SectionParams, transducer: Transducer,
+def system_factory(aero: str | AeroModel, section: SectionParams, transducer: Transducer,
                    **options) -> Callable[[float], CoupledSystem]:
-    """U* -> coupled system, sharing one aerodynamic model (it does not depend on U*)."""
-    model = make_aero(aero, section, **options)
+    """U* -> coupled system, sharing one aerodynamic model (it does not depend on U*): the model
+    itself, or the name and options of one (euler_flow.registry.make_aero)."""
+    model = make_aero(aero, section, **options) if isinstance(aero, str) else aero
     return lambda ustar: CoupledSystem(section, transducer, model, ustar)
 
 
-#: The flutter scan of each model: (low, high, step).  The flow model's spectra cost seconds, so it
-#: scans coarsely about the expected boundary; both refine by the Illinois rule.
-FLUTTER_SCAN = {"strip": (3.0, 12.0, 0.1), "euler": (5.5, 10.0, 0.5)}
-
-
-def flutter(aero: str, section: SectionParams, transducer: Transducer,
-            u_range: tuple[float, float] | None = None, **options) -> FlutterResult:
-    lo, hi, du = FLUTTER_SCAN.get(aero, FLUTTER_SCAN["strip"])
+def flutter(aero: AeroModel, section: SectionParams, transducer: Transducer,
+            u_range: tuple[float, float] | None = None) -> FlutterResult:
+    """The linear flutter boundary by the model's own eigen-analysis (AeroModel.eigen_analysis): its
+    scan in U* (or u_range with the scan's step), refined by the Illinois rule."""
+    analysis = aero.eigen_analysis()
+    lo, hi, du = analysis.scan
     if u_range is not None:
         lo, hi = (check_finite("U* range", u) for u in u_range)
     if not 0.0 < lo < hi:
         raise InputError(f"the U* range must satisfy 0 < low < high, got {lo:g} {hi:g}")
-    if aero == "euler":
-        from euler_flow.eigen import flutter_boundary as euler_boundary
-
-        return euler_boundary(make_aero(aero, section, **options), section, transducer, lo, hi, du, tol=1e-6)
-    return flutter_boundary(system_factory(aero, section, transducer, **options), lo, hi, du)
+    return analysis.flutter_boundary(section, transducer, lo, hi, du)
 
 
 @dataclass
@@ -93,7 +88,7 @@ def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end:
         record = lambda x: x[cols]  # noqa: E731
     else:
         record = lambda x: np.concatenate((x[cols], extra(x)))  # noqa: E731
-    if hasattr(system.aero, "factor"):  # the flow model
+    if system.aero.has_flow_states:
         if scheme != "bdf2":
             raise InputError("the euler model marches with bdf2 only (an explicit scheme is unstable on it)")
         from euler_flow.march import march

@@ -7,8 +7,8 @@ import sys
 import time
 from pathlib import Path
 
-from aero_struct import MOUNTS, SectionParams, Transducer
-from aero_struct.params import check_ustar
+from aero_struct import MOUNTS, SectionParams, StripTheory, Transducer
+from aero_struct.checks import check_ustar
 
 from . import __version__
 from .plots import plot_response
@@ -18,13 +18,14 @@ from .runs import flutter, run_lco, system_factory
 def strip_study(ustar: float, chi: float, r: float, out: Path) -> int:
     ustar = check_ustar(ustar)
     section = SectionParams()
+    aero = StripTheory(section)
     wall0 = time.perf_counter()
     print(f"strip theory, chi = {chi:g}, r = {r:g}: flutter boundary by mounting")
     print(f"  {'mounting':<9s} {'U*_F':>10s} {'omega_F':>9s} {'shift [%]':>10s}")
     rows = []
     base = None
     for mount in MOUNTS:
-        res = flutter("strip", section, Transducer(mount, chi, r))
+        res = flutter(aero, section, Transducer(mount, chi, r))
         if mount == "none":
             base = res.ustar_f
         shift = 100.0 * (res.ustar_f / base - 1.0) if res.ustar_f is not None else float("nan")
@@ -32,7 +33,7 @@ def strip_study(ustar: float, chi: float, r: float, out: Path) -> int:
         print(f"  {mount:<9s} {res.ustar_f:10.4f} {res.omega_f:9.4f} {shift:+10.2f}")
 
     transducer = Transducer("plunge", chi, r)
-    system = system_factory("strip", section, transducer)(ustar)
+    system = system_factory(aero, section, transducer)(ustar)
     run = run_lco(system)
     m = run.measure
     print(f"\nplunge-mounted limit cycle at U* = {ustar:g} (BDF2 dt 0.2, 3000 tau, last 1000): {m.status}, "

@@ -3,7 +3,11 @@
 Modules: params (frozen parameter dataclasses, mesh label convention), mesh (O-mesh, metrics),
 motion (rigid + flap mesh motion), geometry (moving-mesh metrics, GCL, far-field projectors),
 residual (smooth-JST residual, loads), jacobian (coloured complex step), linsolve (nested
-dissection + tuned SuperLU), steady (pseudo-transient Newton), cache, model (EulerFlow).
+dissection + tuned SuperLU), factors (Newton's factorisations kept and matched to the motion),
+steady (pseudo-transient Newton), cache, model (EulerFlow, the aerodynamic-model contract), march
+(BDF2 with progress and checkpoints), shift_invert (bordered shift-invert solves), spectrum
+(shift-invert Arnoldi), flutter (the flutter search), modes (the mode table), eigen_analysis (the
+contract's eigen-analysis), registry (the models by name).
 """
 import aero_struct  # noqa: F401  first, so that it sets the BLAS threads before numpy loads
 

@@ -5,7 +5,7 @@ BDF2 at a fixed step (aero_struct.integrate.BDF2, trapezoidal first step),
 each step solved by modified Newton (aero_struct.integrate.Newton) on the tuned sparse LU of
 I - gamma h J, starting from the cubic extrapolation of the last four levels and carrying its
 contraction estimate from step to step (Newton's carry_contraction).  Newton refactorises
-only when it stalls, and every factorisation is kept in a FactorLibrary (aero_struct.integrate):
+only when it stalls, and every factorisation is kept in a FactorLibrary (factors.py):
 before each step the march takes the kept factor linearised nearest to the current motion (pitch,
 flap, plunge rate, pitch rate).  A limit cycle revisits its states, so once the library covers it
 the march stops
@@ -38,7 +38,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from aero_struct.coupled import CoupledSystem
-from aero_struct.integrate import BDF2, FactorLibrary, MarchError, MarchResult, Newton, TrackedJacobian, motion_key
+from aero_struct.integrate import BDF2, MarchError, MarchResult, Newton, TrackedJacobian
+
+from .factors import FactorLibrary
 
 CHECKPOINT_SCHEMA = "euler_flow-march-checkpoint-v2"
 #: Newton's relative tolerance and iteration limit on the flow model (march() documents the
@@ -63,8 +65,7 @@ def case_hash(system: CoupledSystem, dt: float, newton: dict, x0: np.ndarray) ->
     """sha256 of what defines a march: model (cache key of the flow), section, transducer, U*,
     step, Newton options and the initial state."""
     h = hashlib.sha256(CHECKPOINT_SCHEMA.encode())
-    aero = system.aero
-    h.update(str(getattr(aero, "cache_key", type(aero).__name__)).encode())
+    h.update(system.aero.fingerprint.encode())
     h.update(json.dumps(system.section.as_dict(), sort_keys=True).encode())
     h.update(repr(system.transducer).encode())
     h.update(repr((float(system.ustar), float(dt), sorted(newton.items()))).encode())
@@ -127,7 +128,7 @@ def march(
     (the level one step before x0) it continues a BDF2 run, else it starts with the trapezoidal step;
     older (x_{n-2}, x_{n-3} of that run, MarchResult.older) makes the continuation take its exact steps.
 
-    factor: sparse LU factory for the Newton matrix (default the flow's tuned LU, system.aero.factor).
+    factor: sparse LU factory for the Newton matrix (default the flow's tuned LU, system.aero.coupled_factor).
     rtol, atol, max_iter: Newton's acceptance |d| <= atol + rtol max|x| (aero_struct.integrate.Newton).
     The max-norm is set by the flow's energy (|E| = 178 at M = 0.1), whose slow-converging near-wall
     cells decide the iteration count while the structural states converge 100x faster: rtol = 1e-8
@@ -141,7 +142,7 @@ def march(
     levels and stats (newton_iterations, factorisations, steps, wall_s, restarted_at).
     """
     x0 = system.initial_state() if x0 is None else np.asarray(x0, dtype=float)
-    factor = factor if factor is not None else getattr(system.aero, "factor")
+    factor = factor if factor is not None else system.aero.coupled_factor
     rec = record if record is not None else record_structure(system)
     opts = dict(rtol=rtol, atol=atol, max_iter=max_iter, keep_factors=keep_factors)
     chash = case_hash(system, dt, opts, x0 if x_prev is None else np.concatenate([x0, x_prev]))
@@ -194,11 +195,11 @@ def march(
             x_n = stepper.x
             made = newton.stats["factorisations"]
             if stepper.x_prev is not None:
-                library.select(motion_key(stepper.x), newton)
+                library.select(stepper.x[0:3], stepper.x[3:6], newton)
             stepper.commit(stepper.trial(system.F, jac))
             step += 1
             if newton.stats["factorisations"] != made and x_nm1 is not None:
-                library.add(jac.x, motion_key(jac.x), newton)  # a BDF2 factorisation (not the trapezoidal one)
+                library.add(jac.x, jac.x[0:3], jac.x[3:6], newton)  # a BDF2 factorisation (not the trapezoidal one)
             Y[step] = rec(stepper.x)
         # BDF2 (or trapezoidal) residual of the last step, in the scale of F
         Fx = system.F(stepper.x, stepper.t)
@@ -214,7 +215,7 @@ def march(
                 tau=np.array(stepper.t), x=stepper.x, x_prev=stepper.x if stepper.x_prev is None else stepper.x_prev,
                 has_prev=np.array(stepper.x_prev is not None), records=Y[: step + 1],
                 older=np.array(stepper.older).reshape(len(stepper.older), stepper.x.size),
-                has_lu=np.array(held), x_J=library_point(library, newton, jac) if held else stepper.x,
+                has_lu=np.array(held), x_J=library.held_point(newton, jac.x) if held else stepper.x,
                 gamma=np.array(newton.gamma or 0.0),
                 newton_iterations=np.array(newton.stats["newton_iterations"]), eta=np.array(newton.eta),
                 factorisations=np.array(newton.stats["factorisations"]), dt=np.array(dt),
@@ -235,10 +236,3 @@ def march(
     return MarchResult(t=t, y=Y[: step + 1], x=stepper.x, x_prev=stepper.x_prev, stats=stats,
                        older=list(stepper.older))
 
-
-def library_point(library: FactorLibrary, newton: Newton, jac: TrackedJacobian) -> np.ndarray:
-    """x_J of the factor Newton holds: a kept one's, else the last linearisation point."""
-    c = library.current
-    if c is not None and newton.lu is library.kept[c].lu:
-        return library.kept[c].x_J
-    return jac.x

@@ -35,7 +35,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from aero_struct.params import InputError
+from aero_struct.checks import InputError
 
 from .params import MeshParams
 

@@ -1,4 +1,4 @@
-"""The Euler flow model behind the aerodynamic-model contract (aero_struct.aero_model).
+"""The Euler flow model behind the aerodynamic-model contract (aero_struct.aero_model.AeroModel).
 
   w'  = R(w, q, q')                       (residual.py, on the moving mesh of geometry.py)
   f_a = D f_vw(w, q) / (pi mu),  D = diag(1, 1/r_alpha^2, 1/r_delta^2)
@@ -18,30 +18,40 @@ from dataclasses import asdict
 import numpy as np
 import scipy.sparse as sp
 
-from aero_struct.params import SectionParams
-from aero_struct.structure import normalisation
+from aero_struct.aero_model import AeroModel
+from aero_struct.section import SectionParams, normalisation
 
 from . import cache
+from .eigen_analysis import FlowEigenAnalysis
+from .factors import FactorLibrary
 from .geometry import Geometry, MeshMotion
 from .jacobian import H_CS, ColouredJacobian, loads_w
 from .linsolve import TunedFactory, coupled_permutation, flow_permutation
+from .march import NEWTON_MAX_ITER, NEWTON_RTOL
 from .params import FlowParams, MeshParams, MotionParams
 from .residual import residual, virtual_work_loads
+from .shift_invert import ShiftedFlow, ShiftInvert
 from .steady import SteadyOptions, steady_state
 
 VARIABLES = ("rho", "rho_u", "rho_v", "E")
 
 
-class EulerFlow:
+class EulerFlow(AeroModel):
     """Compressible Euler aerodynamics of the section (NACA 0012 O-mesh) at one Mach number.
 
     ``EulerFlow(section, mach=0.10, mesh='96x32')``; ``mesh`` is a label NIxNJ (NI cells around,
-    NJ node rings) or a MeshParams.  ``factor`` is the tuned sparse LU factory for matrices of
-    the coupled system x = (q, q', w, v), to pass to march_bdf2(..., factor=flow.factor), and
-    ``flow_factor`` the same for the flow block alone.
+    NJ node rings) or a MeshParams.  Of the contract's capabilities: ``coupled_factor`` is the tuned
+    sparse LU factory for matrices of the coupled system x = (q, q', w, v) (to pass to
+    march_bdf2(..., factor=flow.coupled_factor)) and ``flow_factor`` the same for the flow block
+    alone; Newton runs with the march's tolerance (march.NEWTON_RTOL, NEWTON_MAX_ITER) and keeps its
+    factorisations in a FactorLibrary; the shifted solves and the eigen-analysis are bordered
+    shift-invert solves on one factorisation of the flow block per shift; ``fingerprint`` is the
+    cache key of the steady state (mesh, flow, motion, steady-state options).
     """
 
     linear = False
+    has_flow_states = True
+    newton_options = {"rtol": NEWTON_RTOL, "max_iter": NEWTON_MAX_ITER}
 
     def __init__(
         self,
@@ -66,7 +76,7 @@ class EulerFlow:
         self.cj = ColouredJacobian(self.ni, self.ncj)
         self.flow_perm = flow_permutation(self.ni, self.ncj)
         coupled_perm = coupled_permutation(self.flow_perm)
-        self.factor = TunedFactory(coupled_perm)
+        self.coupled_factor = TunedFactory(coupled_perm)
         self.flow_factor = TunedFactory(self.flow_perm)
         self._scale = np.diag(normalisation(section)) / (math.pi * section.mu)
         self._geom_key = None
@@ -74,7 +84,7 @@ class EulerFlow:
         self.g0 = self.geometry(np.zeros(3), np.zeros(3))
         self.steady_options = steady
         key = cache.cache_key(asdict(self.mesh), asdict(self.flow), asdict(self.motion), asdict(steady))
-        self.cache_key = key
+        self.fingerprint = key
         data = cache.load(key) if use_cache else None
         self.from_cache = data is not None
         if data is None:
@@ -136,6 +146,17 @@ class EulerFlow:
         Rw = self.cj.flow_jacobian(w, g, self.flow)
         Rq, Rqd, fq = self._motion_columns(w, q, qd)
         return self._blocks(w, Rw, Rq, Rqd, fq, g)
+
+    def factor_library(self, capacity: int = 16) -> FactorLibrary:
+        """Factorisations cost about 60 solves on 96x32 and a limit cycle revisits its states."""
+        return FactorLibrary(capacity)
+
+    def shifted_solver(self, system, sigma: complex):
+        """b -> (A - sigma I)^-1 b: the bordered solve on one complex factorisation of R_w - sigma I."""
+        return ShiftInvert(system, ShiftedFlow(self, sigma)).solve
+
+    def eigen_analysis(self) -> FlowEigenAnalysis:
+        return FlowEigenAnalysis(self)
 
     # -- helpers -------------------------------------------------------------------------------
     def _motion_columns(self, w, q, qd):

@@ -15,7 +15,7 @@ import math
 import re
 from dataclasses import asdict, dataclass
 
-from aero_struct.params import InputError, check_finite
+from aero_struct.checks import InputError, check_finite
 
 #: Lattice colouring (i + 3 j) mod 16 of the Jacobian needs NI to be a multiple of this.
 NI_MULTIPLE = 16

@@ -12,17 +12,17 @@ import aero_struct  # noqa: F401  first, so that it sets the BLAS threads before
 __version__ = "0.1.0"
 
 from .basis import Basis, Outputs, make_basis, outputs, project_history
-from .eigen import Eigenpairs, dense_eigensolver, eigenpairs, flow_eigensolver
+from .eigen import Eigenpairs, eigenpairs
 from .harmonic import Harmonic, HarmonicBalanceError
-from .model import SCHEMES, ReducedModel, RomRun, build_rom
+from .model import ReducedModel, RomRun, build_rom
 from .selection import BASES, ModeInfo, ModeSelectionError, SelectionParams, classify, select, state_weights
 from .shape import OrbitShape, eigenvector_shape, orbit_shape
 from .tensors import DifferenceParams, reduced_tensors
 
 __all__ = [
-    "BASES", "SCHEMES", "Basis", "DifferenceParams", "Eigenpairs", "Harmonic", "HarmonicBalanceError",
+    "BASES", "Basis", "DifferenceParams", "Eigenpairs", "Harmonic", "HarmonicBalanceError",
     "ModeInfo", "ModeSelectionError", "OrbitShape",
-    "Outputs", "ReducedModel", "RomRun", "SelectionParams", "build_rom", "classify", "dense_eigensolver",
-    "eigenpairs", "eigenvector_shape", "flow_eigensolver", "make_basis", "orbit_shape", "outputs",
+    "Outputs", "ReducedModel", "RomRun", "SelectionParams", "build_rom", "classify",
+    "eigenpairs", "eigenvector_shape", "make_basis", "orbit_shape", "outputs",
     "project_history", "reduced_tensors", "select", "state_weights",
 ]

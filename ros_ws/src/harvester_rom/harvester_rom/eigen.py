@@ -16,8 +16,9 @@ dropped).
 The eigen-solver is pluggable: any callable ``eigensolver(system) -> (lam, Phi, Psi)`` returning
 eigenvalues with right and left eigenvectors as columns (Psi in any scaling, paired with Phi column
 by column; a NaN column marks an unpaired left vector and drops that mode).  The default is the
-dense solve of the whole spectrum (strip theory); the flow model plugs in its shift-invert solver,
-which returns the modes near given shifts only (see ``flow_eigensolver``).
+dense solve of the whole spectrum (aero_struct.stability.dense_eigensolver); the aerodynamic model's
+eigen-analysis makes the one that suits it (the flow model's shift-invert solver returns the modes
+near given shifts only: euler_flow.spectrum.FlowEigen.eigensolver).
 """
 from __future__ import annotations
 
@@ -25,79 +26,13 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import scipy.linalg as sla
-import scipy.sparse as sp
 
 from aero_struct.coupled import CoupledSystem
+from aero_struct.stability import REAL_IMAG, dense_eigensolver
 
-#: eigensolver(system) -> (lam, Phi, Psi): eigenvalues, right and left eigenvectors (columns).
+#: eigensolver(system) -> (lam, Phi, Psi): eigenvalues, right and left eigenvectors (columns); the
+#: aerodynamic model's eigen_analysis().eigensolver(...) makes one (aero_struct.aero_model).
 Eigensolver = Callable[[CoupledSystem], tuple[np.ndarray, np.ndarray, np.ndarray]]
-
-#: |Im lambda| <= REAL_IMAG * max(1, |lambda|) counts as a real eigenvalue.  Dense LAPACK returns
-#: exact zeros; ARPACK in complex arithmetic leaves about 1e-14 (euler_flow.eigen uses 1e-9 too).
-REAL_IMAG = 1e-9
-
-
-def equilibrium_jacobian(system: CoupledSystem):
-    """A = dF/dx at the equilibrium (the stored dense A of a linear aerodynamic model)."""
-    return system.A if system.A is not None else system.jacobian(system.equilibrium())
-
-
-def dense_eigensolver(system: CoupledSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every eigenvalue of the dense Jacobian with right and left vectors (scipy.linalg.eig)."""
-    A = equilibrium_jacobian(system)
-    if sp.issparse(A):
-        A = A.toarray()
-    lam, vl, vr = sla.eig(A, left=True, right=True)
-    return lam, vr, vl
-
-
-#: ARPACK settings of the flow eigensolver when build_rom makes one (those of euler_flow.eigen.mode_table,
-#: the paper's Table 4): 10 eigenvalues about each shift, 40 Arnoldi vectors, tolerance 1e-10.
-FLOW_EIGEN = {"k": 10, "ncv": 40, "tol": 1e-10}
-
-
-def is_flow_model(system: CoupledSystem) -> bool:
-    """A system whose Jacobian is sparse and far too large for the dense solve (the Euler flow
-    model: no stored dense A, and the flow's Jacobian blocks for the bordered shift-invert solve)."""
-    return system.A is None and hasattr(system.aero, "jacobian_blocks")
-
-
-FREEDOMS = ("plunge", "pitch", "flap")
-
-
-def flow_eigensolver(flow_eigen, shifts=None, transducer_pole: bool = False,
-                     freedoms: tuple[str, ...] = FREEDOMS) -> Eigensolver:
-    """Adapter for euler_flow.eigen.FlowEigen: its spectrum(..., vectors=True, left=True) about
-    the shifts (default: the uncoupled structural frequencies on the imaginary axis, plus the
-    real shift -1/(U* r) of the transducer pole when transducer_pole, which the bases
-    +electrical and +all need), as an eigensolver(system) -> (lam, Phi, Psi).
-    flow_eigen may also be the flow model itself (an EulerFlow): a FlowEigen with the settings
-    FLOW_EIGEN is made for it, and its factorisations are kept across the calls of this solver.
-    freedoms: with shifts None, the freedoms whose uncoupled frequency is a shift (default all
-    three; build_rom leaves out the flap's, 0.57i at U* = 7, unless the basis asks for the flap
-    pair: about it ARPACK finds the flap pair and the flow's fast modes, none of them eligible).
-    (FlowEigen.as_spectrum returns (lam, left, right), the order of aero_struct.stability.modes;
-    this adapter gives right before left.)"""
-    if not hasattr(flow_eigen, "spectrum"):
-        from euler_flow.eigen import FlowEigen
-
-        flow_eigen = FlowEigen(flow_eigen, **FLOW_EIGEN)
-
-    def solve(system: CoupledSystem):
-        if shifts is None:
-            unknown = set(freedoms) - set(FREEDOMS)
-            if unknown or not freedoms:
-                raise ValueError(f"freedoms must be a non-empty subset of {FREEDOMS}, got {freedoms}")
-            sh = tuple(z for z, f in zip(flow_eigen.default_shifts(system), FREEDOMS) if f in freedoms)
-        else:
-            sh = tuple(shifts)
-        if transducer_pole and system.j is not None:
-            sh = sh + (complex(-system.lam),)
-        s = flow_eigen.spectrum(system, sh, vectors=True, left=True)
-        return s.eigenvalues, s.right, s.left
-
-    return solve
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,9 @@ linear subspace does to the cycle (its shape, its voltage) from the rest of the 
 the third harmonic, and the flow's own cubic terms, which neither side keeps.  The mean power of
 the fundamental is chi |v_hat|^2 / (2 r) on the mounting's own reference.
 
-On the flow model each frequency costs one complex factorisation of the flow block, bordered by
-the structure (euler_flow.eigen.ShiftInvert); on strip theory a dense solve.
+Each frequency costs one shifted solve of the full model (AeroModel.shifted_solver): on the flow
+model one complex factorisation of the flow block, bordered by the structure; on strip theory a
+dense solve.
 
 cubic_terms splits the cubic coefficient of a pair on the full model (its first Lyapunov
 coefficient) into the direct cubic, which a reduced model on eigenvectors holds, and the slaved
@@ -32,10 +33,9 @@ from scipy.optimize import brentq
 
 from aero_struct.coupled import CoupledSystem
 from aero_struct.cycles import differences
-from aero_struct.params import InputError
+from aero_struct.checks import InputError
 
 from .basis import Basis
-from .eigen import equilibrium_jacobian, is_flow_model
 from .tensors import DifferenceParams, Projected, second_differences, spring_tensor, third_differences
 
 #: The frequency scan, in units of the flutter pair's frequency: the cubic spring stiffens the
@@ -70,21 +70,10 @@ class Harmonic:
         return differences(self.as_dict(), ref.as_dict())
 
 
-def shifted_solver(system: CoupledSystem, sigma: complex):
-    """b -> (A - sigma I)^-1 b of the full model: on the flow model the bordered factorisation of
-    the flutter solver (euler_flow.eigen.ShiftInvert), on strip theory a dense solve."""
-    if is_flow_model(system):
-        from euler_flow.eigen import ShiftedFlow, ShiftInvert
-
-        return ShiftInvert(system, ShiftedFlow(system.aero, sigma)).solve
-    M = np.asarray(equilibrium_jacobian(system)) - sigma * np.eye(system.n)
-    return lambda b: np.linalg.solve(M, np.asarray(b, dtype=complex))
-
-
 def full_response(system: CoupledSystem):
     """omega -> X(omega) = (i omega I - A)^-1 b_nl of the full model."""
     b = system.b_nl.astype(complex)
-    return lambda omega: -shifted_solver(system, 1j * omega)(b)
+    return lambda omega: -system.aero.shifted_solver(system, 1j * omega)(b)
 
 
 def reduced_response(system: CoupledSystem, basis: Basis, L: np.ndarray):
@@ -170,8 +159,8 @@ def cubic_terms(system: CoupledSystem, phi: np.ndarray, psi: np.ndarray, omega: 
     phib = phi.conj()
     c = third_differences(F, np.array([phi + phib, phi - phib, phib]), h3)
     C = (c[0] - c[1] - 2.0 * c[2]) / 6.0  # C(phi, phi, phi*)
-    h20 = -shifted_solver(system, 2j * omega)(second_differences(F, np.array([phi]), h2)[0])
-    h11 = -shifted_solver(system, 0.0)(B(phi, phib))
+    h20 = -system.aero.shifted_solver(system, 2j * omega)(second_differences(F, np.array([phi]), h2)[0])
+    h11 = -system.aero.shifted_solver(system, 0.0)(B(phi, phib))
     psih = psi.conj()
     spring = spring_tensor(system.b_nl, np.column_stack([phi, phib]), psih[None, :])[0, 0, 0, 1]
     return CubicTerms(direct=complex(psih @ C), spring=complex(spring),

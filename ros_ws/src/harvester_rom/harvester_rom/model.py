@@ -23,16 +23,15 @@ from typing import Callable
 import numpy as np
 
 from aero_struct.coupled import ALPHA0, CoupledSystem
-from aero_struct.integrate import MarchResult, march_bdf2, march_heun
-from aero_struct.params import InputError, check_finite
+from aero_struct.integrate import SCHEMES, MarchResult, march_bdf2, march_heun
+from aero_struct.checks import InputError, check_finite
 
 from .basis import Basis, Outputs, make_basis, outputs
-from .eigen import Eigensolver, eigenpairs, equilibrium_jacobian, flow_eigensolver, is_flow_model
+from .eigen import Eigensolver, eigenpairs
 from .harmonic import CubicTerms, Harmonic, cubic_terms, first_harmonic, full_response, reduced_response
 from .selection import SelectionParams, classify, parse_basis, select
 from .tensors import DifferenceParams, power_sums, reduced_tensors, spring_tensor
 
-SCHEMES = ("heun", "bdf2")
 #: What the reduced cubic holds: "residual", the directional differences of F (the paper's method),
 #: or "spring", the cubic pitch spring's part alone (B_r = 0), which separates what the flow's own
 #: cubic terms do to the reduced march from what the basis does.
@@ -55,7 +54,7 @@ class RomRun:
 
 def reduced_linear(system: CoupledSystem, basis: Basis) -> np.ndarray:
     """L = W A V with A = dF/dx of the system at its equilibrium."""
-    return basis.W @ np.asarray(equilibrium_jacobian(system) @ basis.V)
+    return basis.W @ np.asarray(system.equilibrium_jacobian() @ basis.V)
 
 
 class ReducedModel:
@@ -168,11 +167,11 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
               weights: np.ndarray | None = None, measure: str = "auto", cubic: str = "residual") -> ReducedModel:
     """The reduced model at the march velocity `ustar` on the named basis of eigenvectors taken at
     `basis_at` (default: `ustar`).  system_at: U* -> CoupledSystem (same section, transducer and
-    aerodynamic model); eigensolver: system -> (lam, Phi, Psi), default the dense solve, or for
-    the flow model (eigen.is_flow_model) eigen.flow_eigensolver on a FlowEigen with the settings
-    eigen.FLOW_EIGEN about the uncoupled plunge and pitch frequencies, with the flap frequency
+    aerodynamic model); eigensolver: system -> (lam, Phi, Psi), by default the model's own
+    (AeroModel.eigen_analysis().eigensolver: the dense solve on strip theory; on the flow model
+    shift-invert Arnoldi about the uncoupled plunge and pitch frequencies, with the flap frequency
     when the basis needs the flap pair and the transducer pole -1/(U* r) when it needs the
-    electrical mode; weights: the structural-fraction weights (default
+    electrical mode); weights: the structural-fraction weights (default
     selection.state_weights); measure: what decides "structural" (selection.structural_measure:
     by default the weighted norm fraction on strip theory, the participation on the flow model);
     cubic: one of CUBICS."""
@@ -183,11 +182,11 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     u0 = ustar if basis_at is None else check_finite("basis-at", basis_at)
     system = system_at(ustar)
     construction = system if u0 == ustar else system_at(u0)
-    if eigensolver is None and is_flow_model(construction):
+    if eigensolver is None:
         _, added = parse_basis(basis)
-        eigensolver = flow_eigensolver(construction.aero,
-                                       transducer_pole="electrical" in added and construction.j is not None,
-                                       freedoms=("plunge", "pitch", "flap") if "flap" in added else ("plunge", "pitch"))
+        eigensolver = construction.aero.eigen_analysis().eigensolver(
+            freedoms=("plunge", "pitch", "flap") if "flap" in added else ("plunge", "pitch"),
+            transducer_pole="electrical" in added and construction.j is not None)
     t_eig = time.perf_counter()
     eig = eigenpairs(construction, eigensolver)
     t_eig = time.perf_counter() - t_eig

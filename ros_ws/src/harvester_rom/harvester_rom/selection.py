@@ -10,9 +10,9 @@ For a right eigenvector phi with state weights d (``state_weights``) and its lef
 
 Which of f_s and p_s decides "structural" is the *measure* of the classification (``classify``):
 'norm' (f_s >= structural_min) where the state weights are known, i.e. strip theory (its Wagner
-weights), an aerodynamic model with ``norm_weights``, or weights passed explicitly; otherwise
+weights), an aerodynamic model with ``norm_weights()``, or weights passed explicitly; otherwise
 'participation' (p_s >= participation_min).  The participation needs no weights, is invariant
-under any scaling of the states, and is what euler_flow.eigen.mode_table uses: on the flow model
+under any scaling of the states, and is what euler_flow.modes.mode_table uses: on the flow model
 the unweighted f_s of the coupled pairs is only 1e-3..5e-3 (the flow's many entries dominate the
 norm), while p_s is 0.4..0.9 for them and below 1e-3 for the convected flow modes (32x10, U* = 7).
 A mode is flap-dominated when s_delta is its largest share.  With omega_F the Im lambda of the least damped structural pair that is not flap-dominated,
@@ -25,7 +25,7 @@ the *eligible* pairs are the structural, not flap-dominated pairs with Im lambda
     +electrical  paper and the electrical mode: the largest p_v, which must exceed
                  electrical_min (the flow model: the real mode of largest p_v, at least
                  electrical_min_participation) (the transducer pole; a shift-invert solver finds it only
-                 with a shift near -1/(U* r): eigen.flow_eigensolver(..., transducer_pole=True))
+                 with a shift near -1/(U* r): FlowEigen.eigensolver(..., transducer_pole=True))
     +lag         paper and the plunge lag mode: the least damped real structural mode with
                  plunge the largest share
     +all         paper and the three above
@@ -37,14 +37,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from aero_struct.coupled import CoupledSystem
-from aero_struct.params import InputError
-from aero_struct.strip import WAGNER_EPS, StripTheory
+from aero_struct.checks import InputError
+from aero_struct.section import FREEDOMS
 
 from .eigen import Eigenpairs
 from .shape import eigenvector_shape
 
 BASES = ("paper", "+flap", "+electrical", "+lag", "+all", "pairs:N")
-FREEDOMS = ("plunge", "pitch", "flap")
 
 
 class ModeSelectionError(InputError):
@@ -63,7 +62,7 @@ class SelectionParams:
     at -0.1449, 96x32 0.912 at -0.1430, every other real mode <= 0.02; on 96x32 with the geometric
     rings of before it hybridised with the flow's real modes, 0.222 at -0.1400, next 0.095 at
     -0.1475); participation_min: smallest structural participation of a
-    structural mode under the 'participation' measure (euler_flow.eigen.STRUCTURAL_MIN: the
+    structural mode under the 'participation' measure (euler_flow.modes.STRUCTURAL_MIN: the
     flow's convected modes have < 1e-3, the coupled pairs 0.02 to 0.95)."""
 
     structural_min: float = 0.1
@@ -80,15 +79,13 @@ class SelectionParams:
 
 
 def state_weights(system: CoupledSystem) -> np.ndarray:
-    """Weights d of the structural fraction: 1 for q, q', v and the Kussner states, eps_k for each
-    Wagner state w_i^(k) of strip theory (unweighted, the Wagner entries dominate: rom_method.md);
-    an aerodynamic model may supply its own as ``norm_weights`` (length aero.n), else 1."""
+    """Weights d of the structural fraction: 1 for q, q', v, and the aerodynamic model's own for its
+    states (AeroModel.norm_weights: strip theory weights each Wagner state w_i^(k) by eps_k, since
+    unweighted the Wagner entries dominate), else 1."""
     d = np.ones(system.n)
-    own = getattr(system.aero, "norm_weights", None)
+    own = system.aero.norm_weights()
     if own is not None:
         d[system.iw] = np.asarray(own, dtype=float)
-    elif isinstance(system.aero, StripTheory):
-        d[6:12] = np.tile(WAGNER_EPS, 3)  # w = (w_xi^1, w_xi^2, w_alpha^1, w_alpha^2, w_delta^1, w_delta^2, g1, g2)
     return d
 
 
@@ -124,13 +121,12 @@ MEASURES = ("auto", "norm", "participation")
 
 def structural_measure(system: CoupledSystem, weights: np.ndarray | None = None, measure: str = "auto") -> str:
     """'norm' or 'participation' (module doc); 'auto': 'norm' when the weights are known (given,
-    strip theory, or the aerodynamic model's norm_weights), else 'participation'."""
+    or the aerodynamic model's norm_weights, as strip theory's), else 'participation'."""
     if measure not in MEASURES:
         raise InputError(f"unknown structural measure {measure!r}; choose one of {', '.join(MEASURES)}")
     if measure != "auto":
         return measure
-    known = (weights is not None or isinstance(system.aero, StripTheory)
-             or getattr(system.aero, "norm_weights", None) is not None)
+    known = weights is not None or system.aero.norm_weights() is not None
     return "norm" if known else "participation"
 
 
@@ -176,7 +172,7 @@ def _electrical(modes: list[ModeInfo], params: SelectionParams) -> list[ModeInfo
     """The electrical mode (module doc), or none.  Under the 'participation' measure (the flow
     model) the transducer pole hybridises with the flow's real modes near -1/(U* r), which share
     its electrical participation: it is the real mode of largest electrical participation (the
-    rule of euler_flow.eigen.mode_table), which must reach electrical_min_participation."""
+    rule of euler_flow.modes.mode_table), which must reach electrical_min_participation."""
     if modes and modes[0].measure == "participation":
         real = [m for m in modes if m.type == "real"]
         best = max(real, key=lambda m: m.electrical, default=None)

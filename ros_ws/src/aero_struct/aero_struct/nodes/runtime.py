@@ -16,8 +16,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 
-from ..params import InputError, SectionParams, check_finite, check_ustar
-from ..transducer import Transducer
+from ..checks import InputError, check_finite, check_ustar
+from ..section import SectionParams, Transducer
 from . import protocol
 
 #: Exit codes of the nodes.

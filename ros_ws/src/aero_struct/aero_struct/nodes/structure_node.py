@@ -20,8 +20,8 @@ from rclpy.executors import ExternalShutdownException
 from .. import __version__
 from ..cosim import ACCELERATIONS, COUPLINGS, CouplingError, StructurePartition, coupled_window, make_accelerator
 from ..integrate import MarchError
-from ..params import InputError, SectionParams
-from ..transducer import Transducer
+from ..checks import InputError
+from ..section import SectionParams, Transducer
 from . import protocol
 from .runtime import CaseConfig, EXIT_OK, Fault, NodeRuntime, PeerTimeout, Stopped, git_commit, json_line, node_main
 

@@ -22,11 +22,10 @@ from rclpy.executors import ExternalShutdownException
 
 from aero_struct import InputError, SectionParams, __version__
 from aero_struct.cosim import FlowPartition
-from aero_struct.integrate import FactorLibrary, MarchError, Newton, default_factor
+from aero_struct.integrate import MarchError
 from aero_struct.nodes import protocol
 from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 
-from ..march import NEWTON_MAX_ITER, NEWTON_RTOL
 from ..registry import AERO_MODELS, make_aero
 
 NAME = "flow_node"
@@ -62,15 +61,9 @@ class FlowNode:
 
         self.cfg = cfg
         self.aero = make_aero(cfg.aero, SectionParams().with_values(**cfg.section), mach=cfg.mach, mesh=cfg.mesh)
-        # on the flow model: its tuned LU for the flow unknowns, the march's Newton tolerance (at the
-        # default 1e-10 and 8 iterations Newton fails at tau 0.4 on 96x32) and its factorisations kept
-        # (each costs about 60 solves on 96x32)
-        flow_factor = getattr(self.aero, "flow_factor", None)
-        if flow_factor is None:
-            self.part = FlowPartition(self.aero, cfg.dt, Newton(default_factor))
-        else:
-            newton = Newton(flow_factor, rtol=NEWTON_RTOL, max_iter=NEWTON_MAX_ITER)
-            self.part = FlowPartition(self.aero, cfg.dt, newton, library=FactorLibrary())
+        # the model's own Newton: on the flow model its tuned LU of the flow block, the march's tolerance
+        # (at the default 1e-10 and 8 iterations Newton fails at tau 0.4 on 96x32) and its factor library
+        self.part = FlowPartition(self.aero, cfg.dt)
         self.rt = NodeRuntime(NAME, domain_id)
         node = self.rt.node
         self._Loads = Loads

@@ -21,7 +21,7 @@ from rclpy.executors import ExternalShutdownException
 from aero_struct import CoupledSystem, InputError, SectionParams, Transducer, __version__
 from aero_struct.nodes import protocol
 from aero_struct.nodes.runtime import EXIT_OK, Fault, CaseConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
-from aero_struct.params import check_ustar
+from aero_struct.checks import check_ustar
 from euler_flow.registry import AERO_MODELS, make_aero
 
 from ..model import build_rom

@@ -1,0 +1,31 @@
+"""Input checks shared by every package: the error a user mistake raises and the checks of numbers.
+
+The command line and the nodes print ``str(err)`` of an InputError as their one-line message and
+exit with code 2.
+"""
+from __future__ import annotations
+
+import math
+
+
+class InputError(ValueError):
+    """A user-supplied value that is out of range or malformed."""
+
+
+def check_finite(name: str, value: float) -> float:
+    """Return ``value`` as float, or raise InputError if it is not a finite number."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise InputError(f"{name} must be finite, got {value!r}")
+    return x
+
+
+def check_ustar(ustar: float) -> float:
+    """Validate a reduced velocity U* > 0."""
+    u = check_finite("U*", ustar)
+    if u <= 0.0:
+        raise InputError(f"U* must be > 0, got {u:g}")
+    return u

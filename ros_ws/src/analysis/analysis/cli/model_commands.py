@@ -1,0 +1,114 @@
+"""The commands that compute on a model: flutter, modes, lco, rom, project and study."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from aero_struct import InputError
+from aero_struct.checks import check_ustar
+
+from ..runs import flutter, project_cycle, rom_lco, run_lco
+from . import output
+from .case import Case
+
+
+def cmd_flutter(args) -> int:
+    case = Case.from_args(args)
+    res = flutter(case.aero, case.section, case.transducer, args.u_range)
+    if args.json:
+        output.emit_json({**res.as_dict(), **case.record()})
+    else:
+        print(output.flutter_line(case.model, case.transducer, res))
+    return 0 if res.ustar_f is not None else 1
+
+
+def build_rom(args, case: Case):
+    from harvester_rom import build_rom
+
+    basis_at = None if args.basis_at is None else check_ustar(args.basis_at)
+    return build_rom(case.system_at, case.ustar, basis=args.basis, basis_at=basis_at, cubic=args.cubic)
+
+
+def cmd_lco(args) -> int:
+    case = Case.from_args(args)
+    if args.cubic != "residual" and args.model != "rom":
+        raise InputError("--cubic is for the reduced model (--model rom)")
+    system = case.system()
+    long_march = system.aero.has_flow_states
+    if args.checkpoint and not long_march:
+        raise InputError("--checkpoint is for the flow model (a strip-theory march takes about a second)")
+    wall = time.perf_counter()
+    extra = {}
+    if args.model == "rom":
+        rom = build_rom(args, case)
+        run = rom_lco(rom, args.scheme, args.dt, args.t_end, args.window, args.alpha0)
+        extra = {"basis": args.basis, "basis_at": rom.summary()["basis_at"], "rom_modes": rom.m, "cubic": args.cubic}
+    elif long_march:  # minutes long: progress lines (stderr) also with --json
+        run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
+                      progress=output.march_progress, checkpoint=args.checkpoint)
+    else:
+        run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
+                      progress=None if args.json else output.march_progress, progress_every=5000)
+    wall = time.perf_counter() - wall
+    m = run.measure
+    if args.plot:
+        from ..plots import plot_response
+
+        plot_response(run.t, run.q[:, 1], run.q[:, 0], run.v, args.plot, case.label(), (m.t_start, m.t_end))
+    if args.json:
+        return output.emit_json({**m.as_dict(), **case.record(), "model": args.model, "scheme": args.scheme,
+                                 "dt": args.dt, "t_end": args.t_end, "window": args.window, "alpha0": args.alpha0,
+                                 "march": dict(run.march.stats), "wall_s": wall, **extra})
+    output.lco_table(f"limit cycle ({case.model} {args.model}, U* = {args.ustar:g}, {case.transducer.mount}, chi "
+                     f"{case.transducer.chi:g}, r {case.transducer.r:g}, beta {case.section.beta_alpha:g}, "
+                     f"{args.scheme} dt {args.dt:g}, {args.t_end:g} tau, last {args.window:g}): {m.status}, "
+                     f"{m.cycles} whole cycles", m, wall)
+    return 0
+
+
+def cmd_modes(args) -> int:
+    case = Case.from_args(args)
+    system = case.system()
+    # every mode of a small model; of a flow model the least damped structural ones and the
+    # transducer pole (the paper's Table 1)
+    ms = system.aero.eigen_analysis().mode_table(system)
+    decay = system.decay_rate if case.transducer.j is not None else None
+    if args.json:
+        out = {"modes": [m.as_dict() for m in ms], **case.record()}
+        if decay is not None:
+            out["transducer_decay"] = -decay
+        return output.emit_json(out)
+    output.modes_table(case, ms, decay)
+    return 0
+
+
+def cmd_rom(args) -> int:
+    case = Case.from_args(args)
+    rom = build_rom(args, case)
+    out = {**rom.summary(), **case.record()}
+    if args.harmonic:
+        full, red = rom.first_harmonic()
+        out["first_harmonic"] = {"fom": full.as_dict(), "rom": red.as_dict(), "rom_error_percent": red.errors_pct(full),
+                                 "flutter_cubic": rom.flutter_cubic_terms().as_dict()}
+    if args.json:
+        return output.emit_json(out)
+    output.rom_table(out, case.model, args.basis, args.ustar)
+    return 0
+
+
+def cmd_project(args) -> int:
+    case = Case.from_args(args)
+    rom = build_rom(args, case)
+    out = project_cycle(rom, args.dt, args.t_end, args.window, args.alpha0,
+                        progress=output.march_progress if rom.system.aero.has_flow_states else None)
+    out.update(case.record(), basis=args.basis)
+    if args.json:
+        return output.emit_json(out)
+    output.projection_table(out, args.basis, rom.m, args.ustar)
+    return 0
+
+
+def cmd_study(args) -> int:
+    from ..study import strip_study
+
+    return strip_study(args.ustar, args.chi, args.r, Path(args.out))

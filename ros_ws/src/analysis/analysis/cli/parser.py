@@ -1,0 +1,175 @@
+"""The parser of the `aeroharvest` command line: one sub-parser per command, its options with the
+paper's defaults, and argparse errors as one line with exit code 2."""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import fields
+
+from aero_struct import ALPHA0, MOUNTS, SectionParams
+from aero_struct.cosim import ACCELERATIONS, COUPLINGS
+from aero_struct.integrate import SCHEMES
+from euler_flow.registry import AERO_MODELS
+from harvester_rom.model import CUBICS
+
+from .. import __version__
+
+PAPER = {"ustar": 7.0, "mount": "plunge", "chi": 0.2, "r": 1.0, "beta": 100.0}
+SET_NAMES = tuple(f.name for f in fields(SectionParams))
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        sys.stderr.write(f"aeroharvest: error: {message}\n")
+        raise SystemExit(2)
+
+
+def finite(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+    return x
+
+
+def assignment(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    name = name.strip()
+    if not sep:
+        raise argparse.ArgumentTypeError(f"--set expects NAME=VALUE, got {text!r}")
+    if name not in SET_NAMES:
+        raise argparse.ArgumentTypeError(f"unknown parameter {name!r} in --set; known: {', '.join(SET_NAMES)}")
+    return name, finite(value)
+
+
+def _common(p: argparse.ArgumentParser, ustar: bool, lco: bool = False) -> None:
+    p.add_argument("--aero", choices=AERO_MODELS, default="strip", help="aerodynamic model (default strip)")
+    p.add_argument("--mach", type=finite, default=None, help="euler: Mach number (default 0.10)")
+    p.add_argument("--mesh", default=None, metavar="NIxNJ",
+                   help="euler: NI cells around, NJ node rings (default 96x32, the paper's mesh); "
+                        "NIxNJ:far=H sets the far-field cell height H in b (default square cells)")
+    if ustar:
+        p.add_argument("--ustar", type=finite, default=PAPER["ustar"], help="reduced velocity U* (default 7.0)")
+    p.add_argument("--mount", choices=tuple(MOUNTS), default=PAPER["mount"] if ustar else "none",
+                   help="freedom carrying the transducer")
+    p.add_argument("--chi", type=finite, default=PAPER["chi"], help="coupling chi (default 0.2)")
+    p.add_argument("--r", type=finite, default=PAPER["r"], help="load resistance r = R C_p omega_alpha (default 1.0)")
+    p.add_argument("--set", type=assignment, action="append", default=[], metavar="NAME=VALUE",
+                   help="override a section parameter: " + ", ".join(SET_NAMES))
+    if lco:
+        p.add_argument("--beta", type=finite, default=None, help="cubic pitch spring beta_alpha (default 100)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+
+
+def _basis_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--basis", default="paper", help="reduced basis: paper, +flap, +electrical, +lag, +all, pairs:N")
+    p.add_argument("--basis-at", type=finite, default=None, metavar="U0",
+                   help="U* of the eigenvectors (default: the march velocity); operators at the march U*")
+
+
+def _cubic_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cubic", choices=CUBICS, default="residual",
+                   help="reduced cubic: residual (differences of F, the paper's method; default) or spring (the "
+                        "cubic spring's part alone, B_r = 0: what the flow's own cubic terms do)")
+
+
+def build_parser() -> Parser:
+    top = Parser(prog="aeroharvest", description="Piezoelectric harvesting from the post-flutter limit cycle "
+                 "of a pitch-plunge-flap aerofoil.")
+    top.add_argument("--version", action="version", version=f"aeroharvest {__version__}")
+    sub = top.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("flutter", help="linear flutter boundary")
+    _common(p, ustar=False)
+    p.add_argument("--u-range", type=finite, nargs=2, default=None, metavar=("LOW", "HIGH"),
+                   help="U* scanned for the first crossing (default: strip 3 12 in steps of 0.1, "
+                        "euler 5.5 10 in steps of 0.5)")
+
+    p = sub.add_parser("lco", help="march onto the limit cycle and measure it")
+    _common(p, ustar=True, lco=True)
+    p.add_argument("--model", choices=("fom", "rom"), default="fom", help="full model (fom) or reduced model (rom)")
+    _basis_options(p)
+    _cubic_option(p)
+    p.add_argument("--scheme", choices=SCHEMES, default="bdf2")
+    p.add_argument("--dt", type=finite, default=0.2, help="time step in tau (default 0.2)")
+    p.add_argument("--t-end", type=finite, default=3000.0, help="length of the march (default 3000)")
+    p.add_argument("--window", type=finite, default=1000.0, help="measured tail of the march (default 1000)")
+    p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
+    p.add_argument("--plot", metavar="PNG", help="write the response (alpha, xi, v against tau) to this PNG")
+    p.add_argument("--checkpoint", metavar="FILE", default=None,
+                   help="flow model: checkpoint file (both BDF2 levels) written every 500 steps; an existing one of "
+                        "the same case is continued")
+
+    p = sub.add_parser("rom", help="build the reduced model and report its modes and tensors")
+    _common(p, ustar=True, lco=True)
+    _basis_options(p)
+    _cubic_option(p)
+    p.add_argument("--harmonic", action="store_true",
+                   help="also the first-harmonic cycle of the cubic spring on the full model and on the basis, and "
+                        "the flutter pair's cubic split into direct and slaved quadratic terms (no march; euler: "
+                        "one complex factorisation per frequency, about 20 s on 96x32)")
+
+    p = sub.add_parser("project", help="project the full model's settled cycle onto a basis (what it can represent)")
+    _common(p, ustar=True, lco=True)
+    _basis_options(p)
+    _cubic_option(p)
+    p.add_argument("--dt", type=finite, default=0.2)
+    p.add_argument("--t-end", type=finite, default=3000.0)
+    p.add_argument("--window", type=finite, default=1000.0)
+    p.add_argument("--alpha0", type=finite, default=ALPHA0)
+
+    p = sub.add_parser("modes", help="eigenvalues of the coupled Jacobian with their mechanism")
+    _common(p, ustar=True)
+
+    p = sub.add_parser("cosim", help="distributed co-simulation over ROS 2 (structure, flow, recorder)")
+    _common(p, ustar=True, lco=True)
+    p.add_argument("--dt", type=finite, default=0.2, help="window = BDF2 step in tau (default 0.2)")
+    p.add_argument("--t-end", type=finite, default=3000.0, help="length of the run (default 3000)")
+    p.add_argument("--window", type=finite, default=1000.0, help="measured tail for the summary (default 1000)")
+    p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
+    p.add_argument("--coupling", choices=COUPLINGS, default="implicit")
+    p.add_argument("--accel", choices=ACCELERATIONS, default="iqn-ils", help="interface acceleration (implicit)")
+    p.add_argument("--tol", type=finite, default=1e-10, help="interface residual tolerance (default 1e-10)")
+    p.add_argument("--max-iterations", type=int, default=50, help="coupling iterations per window (default 50)")
+    p.add_argument("--peer-timeout", type=finite, default=10.0, help="seconds a node waits for its peer (default 10)")
+    p.add_argument("--bag", required=True, metavar="DIR", help="run folder: params/, logs/, bag/, run.json")
+    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's, else random)")
+    p.add_argument("--twin", choices=("off", "free", "assimilate"), default="off",
+                   help="run rom_node, the reduced model, live beside the full model")
+    p.add_argument("--twin-every", type=int, default=10, help="assimilate: re-project every N windows (default 10)")
+    _basis_options(p)
+
+    p = sub.add_parser("compare", help="the twin against the full model, from a recording")
+    p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim --twin, or its bag/ directory")
+    p.add_argument("--window", type=finite, default=None, help="measured tail (default 1000, or the whole run)")
+    p.add_argument("--plot", metavar="PNG", default=None,
+                   help="the twin beside the full model (default DIR/compare.png)")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("report", help="limit cycle, power and coupling statistics from a recording")
+    p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim, or its bag/ directory")
+    p.add_argument("--window", type=finite, default=None, help="measured tail (default 1000, or the whole run)")
+    p.add_argument("--plot", metavar="PNG", default=None, help="response PNG (default DIR/report.png)")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("replay", help="republish a recording with /clock in sim time")
+    p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim, or its bag/ directory")
+    p.add_argument("--rate", type=finite, default=None, help="sim time (tau) per wall second (default: as fast as possible)")
+    p.add_argument("--topics", nargs="+", default=None, help="only these topics (default all)")
+    p.add_argument("--domain-id", type=int, default=None)
+
+    p = sub.add_parser("repair", help="write a finalised copy of a recording whose recorder was killed")
+    p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim, or its bag/ directory")
+    p.add_argument("out", metavar="OUT", help="the new recording directory (must not exist)")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("study", help="the strip-theory study at the construction point")
+    p.add_argument("--ustar", type=finite, default=PAPER["ustar"])
+    p.add_argument("--chi", type=finite, default=PAPER["chi"])
+    p.add_argument("--r", type=finite, default=PAPER["r"])
+    p.add_argument("--out", default="results", help="folder for the PNG and JSON (default results)")
+    sub.metavar = "{" + ",".join(sub.choices) + "}"
+    return top

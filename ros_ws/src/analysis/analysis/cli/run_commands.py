@@ -1,0 +1,130 @@
+"""The commands of the distributed run and its recordings: cosim, report, compare, replay, repair."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from aero_struct import InputError
+from aero_struct.checks import check_ustar
+
+from ..runs import march_steps
+from . import output
+from .case import Case
+
+
+def cmd_cosim(args) -> int:
+    from aero_struct.nodes.runtime import domain_from_env
+    from aero_struct.nodes.structure_node import StructureConfig
+    from euler_flow.nodes.flow_node import FlowConfig
+
+    from ..launch import launch
+    from ..report import analyse
+
+    case = Case.from_args(args)  # checks the model's options before anything starts
+    section, transducer = case.section.as_dict(), case.transducer
+    check_ustar(args.ustar)
+    march_steps(args.dt, args.t_end, args.window)
+    domain_from_env(args.domain_id)
+    scfg = StructureConfig(ustar=args.ustar, mount=transducer.mount, chi=transducer.chi, r=transducer.r,
+                           section=section, dt=args.dt, t_end=args.t_end, alpha0=args.alpha0,
+                           coupling=args.coupling, accel=args.accel, tol=args.tol,
+                           max_iterations=args.max_iterations, peer_timeout=args.peer_timeout, wait_ready=("recorder",))
+    fcfg = FlowConfig(aero=args.aero, section=section, dt=args.dt, peer_timeout=args.peer_timeout,
+                      mach=args.mach, mesh=args.mesh)
+    twin = None
+    if args.twin != "off":
+        from harvester_rom.nodes.rom_node import RomConfig
+
+        twin = RomConfig(aero=args.aero, mach=args.mach, mesh=args.mesh, ustar=args.ustar, mount=transducer.mount,
+                         chi=transducer.chi, r=transducer.r, section=section, dt=args.dt, t_end=args.t_end,
+                         alpha0=args.alpha0, basis=args.basis, basis_at=args.basis_at, mode=args.twin,
+                         every=args.twin_every, peer_timeout=args.peer_timeout)
+    run_dir = Path(args.bag)
+    if not args.json:
+        print(f"co-simulation ({case.label()}, {args.coupling} coupling"
+              f"{', twin ' + args.twin if twin is not None else ''}) in {run_dir}", file=sys.stderr, flush=True)
+    record = launch(run_dir, scfg, fcfg, args.domain_id, quiet=args.json, command=sys.argv, twin=twin)
+    if record["status"] != "ok":
+        fail = record["failure"]
+        why = f"{fail['node']}: {fail['cause']}" if fail else record["status"]
+        print(f"aeroharvest: cosim failed: {why} (recording and logs in {run_dir})", file=sys.stderr)
+        return 1
+    res = analyse(run_dir, args.window)
+    res["run"] = {"wall_s": record["wall_s"], "domain_id": record["domain_id"],
+                  "nodes": {k: {"pid": v["pid"], "exit_code": v["exit_code"]} for k, v in record["nodes"].items()}}
+    if args.json:
+        return output.emit_json(res)
+    print(f"co-simulation finished in {record['wall_s']:.1f} s; from the recording {run_dir / 'bag'}:")
+    output.report_table(res)
+    return 0
+
+
+def _recording(path: str) -> Path:
+    """The recording directory of a run folder (or the recording itself); one line if there is none."""
+    from ..report import bag_dir
+
+    try:
+        return bag_dir(path)
+    except FileNotFoundError as err:
+        raise InputError(str(err)) from None
+
+
+def cmd_report(args) -> int:
+    from ..report import analyse, plot
+
+    bdir = _recording(args.dir)
+    try:
+        res = analyse(bdir, args.window)
+    except ValueError as err:  # an InputError (a recording that cannot be read) passes as it is
+        raise InputError(str(err)) from None
+    png = Path(args.plot) if args.plot else bdir.parent / "report.png"
+    plot(bdir, png, args.window)
+    res["plot"] = str(png)
+    if args.json:
+        return output.emit_json(res)
+    print(f"recording {bdir}:")
+    output.report_table(res)
+    print(f"  response plot {png}")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from ..report import compare, plot_compare
+
+    bdir = _recording(args.dir)
+    try:
+        res = compare(bdir, args.window)
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    png = Path(args.plot) if args.plot else bdir.parent / "compare.png"
+    plot_compare(bdir, png, res)
+    res["plot"] = str(png)
+    if args.json:
+        return output.emit_json(res)
+    output.compare_table(res)
+    print(f"  twin beside the full model: {png}")
+    return 0
+
+
+def cmd_replay(args) -> int:
+    from ..replay import replay
+
+    bdir = _recording(args.dir)
+    if args.rate is not None and args.rate <= 0.0:
+        raise InputError(f"--rate must be > 0, got {args.rate:g}")
+    n = replay(bdir, rate=args.rate, topics=args.topics, domain_id=args.domain_id)
+    print(f"replayed {n} messages from {bdir}", file=sys.stderr)
+    return 0
+
+
+def cmd_repair(args) -> int:
+    from .. import bag
+
+    bdir = _recording(args.dir)
+    if Path(args.out).exists():
+        raise InputError(f"{args.out} already exists")
+    info = bag.repair(bdir, args.out)
+    if args.json:
+        return output.emit_json(info)
+    print(f"repaired {bdir} into {args.out}: {info['message_count']} messages, finalised {info['finalised']}")
+    return 0

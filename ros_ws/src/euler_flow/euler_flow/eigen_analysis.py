@@ -1,0 +1,34 @@
+"""The flow model's eigen-analysis behind the aerodynamic-model contract (EulerFlow.eigen_analysis):
+the flutter boundary (flutter.py), the mode table (modes.py) and the reduced model's eigensolver
+(spectrum.FlowEigen.eigensolver), all by shift-invert Arnoldi on the bordered solves of
+shift_invert.py.  aero_struct.stability.DenseEigenAnalysis is the same face for a small model.
+"""
+from __future__ import annotations
+
+from aero_struct.section import FREEDOMS
+
+from .flutter import flutter_boundary
+from .modes import TABLE_EIGEN, mode_table
+from .spectrum import FlowEigen
+
+
+class FlowEigenAnalysis:
+    #: the flutter scan (low, high, step) in U*: a spectrum costs seconds, so the scan is coarse about
+    #: the expected boundary and the Illinois rule refines it
+    scan = (5.5, 10.0, 0.5)
+    #: the flutter search's tolerance in U*
+    tol = 1e-6
+
+    def __init__(self, flow):
+        self.flow = flow
+
+    def flutter_boundary(self, section, transducer, u_lo: float, u_hi: float, du: float):
+        return flutter_boundary(self.flow, section, transducer, u_lo, u_hi, du, tol=self.tol)
+
+    def mode_table(self, system):
+        return mode_table(system)
+
+    def eigensolver(self, freedoms: tuple[str, ...] = FREEDOMS, transducer_pole: bool = False):
+        """FlowEigen.eigensolver with the mode table's ARPACK settings, about the named freedoms'
+        uncoupled frequencies (and the transducer pole)."""
+        return FlowEigen(self.flow, **TABLE_EIGEN).eigensolver(transducer_pole=transducer_pole, freedoms=freedoms)
