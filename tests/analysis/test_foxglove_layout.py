@@ -86,7 +86,8 @@ def check_path(path: str) -> str:
     .msg definitions (AssertionError naming what is wrong)."""
     assert path.startswith("/") and "." in path, f"{path!r}: not a /topic.field message path"
     topic, _, rest = path.partition(".")
-    assert topic in protocol.TOPIC_TYPES, f"{path!r}: {topic} is not a protocol topic ({', '.join(protocol.TOPIC_TYPES)})"
+    known = ", ".join(protocol.TOPIC_TYPES)
+    assert topic in protocol.TOPIC_TYPES, f"{path!r}: {topic} is not a protocol topic ({known})"
     current = protocol.TOPIC_TYPES[topic]
     for seg in rest.split("."):
         m = SEGMENT.match(seg)
