@@ -54,7 +54,7 @@ def test_a_record_at_rest_is_decayed():
 
 def test_window_longer_than_the_record_is_refused():
     s = np.sin(W * T)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"window 3500 must be > 0 and no longer than the record \(3000\)"):
         _measure(s, s, s, window=3500.0)
 
 

@@ -22,9 +22,7 @@ def spectrum(transducer, ustar, section=SEC):
 
 def test_baseline_flutter_boundary():
     res = boundary()
-    # the paper: U*_F = 6.3246, omega_F = 0.0846; strip_theory.md B.1 prints the reference to 8 digits
-    assert round(res.ustar_f, 4) == 6.3246
-    assert round(res.omega_f, 4) == 0.0846
+    # the paper's 6.3246 and 0.0846, to the 8 digits of the reference implementation (docs/strip_theory.md)
     assert res.ustar_f == pytest.approx(6.32459194, abs=1e-8)
     assert res.omega_f == pytest.approx(0.08455209, abs=1e-8)
     # the critical eigenvalue sits on the imaginary axis to the Illinois tolerance

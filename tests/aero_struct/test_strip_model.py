@@ -93,11 +93,11 @@ def test_voltage_row_is_the_circuit_equation():
         s = CoupledSystem(SEC, Transducer(mount, 0.2, 3.0), StripTheory(SEC), 7.0)
         row = np.zeros(15)
         row[3 + j] = 1.0
-        row[14] = -1.0 / (7.0 * 3.0)
-        np.testing.assert_array_equal(s.jacobian(_state())[14], row)
+        row[s.iv] = -1.0 / (7.0 * 3.0)
+        np.testing.assert_array_equal(s.jacobian(_state())[s.iv], row)
         # and the back-coupling column is -M^-1 kappa e_j with kappa = chi k_j
         k_j = [(0.2 / 7) ** 2, 1 / 49, (3.5 / 7) ** 2][j]
-        np.testing.assert_allclose(s.A[3:6, 14], -s.dyn.Minv[:, j] * 0.2 * k_j, rtol=1e-15)
+        np.testing.assert_allclose(s.A[3:6, s.iv], -s.dyn.Minv[:, j] * 0.2 * k_j, rtol=1e-15)
 
 
 def test_power_is_chi_v_squared_over_r():

@@ -25,11 +25,20 @@ def _rel(a, b, key):
     return abs(getattr(a.measure, key) / getattr(b.measure, key) - 1.0)
 
 
-def test_the_cycle_is_settled_and_above_flutter(runs):
+def test_the_cycle_is_settled_and_the_first_harmonic_balance_predicts_it(runs):
+    """The cubic spring's first-harmonic balance on the full model (no march) gives the cycle's pitch
+    amplitude, voltage and period: it leaves out the third harmonic, measured -1.5 %, +1.6 % and
+    -0.46 % from the march (0.05158 against 0.05238 rad, period 73.98 against 74.32)."""
+    from harvester_rom.harmonic import first_harmonic, full_response
+
     m = runs["bdf2_0.2"].measure
     assert m.status == "settled" and m.cycles >= 10
-    assert 0.01 < m.alpha < 0.1  # a few degrees, held by beta_alpha = 100
-    assert m.omega == pytest.approx(0.0845, rel=0.02)  # the flutter frequency carries the cycle
+    system = system_factory("strip", SEC, TR)(7.0)
+    flutter_pair = max(np.linalg.eigvals(system.A), key=lambda z: z.real if z.imag > 1e-3 else -np.inf)
+    h = first_harmonic(system, full_response(system), flutter_pair.imag)
+    assert h.alpha == pytest.approx(m.alpha, rel=0.02)
+    assert h.v == pytest.approx(m.v, rel=0.02)
+    assert h.period == pytest.approx(m.period, rel=0.01)
 
 
 def test_dt_halving_changes_the_cycle_by_less_than_1e_4(runs):

@@ -11,7 +11,7 @@ from euler_flow import EulerFlow
 from euler_flow.flutter import flutter_boundary
 from euler_flow.shift_invert import ShiftInvert
 from euler_flow.spectrum import FlowEigen
-from euler_flow.registry import AERO_MODELS, make_aero
+from euler_flow.registry import case_options, make_aero
 
 SEC = SectionParams()
 U, R = 7.0, 1.0
@@ -127,7 +127,14 @@ def test_transducer_shift_directions_small_mesh(flow16):
 
 def test_registry(tmp_path, monkeypatch):
     monkeypatch.setenv("AEROHARVEST_CACHE", str(tmp_path))
-    assert AERO_MODELS == ("strip", "euler")
+    # the case options of each model, with the paper's defaults for the flow model
+    assert case_options("strip", mach=None, mesh=None) == {}
+    assert case_options("euler") == {"mach": 0.10, "mesh": "96x32"}
+    assert case_options("euler", mesh="64x24") == {"mach": 0.10, "mesh": "64x24"}
+    with pytest.raises(InputError, match="strip theory takes no options, got mach"):
+        case_options("strip", mach=0.2)
+    with pytest.raises(InputError, match="unknown aerodynamic model 'panel'; choose one of strip, euler"):
+        case_options("panel")
     assert isinstance(make_aero("strip", SEC), StripTheory)
     a = make_aero("euler", SEC, mach=0.10, mesh="16x6")
     assert isinstance(a, EulerFlow) and not a.from_cache and a.flow.mach == 0.10 and a.mesh.label == "16x6"

@@ -19,6 +19,7 @@ from euler_flow.spectrum import FlowEigen
 from euler_flow.march import march
 from harvester_rom import build_rom, classify, eigenpairs, select
 from harvester_rom.selection import ModeSelectionError, SelectionParams, eligible_pairs
+from harvester_rom.tensors import spring_tensor
 
 SEC = SectionParams()
 TR = Transducer("plunge", 0.2, 1.0)
@@ -81,8 +82,14 @@ def test_reduced_operator_at_construction_velocity_has_retained_eigenvalues(rom1
 
 def test_quadratic_tensor_vanishes_to_difference_noise(rom16):
     # paper: below 1e-5 of max|C_r| over its builds; measured 2.3e-7 here (2.9e-6 on 32x10)
-    assert np.abs(rom16.C_r).max() > 0.0
     assert rom16.b_over_c < 1e-5
+
+
+def test_the_cubic_tensor_is_the_spring_s_with_the_flow_s_own_terms_beside_it(rom16):
+    """C_r by third differences of F holds the cubic pitch spring's part (its exact tensor on the
+    basis) and the flow's own cubic terms: measured 5.7 % of the spring's max on 16x8 (2.6 % on 96x32)."""
+    spring = spring_tensor(rom16.system.b_nl, rom16.basis.V, rom16.basis.W)
+    assert np.abs(rom16.C_r - spring).max() < 0.1 * np.abs(spring).max()
 
 
 def test_added_modes_on_the_flow_model(eig16_pole, system_at):

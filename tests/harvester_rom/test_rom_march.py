@@ -38,7 +38,7 @@ def test_at_small_amplitude_the_reduced_march_follows_the_full_march(ustar):
     full = march_bdf2(s.F, s.jacobian, s.initial_state(a0), 0.2, n)
     red = rom.march(n * 0.2, 0.2, "bdf2", alpha0=a0)
     late = red.t >= 200.0
-    for k, (mine, ref) in enumerate(((red.q[:, 1], full.y[:, 1]), (red.q[:, 0], full.y[:, 0]), (red.v, full.y[:, 14]))):
+    for k, (mine, ref) in enumerate(((red.q[:, 1], full.y[:, 1]), (red.q[:, 0], full.y[:, 0]), (red.v, full.y[:, s.iv]))):
         err = np.abs(mine[late] - ref[late]).max() / np.abs(ref[late]).max()
         assert err < 1e-3, (ustar, k, err)  # measured <= 1.8e-4
     assert np.abs(full.y[:, 1]).max() < 2e-3  # still small
@@ -51,7 +51,7 @@ def cycle7():
     s = rom.system
     full = march_bdf2(s.F, s.jacobian, s.initial_state(), 0.2, 15000)
     x = full.y
-    f = measure_cycle(full.t, x[:, 1], x[:, 0], x[:, 2], x[:, 14], s.power(x[:, 14]), 1000.0, CF)
+    f = measure_cycle(full.t, x[:, 1], x[:, 0], x[:, 2], x[:, s.iv], s.power(x[:, s.iv]), 1000.0, CF)
     return full, f, rom, rom.march(3000.0, 0.2, "bdf2")
 
 

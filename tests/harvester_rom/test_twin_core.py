@@ -18,7 +18,7 @@ N = 2000  # 400 tau
 def fom():
     s = AT(7.0)
     res = march_bdf2(s.F, s.jacobian, s.initial_state(), 0.2, N)
-    return res.t, res.y[:, np.r_[0:6, 14]]
+    return res.t, res.y[:, s.structure_indices()]
 
 
 def drive(twin, fom):

@@ -54,6 +54,10 @@ class CoupledSystem:
         x[self.iw] = self.aero.initial_state(x[0:3])
         return x
 
+    def structure_indices(self) -> np.ndarray:
+        """Indices of the structure and transducer states s = (q, q', v) in x = (q, q', w, v)."""
+        return np.r_[0:6, self.iv]
+
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         return x[0:3], x[3:6], x[self.iw], x[self.iv]
 

@@ -83,7 +83,7 @@ def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end:
     if scheme not in SCHEMES:
         raise InputError(f"unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
     x0 = system.initial_state(check_finite("alpha0", alpha0))
-    cols = np.r_[0:6, system.iv]
+    cols = system.structure_indices()
     if extra is None:
         record = lambda x: x[cols]  # noqa: E731
     else:

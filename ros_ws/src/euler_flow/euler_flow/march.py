@@ -98,12 +98,6 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     return data
 
 
-def record_structure(system: CoupledSystem) -> Callable[[np.ndarray], np.ndarray]:
-    """Record (xi, alpha, delta, xi', alpha', delta', v) of each level."""
-    idx = np.r_[0:6, system.iv]
-    return lambda x: x[idx]
-
-
 def march(
     system: CoupledSystem,
     dt: float,
@@ -138,12 +132,13 @@ def march(
     keep_factors: capacity of the FactorLibrary (1: keep only the factor in use).
     checkpoint: file written after every window; with restart=True an existing checkpoint of the
     same case (same hash) is continued.  stop_after: stop after that many windows of this call
-    (an interruption, for tests).  Returns MarchResult with t, y = record(x) per level, the final
-    levels and stats (newton_iterations, factorisations, steps, wall_s, restarted_at).
+    (an interruption, for tests).  Returns MarchResult with t, y = record(x) per level (default
+    (q, q', v)), the final levels and stats (newton_iterations, factorisations, steps, wall_s, restarted_at).
     """
     x0 = system.initial_state() if x0 is None else np.asarray(x0, dtype=float)
     factor = factor if factor is not None else system.aero.coupled_factor
-    rec = record if record is not None else record_structure(system)
+    idx = system.structure_indices()
+    rec = record if record is not None else (lambda x: x[idx])
     opts = dict(rtol=rtol, atol=atol, max_iter=max_iter, keep_factors=keep_factors)
     chash = case_hash(system, dt, opts, x0 if x_prev is None else np.concatenate([x0, x_prev]))
     jac = TrackedJacobian(system.jacobian)

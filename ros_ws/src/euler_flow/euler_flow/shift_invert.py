@@ -31,11 +31,6 @@ import scipy.sparse.linalg as spla
 from aero_struct.coupled import CoupledSystem
 
 
-def structural_indices(system: CoupledSystem) -> np.ndarray:
-    """Indices of s = (q, q', v) in x = (q, q', w, v)."""
-    return np.r_[0:6, system.iv]
-
-
 
 
 class ShiftedFlow:
@@ -81,7 +76,7 @@ class ShiftInvert:
 
     def __init__(self, system: CoupledSystem, shifted: ShiftedFlow):
         self.system, self.sf = system, shifted
-        self.s_idx = structural_indices(system)
+        self.s_idx = system.structure_indices()
         self.iw = system.iw
         self.n = system.n
         self.Minv = system.dyn.Minv

@@ -99,7 +99,7 @@ class Outputs:
 
 def outputs(system: CoupledSystem, t: np.ndarray, y: np.ndarray, basis: Basis) -> Outputs:
     """Reconstruction of q, q', v (and the power) from reduced coordinates y (rows)."""
-    s = basis.states(y, np.r_[0:6, system.iv])
+    s = basis.states(y, system.structure_indices())
     return Outputs(t=np.asarray(t, dtype=float), q=s[:, 0:3], qd=s[:, 3:6], v=s[:, 6], power=system.power(s[:, 6]))
 
 

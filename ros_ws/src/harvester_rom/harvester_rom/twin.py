@@ -43,7 +43,7 @@ class Twin:
             raise ValueError(f"unknown twin mode {mode!r}; choose one of {', '.join(MODES)}")
         self.rom, self.dt, self.mode, self.every = rom, dt, mode, int(every)
         system = rom.system
-        self.rows = np.r_[0:6, system.iv]
+        self.rows = system.structure_indices()
         self.Vs = rom.basis.V[self.rows]
         self.s_eq = rom.basis.x_eq[self.rows]
         self.power = system.power
