@@ -4,7 +4,7 @@ with the same scheme and step in the same process (the baseline), as medians of 
 reduced cycle of each against Heun at dt 0.05 (the ROM has no stiff states: Heun at dt 0.2 is
 stable and accurate on it, unlike on the full model).  With --euler, the same on the flow model:
 the build (eigen-analysis and tensors) and the reduced march against the full model's march.
-Budgets (DESIGN.md section 6, issue 5): ROM march over 3000 tau <= 0.5 s, build on 96x32 <= 30 s.
+Budgets (docs/benchmarks.md): ROM march over 3000 tau <= 0.5 s, build on 96x32 <= 30 s.
 
     .venv/bin/python benchmarks/rom.py [--repeats N] [--euler [NIxNJ]]
 """

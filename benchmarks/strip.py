@@ -3,7 +3,7 @@
 Each timing is the median of several repeats, printed with its ratio to a baseline run in the
 same process: the flutter search against the same scan refined by scipy's brentq, the marches
 against scipy's solve_ivp (BDF, rtol 1e-8, analytic Jacobian) over the same 3000 tau.
-Budgets (DESIGN.md section 6): flutter boundary < 50 ms, 3000-tau BDF2 march < 2 s.
+Budgets (docs/benchmarks.md): flutter boundary < 50 ms, 3000-tau BDF2 march < 2 s.
 
     .venv/bin/python benchmarks/strip.py [--repeats N]
 """

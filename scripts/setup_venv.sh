@@ -8,7 +8,7 @@
 #   editable installs (setuptools "compat" mode: a .pth with the package source dirs; new modules
 #   are picked up without reinstalling).
 # - Builds the interface package ros_ws/src/aeroharvest_msgs with the pip ament/rosidl tools, cmake
-#   and ninja (recipe of research/ros2_pip.md: the export patch, AMENT_PREFIX_PATH) and installs it
+#   and ninja (the recipe for the pip ROS 2 tools: the export patch below, AMENT_PREFIX_PATH) and installs it
 #   with prefix = .venv, so `from aeroharvest_msgs.msg import Motion` works with no env vars.
 #   Build dir: build/aeroharvest_msgs (git-ignored; wiped when the venv is new); log: build/aeroharvest_msgs.log.
 # - The stamp .venv/.aeroharvest-stamp holds the sha256 of requirements.txt + every setup.py file +

@@ -13,7 +13,7 @@ SEC = SectionParams()
 
 
 def test_theodorsen_functions_at_paper_hinge():
-    # research/strip_theory.md A.2, values printed to 6 decimals.
+    # docs/strip_theory.md, Theodorsen's flap functions: values printed to 6 decimals.
     T = theodorsen_functions(0.5, -0.5)
     expected = dict(T1=-0.125920, T3=-0.053203, T4=-0.614185, T5=-0.939723, T7=0.013250, T8=0.090586,
                     T9=0.261799, T10=1.913223, T11=1.299038, T12=0.070668, T13=0.056335)
@@ -22,7 +22,7 @@ def test_theodorsen_functions_at_paper_hinge():
 
 
 def test_assembled_matrices_match_the_reference_values():
-    # research/strip_theory.md A.5, printed to 6 decimals (W to 4-5 significant digits).
+    # docs/strip_theory.md, the fold into M, C, K: printed to 6 decimals (W to 4-5 significant digits).
     s = CoupledSystem(SEC, Transducer(), StripTheory(SEC), 7.0)
     k = np.diag([(0.2 / 7.0) ** 2, 1.0 / 49.0, (3.5 / 7.0) ** 2])
     np.testing.assert_allclose(s.dyn.M, [[1.01, 0.255, 0.012901], [1.02, 1.015, 0.076462],

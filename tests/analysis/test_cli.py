@@ -36,7 +36,7 @@ def test_lco_json_keys(capsys):
 
 
 def test_rom_json_with_the_first_harmonic(capsys):
-    """The paper basis at 7.0 (rom_method.md's table) and the first-harmonic cycles: the full
+    """The paper basis at 7.0 (docs/rom_method.md, section 2) and the first-harmonic cycles: the full
     model's period within 1 % of its marched 74.32 (measured 73.98)."""
     assert main(["rom", "--mount", "plunge", "--basis", "paper", "--basis-at", "7.0", "--harmonic", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

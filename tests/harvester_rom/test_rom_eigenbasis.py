@@ -1,5 +1,5 @@
 """Rung 6 (ROM), the basis: biorthonormal eigenvectors and mode selection by rule on strip
-theory, plunge mounting, chi 0.2, r 1.0, U* = 7.0 (the mode table of research/rom_method.md)."""
+theory, plunge mounting, chi 0.2, r 1.0, U* = 7.0 (the modes of docs/rom_method.md, section 2)."""
 import numpy as np
 import pytest
 
@@ -9,7 +9,7 @@ from aero_struct.stability import dense_eigensolver
 from harvester_rom import ModeSelectionError, build_rom, classify, eigenpairs, make_basis, select
 
 AT = system_factory("strip", SectionParams(), Transducer("plunge", 0.2, 1.0))
-# research/rom_method.md, step 2 (printed to 6 decimals)
+# docs/rom_method.md, section 2 (printed to 6 decimals)
 FLUTTER, SECOND = 0.020091 + 0.073765j, -0.071964 + 0.056356j
 FLAP, LAG, ELECTRICAL = -0.012341 + 0.577598j, -0.025286, -0.138458
 
@@ -28,7 +28,7 @@ def test_left_and_right_eigenvectors_are_biorthonormal(system, eig):
     # 15 states, one representative per pair plus the real modes: 3 pairs and 9 real modes
     assert eig.n_modes == 12 and eig.is_real.sum() == 9
     assert np.allclose(np.linalg.norm(eig.phi, axis=0), 1.0, atol=1e-14)
-    # round-off of a dense 15 x 15 solve (rom_method.md: 7.2e-15 over all 15 modes)
+    # round-off of a dense 15 x 15 solve (measured 7.2e-15 over all 15 modes)
     assert eig.biorthonormality_error() < 1e-12
     A = system.A
     lam, phi, psi = eig.complete()

@@ -1,6 +1,6 @@
 """Incompressible unsteady strip theory of the pitch-plunge-flap section
 (Theodorsen 1935 with Jones' Wagner approximation; Lee, Price & Wong 1999),
-as specified in research/strip_theory.md, sections A.3-A.7.
+as docs/strip_theory.md gives it.
 
 Loads on (xi, alpha, delta), per m U^2 after the division by each freedom's inertia:
 

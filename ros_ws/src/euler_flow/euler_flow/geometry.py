@@ -9,7 +9,7 @@ sweeps area, so the cell area rate is (geometric conservation law, semi-discrete
 
 The residual uses this sum, so a uniform flow is preserved to round-off under any motion.
 
-Far field (research/euler_numerics.md 5.3): linear characteristic condition about the
+Far field (docs/euler_model.md): linear characteristic condition about the
 freestream, w_g = w_inf + P (w_int - w_inf), with per face
   P = (dw/dV) R_p diag(s(lambda_k)) L_p (dV/dw)   at w_inf,
   lambda = (v_n, v_n, v_n + c, v_n - c),  v_n = u_inf . n - x'_f . n  (relative to the face),

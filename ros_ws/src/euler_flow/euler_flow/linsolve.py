@@ -1,4 +1,4 @@
-"""Sparse LU tuned for the flow Jacobian (research/euler_numerics.md sections 1b and 4c).
+"""Sparse LU tuned for the flow Jacobian (docs/euler_model.md, Sparse LU).
 
 The flow unknowns are pre-permuted by a geometric nested dissection of the (NI x NJc) cell grid,
 the structural and electrical unknowns go last, and SuperLU runs with

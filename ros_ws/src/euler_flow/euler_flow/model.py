@@ -5,7 +5,7 @@
 
 with f_vw the virtual-work loads (-F_y, M_ea, M_hinge) in units of rho U^2 b and rho U^2 b^2, so
 that f_xi = -C_L/(pi mu), f_alpha = 2 C_M/(pi mu r_alpha^2), f_delta = 2 C_H/(pi mu r_delta^2)
-(DESIGN.md section 4; C_L taken as the vertical force, the work conjugate of the plunge).  The
+(docs/euler_model.md, Loads; C_L taken as the vertical force, the work conjugate of the plunge).  The
 model folds nothing into the structural matrices.  Its equilibrium is the steady flow about the
 undeflected section at the model's Mach number, computed once per (mesh, Mach) and cached with
 its Jacobian blocks (cache.py).

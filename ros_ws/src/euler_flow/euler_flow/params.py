@@ -1,10 +1,10 @@
 """Parameters of the Euler flow model (frozen dataclasses, defaults in one place).
 
-Nondimensionalisation (DESIGN.md section 4): density by rho_inf, velocity by U, length by the
+Nondimensionalisation (docs/conventions.md): density by rho_inf, velocity by U, length by the
 semichord b, so tau = U t / b is also the flow's time, the freestream is
 (rho, u, v) = (1, 1, 0), p_inf = 1 / (gamma M^2) and the sound speed is c_inf = 1 / M.
 
-Mesh label convention (the paper's, see DESIGN.md section 4): ``NIxNJ`` means NI cells around
+Mesh label convention (the paper's; docs/euler_model.md, Mesh): ``NIxNJ`` means NI cells around
 the aerofoil and NJ node rings outward, i.e. NJ - 1 cell layers.  ``96x32`` therefore has
 96 x 31 = 2976 cells and the coupled system n = 6 + 4 * 2976 + 1 = 11 911 states.  A suffix
 ``:far=H`` sets the last cell height at the far field in b (``96x32:far=9.11``; default square cells).
@@ -103,7 +103,7 @@ class MeshParams:
 
 @dataclass(frozen=True)
 class FlowParams:
-    """Gas, freestream and smooth-JST constants (research/euler_numerics.md section 5.1, 5.3).
+    """Gas, freestream and smooth-JST constants (docs/euler_model.md: residual, far field).
 
     mach          freestream Mach number
     gamma         ratio of specific heats

@@ -8,7 +8,7 @@ face f along its vector S_f and Vdot the GCL area rate,
   Phi = (F(w_L) + F(w_R)) . S / 2  -  (w_L + w_R) vS / 2  -  d,
   F(w) . S = (rho U_n, rho u U_n + p S_x, rho v U_n + p S_y, (E + p) U_n),   U_n = u S_x + v S_y,
 
-with the smooth JST dissipation (research/euler_numerics.md 5.1), direction by direction,
+with the smooth JST dissipation (docs/euler_model.md), direction by direction,
   nu_k   = ((p_{k+1} - 2 p_k + p_{k-1}) / (p_{k+1} + 2 p_k + p_{k-1}))^2        (squared sensor)
   eps2   = k2 smax(nu_L, nu_R),  smax(a, b) = (a + b + sqrt((a - b)^2 + delta^2)) / 2
   eps4   = k4^2 / (k4 + eps2)                                                 (rational blend)

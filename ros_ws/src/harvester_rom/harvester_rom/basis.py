@@ -1,5 +1,5 @@
 """The real form of a retained eigenbasis, and projection of full-model states onto it
-(rom_method.md step 3; paper sections 3 and 4.7).
+(docs/rom_method.md, section 3; paper sections 3 and 4.7).
 
 For each retained pair (phi, psi) the reduced coordinates are y = (Re z, Im z) with z = psi^H x,
 and for a retained real mode y = z:

@@ -5,7 +5,7 @@ Each right vector is scaled to unit 2-norm and each left vector so that
 
     phi_i <- phi_i / |phi_i|,      psi_i <- psi_i / conj(psi_i^H phi_i),      so  psi_i^H phi_i = 1,
 
-and distinct eigenvalues then give Psi^H Phi = I (rom_method.md step 1).  Any normalisation of
+and distinct eigenvalues then give Psi^H Phi = I (docs/rom_method.md, section 1).  Any normalisation of
 phi gives the same reduced model; this one makes the basis reproducible.
 
 One representative is kept per conjugate pair, the member with Im lambda > 0 (a pair returned only

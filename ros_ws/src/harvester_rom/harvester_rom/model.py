@@ -1,4 +1,4 @@
-"""The nonlinear reduced model (NROM) and its builder (paper section 3, rom_method.md steps 4-8).
+"""The nonlinear reduced model (NROM) and its builder (paper section 3; docs/rom_method.md, sections 4-5).
 
 The eigenvectors come from the Jacobian at a construction velocity U0 (``basis_at``; by default
 the velocity of the march) and that one basis (V, W) serves every U*: the reduced operators are

@@ -1,5 +1,5 @@
 """Mode classification and the named bases, by rule and never by index (paper section 3,
-rom_method.md step 2).
+docs/rom_method.md, section 2).
 
 For a right eigenvector phi with state weights d (``state_weights``) and its left vector psi:
 

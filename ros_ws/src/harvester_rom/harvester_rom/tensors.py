@@ -1,5 +1,5 @@
 """The reduced quadratic and cubic tensors, matrix-free, by central directional differences of
-F (paper Eq. (taylor); rom_method.md step 4).  Nothing of second or third order is assembled in
+F (paper Eq. (taylor); docs/rom_method.md, section 4).  Nothing of second or third order is assembled in
 the full space: only residual evaluations F(x_e + s u) along combinations u of the basis columns,
 each projected at once with W.
 
@@ -21,7 +21,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class DifferenceParams:
-    """Steps of the second and third differences along unit directions (rom_method.md: any step
+    """Steps of the second and third differences along unit directions (docs/rom_method.md: any step
     from 1e-5 to 1e-1 changes no printed digit of the strip-theory cycle)."""
 
     h2: float = 1e-3

@@ -1,6 +1,6 @@
 """What every aeroharvest node shares: its own rclpy context and node on an EventsExecutor
 (the fastest lockstep round trip measured here), a one-line fault path, events, the YAML
-parameter file, and the shutdown order that exits cleanly (research/ros2_pip.md)."""
+parameter file, and the shutdown order that exits cleanly (docs/cosim_protocol.md)."""
 from __future__ import annotations
 
 import argparse
