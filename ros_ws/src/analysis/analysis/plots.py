@@ -33,22 +33,37 @@ def plot_response(t: np.ndarray, alpha: np.ndarray, xi: np.ndarray, v: np.ndarra
 
 def plot_twin(t: np.ndarray, full: dict[str, np.ndarray], twin: dict[str, np.ndarray], path: str | Path,
               title: str = "", window: tuple[float, float] | None = None) -> Path:
-    """The twin beside the full model: alpha, xi and v of both against tau (full solid, twin dashed),
-    the measured span shaded."""
+    """The twin beside the full model, alpha, xi and v against tau (full solid, twin dashed): on the
+    left the whole run with the measured span shaded; on the right the last two whole cycles of
+    each, each aligned on its own upward crossing of alpha (the periods differ, so the absolute
+    phase after many cycles says nothing: the paper's section 4.8 shows the orbits so)."""
+    from aero_struct.cycles import upward_crossings
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    for ax, key, label in zip(axes, ("alpha", "xi", "v"), (r"$\alpha$ [rad]", r"$\xi = h/b$", r"$v$")):
-        ax.plot(t, full[key], lw=0.7, color="C0", label="full model")
-        ax.plot(t, twin[key], lw=0.7, color="C3", ls="--", label="twin (reduced model)")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
+    fig, axes = plt.subplots(3, 2, figsize=(11, 7), sharex="col", gridspec_kw={"width_ratios": (2.2, 1)})
+    styles = ((full, dict(lw=0.7, color="C0", label="full model")),
+              (twin, dict(lw=0.7, color="C3", ls="--", label="twin (reduced model)")))
+    labels = (r"$\alpha$ [rad]", r"$\xi = h/b$", r"$v$")
+    for row, (key, label) in enumerate(zip(("alpha", "xi", "v"), labels)):
+        left, right = axes[row]
+        for series, style in styles:
+            left.plot(t, series[key], **style)
+            c = upward_crossings(t, series["alpha"])
+            if len(c) >= 3:
+                sel = (t >= c[-3]) & (t <= c[-1])
+                right.plot(t[sel] - c[-3], series[key][sel], **style)
+        left.set_ylabel(label)
+        for ax in (left, right):
+            ax.grid(alpha=0.3)
         if window is not None:
-            ax.axvspan(*window, color="C1", alpha=0.12, lw=0)
-    axes[0].legend(loc="upper left", fontsize=8)
-    axes[-1].set_xlabel(r"$\tau = Ut/b$")
+            left.axvspan(*window, color="C1", alpha=0.12, lw=0)
+    axes[0, 0].legend(loc="upper left", fontsize=8)
+    axes[-1, 0].set_xlabel(r"$\tau = Ut/b$")
+    axes[-1, 1].set_xlabel(r"$\tau$ from each model's upward crossing")
+    axes[0, 1].set_title("the last two cycles", fontsize=9)
     if title:
-        axes[0].set_title(title, fontsize=10)
+        axes[0, 0].set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
