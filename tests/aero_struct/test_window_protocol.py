@@ -220,14 +220,8 @@ def test_retry_lets_other_faults_through_at_once():
 def _serve(fake: FakeExecutor, limits=(1.0, 1.0), done=lambda handled: False):
     """serve() on the fake: handles what arrived; limit: limits[0] before the first message."""
     handled = []
-
-    def handle():
-        if not fake.inbox:
-            return False
-        handled.append((fake.now, fake.inbox.pop(0)))
-        return True
-
-    fake.waiter().serve(handle, lambda: done(handled), lambda: limits[1] if handled else limits[0],
+    fake.waiter().serve(fake.inbox, lambda msg: handled.append((fake.now, msg)), lambda: done(handled),
+                        lambda: limits[1] if handled else limits[0],
                         lambda s: f"no motion for {s:g} s (after {len(handled)} messages)")
     return handled
 

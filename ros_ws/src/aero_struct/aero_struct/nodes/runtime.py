@@ -1,6 +1,7 @@
 """What every aeroharvest node shares: its own rclpy context and node on an EventsExecutor
 (the fastest lockstep round trip measured here), a one-line fault path, events, the YAML
-parameter file, and the shutdown order that exits cleanly (research/ros2_pip.md)."""
+parameter file, and the shutdown order that exits cleanly (research/ros2_pip.md).  The protocol's
+checks and the timeout loop are ROS-free, in window.py."""
 from __future__ import annotations
 
 import argparse
@@ -8,7 +9,6 @@ import json
 import math
 import subprocess
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,19 +19,10 @@ from rclpy.experimental import EventsExecutor
 from ..params import InputError, SectionParams, check_finite, check_ustar
 from ..transducer import Transducer
 from . import protocol
+from .window import Fault, Waiter
 
 #: Exit codes of the nodes.
 EXIT_OK, EXIT_INPUT, EXIT_FAULT, EXIT_SIGNAL = 0, 2, 3, 130
-
-
-class Fault(RuntimeError):
-    """A protocol or numerical fault that stops the run (message: the one-line cause)."""
-
-    reported = False
-
-
-class PeerTimeout(Fault):
-    """Nothing arrived within the time allowed."""
 
 
 class Stopped(RuntimeError):
@@ -120,7 +111,8 @@ class CaseConfig(NodeConfig):
 
 
 class NodeRuntime:
-    """An rclpy node in its own context, spun by an EventsExecutor from the calling thread."""
+    """An rclpy node in its own context, spun by an EventsExecutor from the calling thread; `wait`
+    spins it under time limits."""
 
     def __init__(self, name: str, domain_id: int | None = None):
         from aeroharvest_msgs.msg import Event
@@ -132,6 +124,7 @@ class NodeRuntime:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self.wait = Waiter(lambda timeout: self.executor.spin_once(timeout_sec=timeout))
         self._Event = Event
         self.events_pub = self.node.create_publisher(Event, protocol.EVENTS, protocol.LATCHED_QOS)
         self.peer_events: list = []
@@ -146,20 +139,6 @@ class NodeRuntime:
         msg.header.stamp = protocol.stamp(tau)
         self.events_pub.publish(msg)
 
-    def spin_until(self, predicate, timeout: float, what: str) -> None:
-        """Spin until predicate() is true; Fault after timeout seconds."""
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0:
-                raise PeerTimeout(f"{what} within {timeout:g} s")
-            self.executor.spin_once(timeout_sec=min(remaining, 0.05))
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=min(0.05, max(deadline - time.monotonic(), 0.0)))
-
     def fault(self, detail: str, step: int = 0) -> Fault:
         """Report a fault at once (stderr line first, so a signal during the announcement cannot
         hide it), announce it to the peers, and return the Fault to raise."""
@@ -168,7 +147,7 @@ class NodeRuntime:
         err.reported = True
         if self.context.ok():
             self.event("fault", step, detail)
-            self.spin_for(0.3)
+            self.wait.spin_for(0.3)
         return err
 
     def close(self) -> None:

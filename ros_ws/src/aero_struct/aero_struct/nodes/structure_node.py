@@ -23,7 +23,8 @@ from ..integrate import MarchError
 from ..params import InputError, SectionParams
 from ..transducer import Transducer
 from . import protocol
-from .runtime import CaseConfig, EXIT_OK, Fault, NodeRuntime, PeerTimeout, Stopped, git_commit, json_line, node_main
+from .runtime import CaseConfig, EXIT_OK, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
+from .window import LoadsGate
 
 NAME = "structure_node"
 
@@ -75,7 +76,7 @@ class StructureNode:
         self.flow_info = None
         node.create_subscription(Loads, protocol.LOADS, self.inbox.append, protocol.DATA_QOS)
         node.create_subscription(FlowInfo, protocol.FLOW_INFO, self._on_flow_info, protocol.LATCHED_QOS)
-        self.seen: set[tuple[int, int]] = set()
+        self.gate = LoadsGate()
         self.round_trips: list[float] = []
         info = RunInfo(node=NAME, role="structure", parameters_json=json_line(asdict(cfg)), version=__version__,
                        git_commit=git_commit())
@@ -105,22 +106,8 @@ class StructureNode:
         self._check_peers()
         while self.inbox:
             msg = self.inbox.pop(0)
-            key = (msg.step, msg.iteration)
-            if msg.step == 0 and step != 0:
-                continue  # a late answer to an earlier handshake attempt: harmless
-            if key in self.seen:
-                raise Fault(f"loads for step {msg.step} iteration {msg.iteration} received twice (duplicate)")
-            self.seen.add(key)
-            if msg.step != step:
-                raise Fault(f"loads carry step {msg.step} where step {step} was expected")
-            if step == 0:
-                return msg  # any handshake attempt may be the one answered
-            if msg.iteration != iteration:
-                raise Fault(f"loads for step {step} carry iteration {msg.iteration} where {iteration} was expected")
-            f = np.asarray(msg.f, dtype=float)
-            if not np.all(np.isfinite(f)):
-                raise Fault(f"non-finite loads from flow_node at step {step} iteration {iteration}")
-            return msg
+            if self.gate.accept(step, iteration, msg.step, msg.iteration, msg.f):
+                return msg
         return None
 
     def _wait_loads(self, step: int, iteration: int, timeout: float):
@@ -132,7 +119,7 @@ class StructureNode:
                 got.append(m)
             return bool(got)
 
-        self.rt.spin_until(arrived, timeout, f"no loads from flow_node for step {step} iteration {iteration}")
+        self.rt.wait.until(arrived, timeout, f"no loads from flow_node for step {step} iteration {iteration}")
         return got[0]
 
     # -- the run -----------------------------------------------------------------------------
@@ -141,24 +128,21 @@ class StructureNode:
         confirms the link before the first window (a publisher's match alone is no proof)."""
         cfg = self.cfg
         if cfg.wait_ready:
-            self.rt.spin_until(lambda: self._check_peers() or self._reported("ready", cfg.wait_ready),
+            self.rt.wait.until(lambda: self._check_peers() or self._reported("ready", cfg.wait_ready),
                                cfg.startup_timeout, f"{', '.join(cfg.wait_ready)} did not report ready")
-        deadline = time.monotonic() + cfg.startup_timeout
-        attempt = 0
-        while True:
-            self._publish_motion(0, attempt, 0.0, part.s[0:3], part.s[3:6])
-            try:
-                return self._wait_loads(0, attempt, 0.5)
-            except PeerTimeout:
-                if time.monotonic() > deadline:
-                    raise Fault(f"flow_node did not answer the start-up handshake within {cfg.startup_timeout:g} s")
-            attempt += 1
+
+        def attempt(k: int):
+            self._publish_motion(0, k, 0.0, part.s[0:3], part.s[3:6])
+            return self._wait_loads(0, k, 0.5)
+
+        return self.rt.wait.retry(attempt, cfg.startup_timeout,
+                                  f"flow_node did not answer the start-up handshake within {cfg.startup_timeout:g} s")
 
     def run(self) -> int:
         cfg = self.cfg
         part = None
         try:
-            self.rt.spin_until(lambda: self._check_peers() or self.flow_info is not None, cfg.startup_timeout,
+            self.rt.wait.until(lambda: self._check_peers() or self.flow_info is not None, cfg.startup_timeout,
                                "flow_node did not announce itself")
             fi = self.flow_info
             folded = tuple(np.asarray(m, dtype=float).reshape(3, 3) for m in (fi.mass, fi.damping, fi.stiffness))
@@ -190,7 +174,7 @@ class StructureNode:
                     print(f"{NAME}: {line}", file=sys.stderr, flush=True)
             wall = time.perf_counter() - wall0
             if cfg.wait_done:
-                self.rt.spin_until(lambda: self._check_peers() or self._reported("done", cfg.wait_done),
+                self.rt.wait.until(lambda: self._check_peers() or self._reported("done", cfg.wait_done),
                                    cfg.peer_timeout, f"{', '.join(cfg.wait_done)} did not report done")
             rt = np.array(self.round_trips)
             summary = {"windows": cfg.n_windows, "wall_s": wall, "wall_per_window_s": wall / cfg.n_windows,
@@ -198,7 +182,7 @@ class StructureNode:
                        "round_trip_median_s": float(np.median(rt)), "round_trip_p99_s": float(np.percentile(rt, 99))}
             self.rt.event("end", cfg.n_windows, json_line(summary), part.tau)
             print(f"{NAME}: end: {json_line(summary)}", file=sys.stderr, flush=True)
-            self.rt.spin_for(0.5)  # let the recorder and the flow take the end event
+            self.rt.wait.spin_for(0.5)  # let the recorder and the flow take the end event
             return EXIT_OK
         except (Fault, CouplingError, MarchError) as err:
             raise self.rt.fault(str(err), part.step if part is not None else 0) from None

@@ -148,12 +148,14 @@ class Waiter:
                     raise Fault(what) from None
             k += 1
 
-    def serve(self, handle, done, limit, silence) -> None:
-        """Until done(): handle() the next message (it returns False when there is none), spinning
-        while idle; Fault(silence(limit())) once nothing came for limit() seconds."""
+    def serve(self, inbox: list, handle, done, limit, silence) -> None:
+        """Until done(): handle(message) for each message taken from the front of inbox (the list a
+        subscription appends to), spinning while it is empty; Fault(silence(limit())) once nothing
+        came for limit() seconds."""
         last = self.clock()
         while not done():
-            if handle():
+            if inbox:
+                handle(inbox.pop(0))
                 last = self.clock()
                 continue
             seconds = limit()

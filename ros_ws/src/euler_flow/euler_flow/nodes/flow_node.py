@@ -13,8 +13,8 @@ answer at window N (iteration 0), to test the protocol's fault handling.
 """
 from __future__ import annotations
 
+import math
 import sys
-import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -25,6 +25,7 @@ from aero_struct.cosim import FlowPartition
 from aero_struct.integrate import FactorLibrary, MarchError, Newton, default_factor
 from aero_struct.nodes import protocol
 from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
+from aero_struct.nodes.window import LATE, NEXT, REPEAT, START, MotionGate
 
 from ..march import NEWTON_MAX_ITER, NEWTON_RTOL
 from ..registry import AERO_MODELS, make_aero
@@ -85,49 +86,27 @@ class FlowNode:
                                   parameters_json=json_line(asdict(cfg))))
         run_pub.publish(RunInfo(node=NAME, role="flow", parameters_json=json_line(asdict(cfg)), version=__version__,
                                 git_commit=git_commit()))
-        self.step = 0  # the window being iterated
-        self.iteration = -1
-        self.q0 = None
-        self.f0 = None
+        self.gate = MotionGate(cfg.dt)  # the window being iterated: gate.step
+        self.f0 = None  # the loads answering the handshake
         self.pending = None  # (w_new, q, qd) of the last trial of the current window
-        self.seen: set[tuple[int, int]] = set()
         self.silent = False
 
     # -- one motion --------------------------------------------------------------------------
     def handle(self, msg) -> None:
-        key = (msg.step, msg.iteration)
         q, qd = np.asarray(msg.q, dtype=float), np.asarray(msg.qd, dtype=float)
-        if key in self.seen:
-            raise Fault(f"motion for step {msg.step} iteration {msg.iteration} received twice (duplicate)")
-        self.seen.add(key)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            raise Fault(f"non-finite motion from structure_node at step {msg.step} iteration {msg.iteration}")
-        if msg.step == 0:  # start-up handshake (repeated attempts are answered alike)
-            if self.step != 0:
-                return  # a late attempt after the run started
-            if self.q0 is None:
-                self.q0 = (q, qd)
+        kind = self.gate.accept(msg.step, msg.iteration, q, qd)
+        if kind == LATE:
+            return  # a handshake attempt that arrived after the run started
+        if kind in (START, REPEAT):  # the start-up handshake: every attempt is answered alike
+            if kind == START:
                 self.f0 = self.part.start(q, qd)
-            elif not (np.array_equal(q, self.q0[0]) and np.array_equal(qd, self.q0[1])):
-                raise Fault("the start-up handshake changed the initial motion")
             self.reply(msg, self.f0, 0, 0.0)
             return
-        if self.q0 is None:
-            raise Fault(f"motion for step {msg.step} before the start-up handshake")
-        if msg.step == self.step + 1 and msg.iteration == 0:
+        if kind == NEXT:
             if self.pending is not None:
                 self.part.commit(*self.pending)  # the previous window is committed
-            self.step, self.iteration, self.pending = msg.step, 0, None
-        elif msg.step != self.step:
-            raise Fault(f"motion carries step {msg.step} where step {self.step} or {self.step + 1} was expected")
-        elif msg.iteration != self.iteration + 1:
-            raise Fault(f"motion for step {msg.step} carries iteration {msg.iteration} where "
-                        f"{self.iteration + 1} was expected")
-        else:
-            self.iteration = msg.iteration
-        if abs(msg.tau - self.part.stepper.t - self.cfg.dt) > 1e-9 * max(1.0, msg.tau):
-            raise Fault(f"motion at tau {msg.tau:.9g} does not end a window of {self.cfg.dt:g} from "
-                        f"{self.part.stepper.t:.9g}")
+            self.pending = None
+        self.gate.check_tau(msg.tau, self.part.stepper.t)
         w_new, f, its, res = self.part.trial(q, qd)
         self.pending = (w_new, q, qd)
         self.reply(msg, f, its, res)
@@ -158,34 +137,32 @@ class FlowNode:
             self.loads_pub.publish(msg)
 
     # -- the run -----------------------------------------------------------------------------
-    def _peer_end(self) -> str | None:
+    def _structure_ended(self) -> bool:
         for ev in self.rt.peer_events:
             if ev.kind == "fault":
                 raise Stopped(f"{ev.node} reported a fault: {ev.detail}")
             if ev.kind == "end" and ev.node == "structure_node":
-                return ev.detail
-        return None
+                return True
+        return False
+
+    def silence_limit(self) -> float:
+        """Seconds without motion that make the structure a silent peer (longer before the handshake)."""
+        if self.silent:
+            return math.inf
+        return self.cfg.peer_timeout if self.gate.started else self.cfg.startup_timeout
 
     def run(self) -> int:
         cfg = self.cfg
         print(f"{NAME}: {cfg.aero} model with {self.aero.n} states, waiting for structure_node", file=sys.stderr,
               flush=True)
         try:
-            last = time.monotonic()
-            while True:
-                if self._peer_end() is not None and not self.inbox:
-                    print(f"{NAME}: end after {self.step} windows", file=sys.stderr, flush=True)
-                    return EXIT_OK
-                if self.inbox:
-                    self.handle(self.inbox.pop(0))
-                    last = time.monotonic()
-                    continue
-                limit = cfg.startup_timeout if self.q0 is None else cfg.peer_timeout
-                if time.monotonic() - last > limit and not self.silent:
-                    raise Fault(f"no motion from structure_node for {limit:g} s (after step {self.step})")
-                self.rt.executor.spin_once(timeout_sec=0.05)
+            self.rt.wait.serve(self.inbox, self.handle, lambda: self._structure_ended() and not self.inbox,
+                               self.silence_limit,
+                               lambda s: f"no motion from structure_node for {s:g} s (after step {self.gate.step})")
+            print(f"{NAME}: end after {self.gate.step} windows", file=sys.stderr, flush=True)
+            return EXIT_OK
         except (Fault, MarchError) as err:
-            raise self.rt.fault(str(err), self.step) from None
+            raise self.rt.fault(str(err), self.gate.step) from None
         except (Stopped, KeyboardInterrupt, ExternalShutdownException):
             raise
         finally:

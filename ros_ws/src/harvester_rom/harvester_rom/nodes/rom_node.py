@@ -12,7 +12,6 @@ It works the same on a replay of a recording.
 from __future__ import annotations
 
 import sys
-import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -115,32 +114,29 @@ class RomNode:
         self.max_lag = max(self.max_lag, lag)
         self._publish(ts, lag)
 
+    def _done(self) -> bool:
+        """The last window advanced; Stopped when a peer reported a fault."""
+        if self.twin.step == self.cfg.n_windows:
+            return True
+        for ev in self.rt.peer_events:
+            if ev.kind == "fault":
+                raise Stopped(f"{ev.node} reported a fault: {ev.detail}")
+        return False
+
     def run(self) -> int:
         cfg = self.cfg
         print(f"{NAME}: {cfg.mode} twin, basis {cfg.basis} ({self.rom.m} coordinates), waiting for the full model",
               file=sys.stderr, flush=True)
         self.rt.event("ready")
         try:
-            last = time.monotonic()
-            while True:
-                for ev in self.rt.peer_events:
-                    if ev.kind == "fault":
-                        raise Stopped(f"{ev.node} reported a fault: {ev.detail}")
-                if self.inbox:
-                    self.handle(self.inbox.pop(0), len(self.inbox))
-                    last = time.monotonic()
-                    if self.twin.step == cfg.n_windows:
-                        summary = {"windows": self.twin.step, "max_lag_windows": self.max_lag,
-                                   "cycles": self.twin.cycles}
-                        self.rt.event("done", self.twin.step, json_line(summary), self.twin.stepper.t)
-                        print(f"{NAME}: done: {json_line(summary)}", file=sys.stderr, flush=True)
-                        self.rt.spin_for(0.3)
-                        return EXIT_OK
-                    continue
-                limit = cfg.startup_timeout if not self.started else cfg.peer_timeout
-                if time.monotonic() - last > limit:
-                    raise Fault(f"no full-model state for {limit:g} s (after window {self.twin.step})")
-                self.rt.executor.spin_once(timeout_sec=0.05)
+            self.rt.wait.serve(self.inbox, lambda msg: self.handle(msg, len(self.inbox)), self._done,
+                               lambda: cfg.peer_timeout if self.started else cfg.startup_timeout,
+                               lambda s: f"no full-model state for {s:g} s (after window {self.twin.step})")
+            summary = {"windows": self.twin.step, "max_lag_windows": self.max_lag, "cycles": self.twin.cycles}
+            self.rt.event("done", self.twin.step, json_line(summary), self.twin.stepper.t)
+            print(f"{NAME}: done: {json_line(summary)}", file=sys.stderr, flush=True)
+            self.rt.wait.spin_for(0.3)
+            return EXIT_OK
         except Fault as err:
             raise self.rt.fault(str(err), self.twin.step) from None
         except (Stopped, KeyboardInterrupt, ExternalShutdownException):
