@@ -10,23 +10,19 @@ order every time.
 """
 from __future__ import annotations
 
-import importlib
+import contextlib
 import time
 from pathlib import Path
 
 from aero_struct import InputError
 from aero_struct.nodes import protocol
-from aero_struct.nodes.runtime import NodeRuntime, domain_from_env
+from aero_struct.nodes.runtime import NodeRuntime, domain_from_env, message_class
+from aero_struct.nodes.window import PeerTimeout
 
 from . import bag
 
 BATCH = 50  # below the depth of /clock's queue (100), so a keep-last clock listener loses nothing
 ACK_TIMEOUT_S = 30.0
-
-
-def message_class(msgtype: str):
-    package, kind, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
 def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | None = None,
@@ -45,15 +41,12 @@ def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | N
             ty = recorded.get(topic)
             if ty is None:
                 raise InputError(f"the recording has no topic {topic}; it has {', '.join(sorted(recorded))}")
-            qos = protocol.CLOCK_QOS if topic == protocol.CLOCK else (
-                protocol.LATCHED_QOS if topic in (protocol.RUN_INFO, protocol.FLOW_INFO, protocol.EVENTS)
-                else protocol.DATA_QOS)
-            pubs[topic] = node.create_publisher(message_class(ty), topic, qos)
+            pubs[topic] = node.create_publisher(message_class(ty), topic, protocol.publisher_qos(topic))
         clock_pub = pubs.get(protocol.CLOCK) or node.create_publisher(Clock, protocol.CLOCK, protocol.CLOCK_QOS)
         synth_clock = protocol.CLOCK not in pubs
-        deadline = time.monotonic() + wait_subscribers_s
-        while time.monotonic() < deadline and not all(p.get_subscription_count() > 0 for p in pubs.values()):
-            rt.executor.spin_once(timeout_sec=0.05)
+        with contextlib.suppress(PeerTimeout):  # publish to whoever is there by then
+            rt.wait.until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()), wait_subscribers_s,
+                          "subscribers")
         count, last_ns = 0, None
         wall0 = tau0 = None
         for m in bag.read_raw(bag_dir, list(pubs)):

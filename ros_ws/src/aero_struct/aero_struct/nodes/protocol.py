@@ -46,6 +46,16 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=R
                        durability=DurabilityPolicy.VOLATILE)
 
 
+def publisher_qos(topic: str) -> QoSProfile:
+    """The QoS of the protocol's publishers on topic (DATA_QOS for a topic outside the protocol):
+    what the nodes offer, the recording stores and replay offers again."""
+    if topic == CLOCK:
+        return CLOCK_QOS
+    if topic in (RUN_INFO, FLOW_INFO, EVENTS):
+        return LATCHED_QOS
+    return DATA_QOS
+
+
 def stamp(tau: float):
     """builtin_interfaces/Time carrying sim time tau."""
     from builtin_interfaces.msg import Time

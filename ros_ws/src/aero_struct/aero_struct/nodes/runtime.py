@@ -1,10 +1,12 @@
 """What every aeroharvest node shares: its own rclpy context and node on an EventsExecutor
 (the fastest lockstep round trip measured here), a one-line fault path, events, the YAML
-parameter file, and the shutdown order that exits cleanly (research/ros2_pip.md).  The protocol's
-checks and the timeout loop are ROS-free, in window.py."""
+parameter file, the command line, the shutdown order that exits cleanly (research/ros2_pip.md),
+message classes by type name and the git commit the run records.  The protocol's checks and the
+timeout loop are ROS-free, in window.py."""
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import subprocess
@@ -13,8 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from ..params import InputError, SectionParams, check_finite, check_ustar
 from ..transducer import Transducer
@@ -29,13 +32,41 @@ class Stopped(RuntimeError):
     """Another node ended the run (its fault or end event), or a signal arrived."""
 
 
-def git_commit() -> str:
+def _git(*args: str) -> str | None:
+    """git's stripped output in the checkout holding this source; None where git fails."""
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent,
-                             capture_output=True, text=True, timeout=5)
-        return out.stdout.strip() or "unknown"
+        out = subprocess.run(["git", "-C", str(Path(__file__).resolve().parent), *args], capture_output=True,
+                             text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
-        return "unknown"
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def git_commit() -> str:
+    """The commit of the checkout holding this source, or 'unknown'."""
+    return _git("rev-parse", "HEAD") or "unknown"
+
+
+def git_revision() -> tuple[str, str]:
+    """(commit, dirty): dirty is 'true' where tracked files differ from the commit, else 'false';
+    both 'unknown' outside git."""
+    commit = git_commit()
+    status = None if commit == "unknown" else _git("status", "--porcelain", "--untracked-files=no")
+    return (commit, "unknown" if status is None else ("true" if status else "false"))
+
+
+def message_class(msgtype: str):
+    """The message class of a type name pkg/msg/Type (ImportError, AttributeError or ValueError)."""
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse whose errors are one line, 'PROG: error: MESSAGE', with exit code 2."""
+
+    def error(self, message: str):
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(EXIT_INPUT)
 
 
 def load_params(path: str, node: str) -> dict:
@@ -111,24 +142,32 @@ class CaseConfig(NodeConfig):
 
 
 class NodeRuntime:
-    """An rclpy node in its own context, spun by an EventsExecutor from the calling thread; `wait`
-    spins it under time limits."""
+    """An rclpy node in its own context, spun from the calling thread by an EventsExecutor
+    (executor='single': a SingleThreadedExecutor); `wait` spins it under time limits.
 
-    def __init__(self, name: str, domain_id: int | None = None):
+    signals: rclpy's SIGINT/SIGTERM handlers end the spin (ExternalShutdownException or
+    KeyboardInterrupt) instead of Python's defaults; peers: keep the other nodes' events in
+    peer_events (the recorder, which records them raw, does without)."""
+
+    def __init__(self, name: str, domain_id: int | None = None, executor: str = "events", signals: bool = False,
+                 peers: bool = True):
         from aeroharvest_msgs.msg import Event
 
         self.name = name
         self.context = rclpy.Context()
         kwargs = {} if domain_id is None else {"domain_id": int(domain_id)}
+        if signals:
+            kwargs["signal_handler_options"] = SignalHandlerOptions.ALL
         rclpy.init(context=self.context, **kwargs)
         self.node = rclpy.create_node(name, context=self.context)
-        self.executor = EventsExecutor(context=self.context)
+        self.executor = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=self.context)
         self.executor.add_node(self.node)
         self.wait = Waiter(lambda timeout: self.executor.spin_once(timeout_sec=timeout))
         self._Event = Event
         self.events_pub = self.node.create_publisher(Event, protocol.EVENTS, protocol.LATCHED_QOS)
         self.peer_events: list = []
-        self.node.create_subscription(Event, protocol.EVENTS, self._on_event, protocol.LATCHED_QOS)
+        if peers:
+            self.node.create_subscription(Event, protocol.EVENTS, self._on_event, protocol.LATCHED_QOS)
 
     def _on_event(self, msg) -> None:
         if msg.node != self.name:
@@ -181,7 +220,7 @@ def run_node(name: str, body) -> int:
 
 def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[str] | None = None) -> int:
     """The console script of a node: --params FILE.yaml (its `name:` mapping) and --domain-id N."""
-    ap = argparse.ArgumentParser(prog=prog, description=doc.split("\n")[0])
+    ap = ArgumentParser(prog=prog, description=doc.split("\n")[0])
     ap.add_argument("--params", required=True, help=f"YAML file with a {name} mapping")
     ap.add_argument("--domain-id", default=None)
 

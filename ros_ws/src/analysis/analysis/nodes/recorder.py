@@ -19,45 +19,30 @@ Bad arguments (including an existing --bag) exit 2 with one line; a failure whil
 """
 from __future__ import annotations
 
-import argparse
-import importlib
 import json
+import math
 import os
 import socket
-import subprocess
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from aero_struct.nodes import protocol as P
+from aero_struct.nodes.runtime import ArgumentParser, NodeRuntime, git_revision, message_class
+from aeroharvest_msgs.msg import Event, RunInfo
+
 from .. import __version__
+from ..bag import BagWriter, qos_dict
 
 PROG = "aeroharvest-recorder"
 #: nodes whose Event(kind in END_KINDS) ends the recording
 STOP_NODES = ("structure_node",)
 END_KINDS = ("end", "fault")
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
-        sys.stderr.write(f"{PROG}: error: {message}\n")
-        raise SystemExit(2)
-
-
-def git_commit(start: Path | None = None) -> tuple[str, str]:
-    """(commit, dirty flag 'true'/'false'/'unknown') of the repository holding this source."""
-    where = str(start or Path(__file__).resolve().parent)
-    try:
-        out = subprocess.run(["git", "-C", where, "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=10)
-        if out.returncode != 0 or not out.stdout.strip():
-            return "unknown", "unknown"
-        commit = out.stdout.strip()
-        st = subprocess.run(["git", "-C", where, "status", "--porcelain", "--untracked-files=no"],
-                            capture_output=True, text=True, timeout=10)
-        dirty = "unknown" if st.returncode != 0 else ("true" if st.stdout.strip() else "false")
-        return commit, dirty
-    except (OSError, subprocess.SubprocessError):
-        return "unknown", "unknown"
 
 
 def load_json_arg(text: str):
@@ -73,8 +58,9 @@ def load_json_arg(text: str):
         raise ValueError(f"neither a file nor a JSON text: {text[:60]!r} ({exc})") from None
 
 
-def _parse(argv: list[str] | None) -> argparse.Namespace:
-    p = _Parser(prog=PROG, description=__doc__.split("\n\n")[0])
+def _parse(argv: list[str] | None):
+    """The checked command line; a.topics: topic -> type, a.classes: topic -> message class."""
+    p = ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     p.add_argument("--bag", required=True, help="recording directory to create (must not exist)")
     p.add_argument("--topics", nargs="+", metavar="TOPIC",
                    help="topics to record (default: all of protocol.TOPIC_TYPES); "
@@ -102,23 +88,20 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         a.parameters = load_json_arg(a.metadata_json)
     except ValueError as exc:
         p.error(f"--metadata-json: {exc}")
+    topics = {}
+    for t in a.topics or P.TOPIC_TYPES:
+        name, sep, typ = t.partition("=")
+        if sep and typ.count("/") != 2:
+            p.error(f"--topics {t}: type must be pkg/msg/Type")
+        if not sep and t not in P.TOPIC_TYPES:
+            p.error(f"--topics {t}: not a protocol topic ({', '.join(P.TOPIC_TYPES)}); give TOPIC=pkg/msg/Type")
+        topics[name] = typ if sep else P.TOPIC_TYPES[t]
+    try:
+        a.classes = {t: message_class(typ) for t, typ in topics.items()}
+    except (ImportError, AttributeError, ValueError) as exc:
+        p.error(f"--topics: message type not importable: {exc}")
+    a.topics = topics
     return a
-
-
-def _msg_class(msgtype: str):
-    pkg, kind, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-
-
-def publisher_qos(topic: str):
-    """The QoS the protocol's publishers use on ``topic`` (what the recording stores and replay uses)."""
-    from aero_struct.nodes import protocol as P
-
-    if topic == P.CLOCK:
-        return P.CLOCK_QOS
-    if topic in (P.RUN_INFO, P.FLOW_INFO, P.EVENTS):
-        return P.LATCHED_QOS
-    return P.DATA_QOS
 
 
 def subscription_qos(topic: str):
@@ -130,140 +113,88 @@ def subscription_qos(topic: str):
     instead of overwriting unread ones: measured, a consumer slowed to 0.5 ms/message lost 58% of
     30000 messages with KEEP_LAST 5000 and none with KEEP_ALL when the publisher waited for acks.
     """
-    from rclpy.qos import HistoryPolicy, QoSProfile
-
-    from aero_struct.nodes import protocol as P
-
     base = P.CLOCK_QOS if topic == P.CLOCK else P.DATA_QOS
     return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=base.depth, reliability=base.reliability,
                       durability=base.durability)
 
 
 def qos_to_dict(qos) -> dict:
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
-
-    from ..bag import qos_dict
-
     return qos_dict(qos.depth, reliable=qos.reliability == ReliabilityPolicy.RELIABLE,
                     transient_local=qos.durability == DurabilityPolicy.TRANSIENT_LOCAL,
                     keep_all=qos.history == HistoryPolicy.KEEP_ALL)
 
 
+class Recorder:
+    """One recording: the bag (created at once), then raw subscriptions on a NodeRuntime of its own
+    that write each message as it arrives until structure_node's end or fault event (plus linger)."""
+
+    def __init__(self, a):
+        self.a = a
+        self.commit, dirty = git_revision()
+        self.params_json = json.dumps(a.parameters, sort_keys=True)
+        info = {"parameters": self.params_json, "version": __version__, "git_commit": self.commit, "git_dirty": dirty,
+                "recorder": PROG, "started_unix_ns": str(time.time_ns()), "host": socket.gethostname(),
+                "python": "%d.%d.%d" % sys.version_info[:3], "ros_distro": os.environ.get("ROS_DISTRO", "kilted")}
+        self.writer = BagWriter(a.bag, a.topics, qos={t: [qos_to_dict(P.publisher_qos(t))] for t in a.topics},
+                                info=info, flush_every=a.flush_every, library=f"{PROG} {__version__}")
+        self.deadline = self.end = self.error = None
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        try:
+            self.writer.write(topic, data, time.time_ns())
+        except Exception as exc:  # disk full, closed writer ...
+            self.error = f"writing {topic}: {exc}"
+            return
+        if topic == P.EVENTS and self.deadline is None:
+            ev = deserialize_message(data, Event)
+            if ev.node in STOP_NODES and ev.kind in END_KINDS:
+                self.end = f"{ev.kind} from {ev.node} at step {ev.step}" + (f": {ev.detail}" if ev.detail else "")
+                self.deadline = time.monotonic() + self.a.linger
+
+    def _finished(self) -> bool:
+        return self.error is not None or (self.deadline is not None and time.monotonic() >= self.deadline)
+
+    def run(self) -> int:
+        a, writer = self.a, self.writer
+        rt = NodeRuntime("recorder", a.domain_id, executor=a.executor, signals=True, peers=False)
+        subs = [rt.node.create_subscription(cls, t, partial(self.on_message, t), subscription_qos(t), raw=True)
+                for t, cls in a.classes.items()]
+        rt.node.create_publisher(RunInfo, P.RUN_INFO, P.LATCHED_QOS).publish(
+            RunInfo(node="recorder", role="recorder", parameters_json=self.params_json, version=__version__,
+                    git_commit=self.commit))
+        rt.event("ready", 0, str(a.bag))
+        sys.stderr.write(f"recorder: ready: recording {len(subs)} topics to {a.bag} (pid {os.getpid()})\n")
+        sys.stderr.flush()
+        reason, rc = "unknown", 0
+        try:
+            rt.wait.until(self._finished, math.inf, "the end of the run")
+            reason, rc = (f"error: {self.error}", 1) if self.error is not None else (self.end, 0)
+        except (ExternalShutdownException, KeyboardInterrupt):
+            reason = "signal"
+        except Exception as exc:  # noqa: BLE001 - close the bag whatever happened
+            reason, rc = f"error: {exc!r}", 1
+        finally:
+            try:
+                writer.close(reason=reason, messages=str(writer.count), stopped_unix_ns=str(time.time_ns()))
+            except Exception as exc:  # noqa: BLE001
+                sys.stderr.write(f"{PROG}: error: closing {a.bag}: {exc}\n")
+                rc = 1
+            rt.close()
+        counts = ", ".join(f"{t} {w['count']}" for t, w in writer.topics.items() if w["count"])
+        sys.stderr.write(f"recorder: closed {a.bag}: {writer.count} messages ({counts}); {reason}\n")
+        if rc:
+            sys.stderr.write(f"{PROG}: error: {reason}\n")
+        return rc
+
+
 def main(argv: list[str] | None = None) -> int:
     a = _parse(argv)
-    from aero_struct.nodes import protocol as P
-
-    # topics -> types (checked before anything starts)
-    if a.topics:
-        topics = {}
-        for t in a.topics:
-            name, sep, typ = t.partition("=")
-            if sep:
-                if typ.count("/") != 2:
-                    sys.stderr.write(f"{PROG}: error: --topics {t}: type must be pkg/msg/Type\n")
-                    return 2
-                topics[name] = typ
-            elif t in P.TOPIC_TYPES:
-                topics[t] = P.TOPIC_TYPES[t]
-            else:
-                sys.stderr.write(f"{PROG}: error: --topics {t}: not a protocol topic "
-                                 f"({', '.join(P.TOPIC_TYPES)}); give TOPIC=pkg/msg/Type\n")
-                return 2
-    else:
-        topics = dict(P.TOPIC_TYPES)
     try:
-        classes = {t: _msg_class(typ) for t, typ in topics.items()}
-    except (ImportError, AttributeError, ValueError) as exc:
-        sys.stderr.write(f"{PROG}: error: --topics: message type not importable: {exc}\n")
-        return 2
-
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.serialization import deserialize_message
-
-    from aeroharvest_msgs.msg import Event, RunInfo
-
-    from ..bag import BagWriter
-
-    commit, dirty = git_commit()
-    params_json = json.dumps(a.parameters, sort_keys=True)
-    info = {"parameters": params_json, "version": __version__, "git_commit": commit, "git_dirty": dirty,
-            "recorder": PROG, "started_unix_ns": str(time.time_ns()), "host": socket.gethostname(),
-            "python": "%d.%d.%d" % sys.version_info[:3], "ros_distro": os.environ.get("ROS_DISTRO", "kilted")}
-    sub_qos = {t: subscription_qos(t) for t in topics}
-    try:
-        writer = BagWriter(a.bag, topics, qos={t: [qos_to_dict(publisher_qos(t))] for t in topics},
-                           info=info, flush_every=a.flush_every, library=f"{PROG} {__version__}")
+        recorder = Recorder(a)
     except (OSError, ValueError) as exc:
         sys.stderr.write(f"{PROG}: error: cannot create {a.bag}: {exc}\n")
         return 2 if isinstance(exc, FileExistsError) else 1
-
-    rclpy.init(domain_id=a.domain_id)
-    node = rclpy.create_node("recorder")
-    if a.executor == "events":
-        from rclpy.experimental import EventsExecutor
-        executor = EventsExecutor()
-    else:
-        executor = SingleThreadedExecutor()
-    state = {"deadline": None, "end": None, "error": None}
-
-    def on_message(topic: str, data: bytes) -> None:
-        try:
-            writer.write(topic, data, time.time_ns())
-        except Exception as exc:  # disk full, closed writer ...
-            state["error"] = f"writing {topic}: {exc}"
-            return
-        if topic == P.EVENTS and state["deadline"] is None:
-            ev = deserialize_message(data, Event)
-            if ev.node in STOP_NODES and ev.kind in END_KINDS:
-                state["end"] = f"{ev.kind} from {ev.node} at step {ev.step}" + (f": {ev.detail}" if ev.detail else "")
-                state["deadline"] = time.monotonic() + a.linger
-
-    subs = [node.create_subscription(classes[t], t, (lambda data, t=t: on_message(t, data)), sub_qos[t], raw=True)
-            for t in topics]
-    ev_pub = node.create_publisher(Event, P.EVENTS, P.LATCHED_QOS)
-    info_pub = node.create_publisher(RunInfo, P.RUN_INFO, P.LATCHED_QOS)
-    executor.add_node(node)
-    info_pub.publish(RunInfo(header=_header(P), node="recorder", role="recorder", parameters_json=params_json,
-                             version=__version__, git_commit=commit))
-    ev_pub.publish(Event(header=_header(P), node="recorder", kind="ready", step=0, detail=str(a.bag)))
-    sys.stderr.write(f"recorder: ready: recording {len(subs)} topics to {a.bag} (pid {os.getpid()})\n")
-    sys.stderr.flush()
-
-    reason, rc = "unknown", 0
-    try:
-        while True:
-            executor.spin_once(timeout_sec=0.05)
-            if state["error"]:
-                reason, rc = f"error: {state['error']}", 1
-                break
-            if state["deadline"] is not None and time.monotonic() >= state["deadline"]:
-                reason = state["end"]
-                break
-    except (ExternalShutdownException, KeyboardInterrupt):
-        reason = "signal"
-    except Exception as exc:  # noqa: BLE001 - close the bag whatever happened
-        reason, rc = f"error: {exc!r}", 1
-    finally:
-        try:
-            writer.close(reason=reason, messages=str(writer.count), stopped_unix_ns=str(time.time_ns()))
-        except Exception as exc:  # noqa: BLE001
-            sys.stderr.write(f"{PROG}: error: closing {a.bag}: {exc}\n")
-            rc = 1
-        rclpy.try_shutdown()
-        executor.shutdown()
-        node.destroy_node()
-    counts = ", ".join(f"{t} {w['count']}" for t, w in writer.topics.items() if w["count"])
-    sys.stderr.write(f"recorder: closed {a.bag}: {writer.count} messages ({counts}); {reason}\n")
-    if rc:
-        sys.stderr.write(f"{PROG}: error: {reason}\n")
-    return rc
-
-
-def _header(P):
-    from std_msgs.msg import Header
-
-    return Header(stamp=P.stamp(0.0), frame_id="")
+    return recorder.run()
 
 
 if __name__ == "__main__":
