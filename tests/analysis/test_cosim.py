@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aero_struct import SectionParams, Transducer
+from aero_struct import InputError, SectionParams, Transducer
 from aero_struct.nodes.structure_node import StructureConfig
 from analysis import bag
 from analysis.launch import launch
@@ -24,6 +24,7 @@ TR = Transducer("plunge", 0.2, 1.0)
 KEYS = ("alpha", "xi", "v", "power", "period")
 BIN = Path(sys.executable).parent
 BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "100"))
+FAULTY_FLOW = Path(__file__).with_name("faulty_flow.py")  # flow_node corrupting one answer
 
 
 def domain(offset: int) -> int:
@@ -31,10 +32,10 @@ def domain(offset: int) -> int:
     return 1 + (BASE_DOMAIN + 7 + offset) % 232
 
 
-def configs(t_end=3000.0, coupling="implicit", accel="iqn-ils", peer_timeout=10.0, fault=None):
+def configs(t_end=3000.0, coupling="implicit", accel="iqn-ils", peer_timeout=10.0):
     s = StructureConfig(ustar=7.0, mount="plunge", chi=0.2, r=1.0, section=SEC.as_dict(), t_end=t_end,
                         coupling=coupling, accel=accel, peer_timeout=peer_timeout, wait_ready=("recorder",))
-    f = FlowConfig(aero="strip", section=SEC.as_dict(), peer_timeout=peer_timeout, inject_fault=fault)
+    f = FlowConfig(aero="strip", section=SEC.as_dict(), peer_timeout=peer_timeout)
     return s, f
 
 
@@ -135,23 +136,34 @@ def test_replay_republishes_the_recording_with_sim_time(implicit_run):
 
 
 FAULTS = [
-    ({"kind": "wrong-step", "step": 40}, "structure_node", "step 41 where step 40"),
-    ({"kind": "wrong-iteration", "step": 40}, "structure_node", "iteration 1 where 0"),
-    ({"kind": "duplicate", "step": 40}, "structure_node", "received twice (duplicate)"),
-    ({"kind": "nan", "step": 40}, "structure_node", "non-finite loads"),
-    ({"kind": "silent", "step": 40}, "structure_node", "no loads from flow_node for step 40"),
+    ("wrong-step", "structure_node", "step 41 where step 40"),
+    ("wrong-iteration", "structure_node", "iteration 1 where 0"),
+    ("duplicate", "structure_node", "received twice (duplicate)"),
+    ("nan", "structure_node", "non-finite loads"),
+    ("silent", "structure_node", "no loads from flow_node for step 40"),
 ]
 
 
-@pytest.mark.parametrize("fault, node, words", FAULTS, ids=[f[0]["kind"] for f in FAULTS])
+@pytest.mark.parametrize("fault, node, words", FAULTS, ids=[f[0] for f in FAULTS])
 def test_faults_stop_the_run_cleanly(tmp_path, fault, node, words):
+    """faulty_flow.py, in place of aeroharvest-flow, corrupts its answer to window 40."""
     run_dir = tmp_path / "run"
-    record = launch(run_dir, *configs(t_end=100.0, peer_timeout=2.0, fault=fault), domain_id=domain(3), quiet=True)
+    faulty = [sys.executable, str(FAULTY_FLOW), "--fault", fault, "--at", "40"]
+    dom = domain(14 + [f[0] for f in FAULTS].index(fault))  # 14..18: a domain for each fault
+    record = launch(run_dir, *configs(t_end=100.0, peer_timeout=2.0), domain_id=dom, quiet=True,
+                    commands={"flow_node": faulty})
+    assert record["nodes"]["flow_node"]["command"][:len(faulty)] == faulty
     assert record["status"] == "failed"
     assert record["failure"]["node"] == node and words in record["failure"]["cause"], record["failure"]
     assert all(n["exit_code"] is not None for n in record["nodes"].values())  # every node has exited
     st = bag.committed_states(run_dir / "bag")  # readable up to the last committed window
     np.testing.assert_array_equal(st.step, np.arange(40))
+
+
+def test_the_launcher_refuses_a_command_for_an_unknown_node(tmp_path):
+    with pytest.raises(InputError, match=r"^commands: unknown node 'flow'; known: recorder, rom_node, flow_node, "):
+        launch(tmp_path / "run", *configs(t_end=1.0), commands={"flow": ["true"]})
+    assert not (tmp_path / "run").exists()  # refused before anything starts
 
 
 def _pids(run_dir: Path) -> list[int]:

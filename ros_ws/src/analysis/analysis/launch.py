@@ -144,9 +144,18 @@ def prepare(run_dir: Path, configs: dict, run_params: dict) -> dict[str, Path]:
 
 
 def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_id: int | None = None,
-           quiet: bool = False, command: list[str] | None = None, twin: RomConfig | None = None) -> dict:
+           quiet: bool = False, command: list[str] | None = None, twin: RomConfig | None = None,
+           commands: dict[str, list[str]] | None = None) -> dict:
     """Run the co-simulation (and the twin, if given); return the run record (also run_dir/run.json).
-    structure_node is made to wait for the recorder (and the twin) before its first window."""
+    structure_node is made to wait for the recorder (and the twin) before its first window.
+
+    commands: node name -> the command (argv list) that starts that node instead of its console
+    script of EXECUTABLES, e.g. {"flow_node": [sys.executable, "my_flow.py"]}; the launcher appends
+    the node's own arguments (--params FILE; the recorder's --bag DIR --metadata-json FILE)."""
+    commands = dict(commands or {})
+    unknown = sorted(set(commands) - set(NODES))
+    if unknown:
+        raise InputError(f"commands: unknown node {unknown[0]!r}; known: {', '.join(NODES)}")
     domain = domain_from_env(domain_id if domain_id is not None else os.environ.get("ROS_DOMAIN_ID"))
     if domain is None:
         domain = random.randint(1, 200)
@@ -165,10 +174,12 @@ def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_i
         if not quiet and name == "structure_node":
             sys.stderr.write(line)
 
-    cmds = {"recorder": [executable(EXECUTABLES["recorder"]), "--bag", str(run_dir / "bag"),
-                         "--metadata-json", str(files["run"])]}
+    def start(name: str) -> list[str]:
+        return list(commands[name]) if name in commands else [executable(EXECUTABLES[name])]
+
+    cmds = {"recorder": start("recorder") + ["--bag", str(run_dir / "bag"), "--metadata-json", str(files["run"])]}
     for name in configs:
-        cmds[name] = [executable(EXECUTABLES[name]), "--params", str(files[name])]
+        cmds[name] = start(name) + ["--params", str(files[name])]
     t0 = time.time()
     nodes: list[NodeProcess] = []
     interrupted = False

@@ -7,13 +7,9 @@ iteration rolls back), and commits its last trial when the next window starts.  
 or iteration, a duplicate, a NaN or a silent structure beyond the timeout stops the run.
 
     aeroharvest-flow --params FILE.yaml [--domain-id N]
-
-`inject_fault: {kind: wrong-step|wrong-iteration|duplicate|nan|silent, step: N}` corrupts the
-answer at window N (iteration 0), to test the protocol's fault handling.
 """
 from __future__ import annotations
 
-import math
 import sys
 from dataclasses import asdict, dataclass, field
 
@@ -31,7 +27,6 @@ from ..march import NEWTON_MAX_ITER, NEWTON_RTOL
 from ..registry import AERO_MODELS, make_aero
 
 NAME = "flow_node"
-FAULTS = ("wrong-step", "wrong-iteration", "duplicate", "nan", "silent")
 
 
 @dataclass(frozen=True)
@@ -45,16 +40,12 @@ class FlowConfig(NodeConfig):
     mesh: str | None = None  # euler: mesh label NIxNJ (default 96x32)
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0
-    inject_fault: dict | None = None
 
     def __post_init__(self) -> None:
         if self.aero not in AERO_MODELS:
             raise InputError(f"unknown aerodynamic model {self.aero!r}; choose one of {', '.join(AERO_MODELS)}")
         SectionParams().with_values(**self.section)
         self.check_positive("dt", "peer_timeout", "startup_timeout")
-        if self.inject_fault is not None:
-            if self.inject_fault.get("kind") not in FAULTS or int(self.inject_fault.get("step", 0)) < 1:
-                raise InputError(f"inject_fault needs kind in {', '.join(FAULTS)} and step >= 1")
 
 
 class FlowNode:
@@ -89,7 +80,6 @@ class FlowNode:
         self.gate = MotionGate(cfg.dt)  # the window being iterated: gate.step
         self.f0 = None  # the loads answering the handshake
         self.pending = None  # (w_new, q, qd) of the last trial of the current window
-        self.silent = False
 
     # -- one motion --------------------------------------------------------------------------
     def handle(self, msg) -> None:
@@ -112,29 +102,11 @@ class FlowNode:
         self.reply(msg, f, its, res)
 
     def reply(self, motion, f, iterations: int, residual: float) -> None:
-        step, iteration = motion.step, motion.iteration
-        fault = self.cfg.inject_fault
-        f = np.asarray(f, dtype=float).copy()
-        copies = 1
-        if fault is not None and step == int(fault["step"]) and iteration == 0:
-            kind = fault["kind"]
-            if kind == "wrong-step":
-                step += 1
-            elif kind == "wrong-iteration":
-                iteration += 1
-            elif kind == "duplicate":
-                copies = 2
-            elif kind == "nan":
-                f[0] = np.nan
-            elif kind == "silent":
-                self.silent = True
-        if self.silent:
-            return
-        msg = self._Loads(step=int(step), iteration=int(iteration), tau=float(motion.tau), f=f,
-                          flow_iterations=int(iterations), flow_residual=float(residual))
+        """Loads(f) answering motion: the same step, iteration, tau and stamp."""
+        msg = self._Loads(step=int(motion.step), iteration=int(motion.iteration), tau=float(motion.tau),
+                          f=np.asarray(f, dtype=float), flow_iterations=int(iterations), flow_residual=float(residual))
         msg.header.stamp = motion.header.stamp
-        for _ in range(copies):
-            self.loads_pub.publish(msg)
+        self.loads_pub.publish(msg)
 
     # -- the run -----------------------------------------------------------------------------
     def _structure_ended(self) -> bool:
@@ -147,8 +119,6 @@ class FlowNode:
 
     def silence_limit(self) -> float:
         """Seconds without motion that make the structure a silent peer (longer before the handshake)."""
-        if self.silent:
-            return math.inf
         return self.cfg.peer_timeout if self.gate.started else self.cfg.startup_timeout
 
     def run(self) -> int:

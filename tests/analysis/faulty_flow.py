@@ -1,0 +1,62 @@
+"""flow_node with one corrupted answer, for the co-simulation's fault tests (test_cosim.py starts
+it through launch(commands={"flow_node": ...}) in place of aeroharvest-flow).
+
+    python tests/analysis/faulty_flow.py --fault KIND --at N --params FILE.yaml [--domain-id N]
+
+The answer to Motion(N, iteration 0) is corrupted: wrong-step (its Loads carry step N + 1),
+wrong-iteration (iteration 1), duplicate (sent twice), nan (a NaN load) or silent (no answer from
+then on, and no silence limit of its own: the structure is the node that times out).
+"""
+import copy
+import math
+import sys
+from functools import partial
+
+import numpy as np
+
+from aero_struct.nodes.runtime import ArgumentParser, node_main
+from euler_flow.nodes.flow_node import NAME, FlowConfig, FlowNode
+
+FAULTS = ("wrong-step", "wrong-iteration", "duplicate", "nan", "silent")
+
+
+class FaultyFlow(FlowNode):
+    def __init__(self, fault: str, at: int, cfg: FlowConfig, domain_id: int | None = None):
+        super().__init__(cfg, domain_id)
+        self.fault, self.at = fault, at
+        self.silent = False
+
+    def reply(self, motion, f, iterations: int, residual: float) -> None:
+        if (motion.step, motion.iteration) == (self.at, 0):
+            if self.fault == "silent":
+                self.silent = True
+            elif self.fault in ("wrong-step", "wrong-iteration"):
+                motion = copy.copy(motion)
+                if self.fault == "wrong-step":
+                    motion.step += 1
+                else:
+                    motion.iteration += 1
+            elif self.fault == "nan":
+                f = np.array(f, dtype=float)
+                f[0] = math.nan
+            elif self.fault == "duplicate":
+                super().reply(motion, f, iterations, residual)
+        if not self.silent:
+            super().reply(motion, f, iterations, residual)
+
+    def silence_limit(self) -> float:
+        return math.inf if self.silent else super().silence_limit()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = ArgumentParser(prog="faulty_flow", add_help=False)
+    ap.add_argument("--fault", choices=FAULTS, required=True)
+    ap.add_argument("--at", type=int, required=True)
+    a, rest = ap.parse_known_args(argv)
+    if a.at < 1:
+        ap.error(f"--at must be a window >= 1, got {a.at}")
+    return node_main("faulty_flow", NAME, __doc__, FlowConfig, partial(FaultyFlow, a.fault, a.at), rest)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
