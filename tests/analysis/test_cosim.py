@@ -19,6 +19,8 @@ from analysis.report import analyse
 from analysis.runs import run_lco, system_factory
 from euler_flow.nodes.flow_node import FlowConfig
 
+pytestmark = pytest.mark.ros
+
 SEC = SectionParams()
 TR = Transducer("plunge", 0.2, 1.0)
 KEYS = ("alpha", "xi", "v", "power", "period")

@@ -29,6 +29,7 @@ START_TIMEOUT = 30.0
 PARAMS = {"ustar": 7.0, "mount": "plunge", "chi": 0.2, "r": 1.0, "dt": 0.2, "note": "recorder test"}
 SHM = Path("/dev/shm")
 
+pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 

@@ -21,6 +21,8 @@ from euler_flow.nodes.flow_node import FlowConfig
 from harvester_rom import build_rom
 from harvester_rom.nodes.rom_node import RomConfig
 
+pytestmark = pytest.mark.ros
+
 SEC = SectionParams().as_dict()
 BIN = Path(sys.executable).parent
 BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "100"))
