@@ -1,50 +1,72 @@
 """What every aeroharvest node shares: its own rclpy context and node on an EventsExecutor
 (the fastest lockstep round trip measured here), a one-line fault path, events, the YAML
-parameter file, and the shutdown order that exits cleanly (docs/cosim_protocol.md)."""
+parameter file, the command line, the shutdown order that exits cleanly (docs/cosim_protocol.md),
+message classes by type name and the git commit the run records.  The protocol's checks and the
+timeout loop are ROS-free, in window.py."""
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import subprocess
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from ..checks import InputError, check_finite, check_ustar
 from ..section import SectionParams, Transducer
 from . import protocol
+from .window import Fault, Waiter
 
 #: Exit codes of the nodes.
 EXIT_OK, EXIT_INPUT, EXIT_FAULT, EXIT_SIGNAL = 0, 2, 3, 130
-
-
-class Fault(RuntimeError):
-    """A protocol or numerical fault that stops the run (message: the one-line cause)."""
-
-    reported = False
-
-
-class PeerTimeout(Fault):
-    """Nothing arrived within the time allowed."""
 
 
 class Stopped(RuntimeError):
     """Another node ended the run (its fault or end event), or a signal arrived."""
 
 
-def git_commit() -> str:
+def _git(*args: str) -> str | None:
+    """git's stripped output in the checkout holding this source; None where git fails."""
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent,
-                             capture_output=True, text=True, timeout=5)
-        return out.stdout.strip() or "unknown"
+        out = subprocess.run(["git", "-C", str(Path(__file__).resolve().parent), *args], capture_output=True,
+                             text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
-        return "unknown"
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def git_commit() -> str:
+    """The commit of the checkout holding this source, or 'unknown'."""
+    return _git("rev-parse", "HEAD") or "unknown"
+
+
+def git_revision() -> tuple[str, str]:
+    """(commit, dirty): dirty is 'true' where tracked files differ from the commit, else 'false';
+    both 'unknown' outside git."""
+    commit = git_commit()
+    status = None if commit == "unknown" else _git("status", "--porcelain", "--untracked-files=no")
+    return (commit, "unknown" if status is None else ("true" if status else "false"))
+
+
+def message_class(msgtype: str):
+    """The message class of a type name pkg/msg/Type (ImportError, AttributeError or ValueError)."""
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse whose errors are one line, 'PROG: error: MESSAGE', with exit code 2."""
+
+    def error(self, message: str):
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        raise SystemExit(EXIT_INPUT)
 
 
 def load_params(path: str, node: str) -> dict:
@@ -120,22 +142,32 @@ class CaseConfig(NodeConfig):
 
 
 class NodeRuntime:
-    """An rclpy node in its own context, spun by an EventsExecutor from the calling thread."""
+    """An rclpy node in its own context, spun from the calling thread by an EventsExecutor
+    (executor='single': a SingleThreadedExecutor); `wait` spins it under time limits.
 
-    def __init__(self, name: str, domain_id: int | None = None):
+    signals: rclpy's SIGINT/SIGTERM handlers end the spin (ExternalShutdownException or
+    KeyboardInterrupt) instead of Python's defaults; peers: keep the other nodes' events in
+    peer_events (the recorder, which records them raw, does without)."""
+
+    def __init__(self, name: str, domain_id: int | None = None, executor: str = "events", signals: bool = False,
+                 peers: bool = True):
         from aeroharvest_msgs.msg import Event
 
         self.name = name
         self.context = rclpy.Context()
         kwargs = {} if domain_id is None else {"domain_id": int(domain_id)}
+        if signals:
+            kwargs["signal_handler_options"] = SignalHandlerOptions.ALL
         rclpy.init(context=self.context, **kwargs)
         self.node = rclpy.create_node(name, context=self.context)
-        self.executor = EventsExecutor(context=self.context)
+        self.executor = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=self.context)
         self.executor.add_node(self.node)
+        self.wait = Waiter(lambda timeout: self.executor.spin_once(timeout_sec=timeout))
         self._Event = Event
         self.events_pub = self.node.create_publisher(Event, protocol.EVENTS, protocol.LATCHED_QOS)
         self.peer_events: list = []
-        self.node.create_subscription(Event, protocol.EVENTS, self._on_event, protocol.LATCHED_QOS)
+        if peers:
+            self.node.create_subscription(Event, protocol.EVENTS, self._on_event, protocol.LATCHED_QOS)
 
     def _on_event(self, msg) -> None:
         if msg.node != self.name:
@@ -146,20 +178,6 @@ class NodeRuntime:
         msg.header.stamp = protocol.stamp(tau)
         self.events_pub.publish(msg)
 
-    def spin_until(self, predicate, timeout: float, what: str) -> None:
-        """Spin until predicate() is true; Fault after timeout seconds."""
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0:
-                raise PeerTimeout(f"{what} within {timeout:g} s")
-            self.executor.spin_once(timeout_sec=min(remaining, 0.05))
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=min(0.05, max(deadline - time.monotonic(), 0.0)))
-
     def fault(self, detail: str, step: int = 0) -> Fault:
         """Report a fault at once (stderr line first, so a signal during the announcement cannot
         hide it), announce it to the peers, and return the Fault to raise."""
@@ -168,7 +186,7 @@ class NodeRuntime:
         err.reported = True
         if self.context.ok():
             self.event("fault", step, detail)
-            self.spin_for(0.3)
+            self.wait.spin_for(0.3)
         return err
 
     def close(self) -> None:
@@ -202,7 +220,7 @@ def run_node(name: str, body) -> int:
 
 def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[str] | None = None) -> int:
     """The console script of a node: --params FILE.yaml (its `name:` mapping) and --domain-id N."""
-    ap = argparse.ArgumentParser(prog=prog, description=doc.split("\n")[0])
+    ap = ArgumentParser(prog=prog, description=doc.split("\n")[0])
     ap.add_argument("--params", required=True, help=f"YAML file with a {name} mapping")
     ap.add_argument("--domain-id", default=None)
 
