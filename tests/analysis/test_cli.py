@@ -137,3 +137,16 @@ def test_bad_input_through_the_console_script():
     p = run("lco", "--mount", "plunge", "--r", "-1")
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.strip().splitlines() == ["aeroharvest: error: r must be > 0, got -1"]
+
+
+@pytest.mark.parametrize("cls_path", ["euler_flow.nodes.flow_node:FlowConfig", "harvester_rom.nodes.rom_node:RomConfig"])
+@pytest.mark.parametrize("kw, words", [({"aero": "panel"}, "unknown aerodynamic model 'panel'"),
+                                       ({"aero": "strip", "mach": 0.2}, "strip theory takes no options, got mach")])
+def test_a_node_refuses_a_model_it_cannot_build_before_it_starts(cls_path, kw, words):
+    import importlib
+
+    from aero_struct import InputError
+
+    module, name = cls_path.split(":")
+    with pytest.raises(InputError, match=words):
+        getattr(importlib.import_module(module), name)(**kw)

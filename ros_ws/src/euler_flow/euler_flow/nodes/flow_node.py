@@ -16,14 +16,14 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from rclpy.executors import ExternalShutdownException
 
-from aero_struct import InputError, SectionParams, __version__
+from aero_struct import SectionParams, __version__
 from aero_struct.cosim import FlowPartition
 from aero_struct.integrate import MarchError
 from aero_struct.nodes import protocol
 from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 from aero_struct.nodes.window import LATE, NEXT, REPEAT, START, MotionGate
 
-from ..registry import AERO_MODELS, make_aero
+from ..registry import case_options, make_aero
 
 NAME = "flow_node"
 
@@ -41,8 +41,7 @@ class FlowConfig(NodeConfig):
     startup_timeout: float = 60.0
 
     def __post_init__(self) -> None:
-        if self.aero not in AERO_MODELS:
-            raise InputError(f"unknown aerodynamic model {self.aero!r}; choose one of {', '.join(AERO_MODELS)}")
+        case_options(self.aero, mach=self.mach, mesh=self.mesh)  # the model's name and options
         SectionParams().with_values(**self.section)
         self.check_positive("dt", "peer_timeout", "startup_timeout")
 

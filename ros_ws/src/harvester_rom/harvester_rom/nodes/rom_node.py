@@ -21,7 +21,7 @@ from aero_struct import CoupledSystem, InputError, SectionParams, Transducer, __
 from aero_struct.nodes import protocol
 from aero_struct.nodes.runtime import EXIT_OK, Fault, CaseConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 from aero_struct.checks import check_ustar
-from euler_flow.registry import AERO_MODELS, make_aero
+from euler_flow.registry import case_options, make_aero
 
 from ..model import build_rom
 from ..twin import MODES, Twin
@@ -44,8 +44,7 @@ class RomConfig(CaseConfig):
     startup_timeout: float = 60.0
 
     def __post_init__(self) -> None:
-        if self.aero not in AERO_MODELS:
-            raise InputError(f"unknown aerodynamic model {self.aero!r}; choose one of {', '.join(AERO_MODELS)}")
+        case_options(self.aero, mach=self.mach, mesh=self.mesh)  # the model's name and options
         self.check_case()
         if self.basis_at is not None:
             check_ustar(self.basis_at)
