@@ -13,7 +13,7 @@ import pytest
 
 from aero_struct import SectionParams, Transducer
 from aero_struct.nodes.structure_node import StructureConfig
-from analysis import bag
+from analysis import recording
 from analysis.launch import launch
 from analysis.report import analyse
 from analysis.runs import run_lco, system_factory
@@ -68,7 +68,7 @@ def test_implicit_cosimulation_reproduces_the_monolithic_cycle(implicit_run, mon
 def test_the_recording_has_one_state_per_window_and_opens_with_rosbags_and_mcap(implicit_run):
     run_dir, _ = implicit_run
     bdir = run_dir / "bag"
-    st = bag.committed_states(bdir)
+    st = recording.committed_states(bdir)
     np.testing.assert_array_equal(st.step, np.arange(15001))
     np.testing.assert_allclose(st.tau, 0.2 * st.step, rtol=1e-12)
     from rosbags.highlevel import AnyReader
@@ -80,7 +80,7 @@ def test_the_recording_has_one_state_per_window_and_opens_with_rosbags_and_mcap(
     assert states[-1].step == 15000 and states[-1].q[1] == st.q[-1, 1]
     from mcap.reader import make_reader
 
-    with open(bag.mcap_path(bdir), "rb") as fh:
+    with open(recording.mcap_path(bdir), "rb") as fh:
         summary = make_reader(fh).get_summary()
     counts = {summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()}
     assert counts["/aeroharvest/state"] == 15001
@@ -128,7 +128,7 @@ def test_replay_republishes_the_recording_with_sim_time(implicit_run):
         ex.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=ctx)
-    st = bag.committed_states(run_dir / "bag")
+    st = recording.committed_states(run_dir / "bag")
     assert [m.step for m in got] == list(range(15001))
     np.testing.assert_array_equal(np.array([m.q for m in got]), st.q)
     assert protocol.tau_of(got[-1].header.stamp) == pytest.approx(3000.0, abs=1e-9)
@@ -150,7 +150,7 @@ def test_faults_stop_the_run_cleanly(tmp_path, fault, node, words):
     assert record["status"] == "failed"
     assert record["failure"]["node"] == node and words in record["failure"]["cause"], record["failure"]
     assert all(n["exit_code"] is not None for n in record["nodes"].values())  # every node has exited
-    st = bag.committed_states(run_dir / "bag")  # readable up to the last committed window
+    st = recording.committed_states(run_dir / "bag")  # readable up to the last committed window
     np.testing.assert_array_equal(st.step, np.arange(40))
 
 
@@ -187,7 +187,7 @@ def test_the_euler_backend_of_flow_node_reproduces_the_monolithic_march(tmp_path
     f = FlowConfig(aero="euler", mesh="16x6", section=SEC.as_dict())
     record = launch(tmp_path / "run", s, f, domain_id=domain(5), quiet=True)
     assert record["status"] == "ok", record
-    st = bag.committed_states(tmp_path / "run" / "bag")
+    st = recording.committed_states(tmp_path / "run" / "bag")
     mono = run_lco(system_factory("euler", SEC, TR, mesh="16x6")(7.0), "bdf2", 0.2, 40.0, 20.0)
     # both solve the same BDF2 equations; the flow march's Newton tolerance is 1e-8 relative (measured 7e-8
     # on plunge displacements of 0.01 after 200 windows)

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import analysis
-from analysis import bag
+from analysis import recording
 
 BIN = Path(sys.executable).parent
 BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "100"))
@@ -127,14 +127,14 @@ def wait_written(bag_dir: Path, n: int, timeout: float = 30.0) -> None:
     """Until the recording holds n states and n clocks (read as the file is being written)."""
     t0 = time.monotonic()
     while True:
-        topics = bag.info(bag_dir)["topics"]
+        topics = recording.info(bag_dir)["topics"]
         if topics[P.STATE] >= n and topics[P.CLOCK] >= n:
             return
         assert time.monotonic() - t0 < timeout, f"recorder wrote {topics} of {n}"
         time.sleep(0.005)
 
 
-def check_states(st: bag.CommittedStates, n: int = N) -> None:
+def check_states(st: recording.CommittedStates, n: int = N) -> None:
     np.testing.assert_array_equal(st.step, np.arange(1, n + 1))
     np.testing.assert_array_equal(st.tau, 0.2 * np.arange(1, n + 1))
     for key in ("q", "qd", "v", "power", "f", "coupling_iterations", "interface_residual"):
@@ -190,7 +190,7 @@ def clean_shm_of_killed(before: set[str]) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def recording(tmp_path_factory):
+def recorded(tmp_path_factory):
     """One recording finalised by the end event (shared by the reading and replay tests)."""
     bag_dir = tmp_path_factory.mktemp("rec") / "bag"
     dom = domain(0)
@@ -208,29 +208,29 @@ def recording(tmp_path_factory):
     return bag_dir, rec.lines
 
 
-def test_end_event_closes_the_recording_with_one_state_per_window(recording):
-    bag_dir, lines = recording
+def test_end_event_closes_the_recording_with_one_state_per_window(recorded):
+    bag_dir, lines = recorded
     assert lines[-1].startswith(f"recorder: closed {bag_dir}") and "end from structure_node" in lines[-1]
-    info = bag.info(bag_dir)
+    info = recording.info(bag_dir)
     assert info["finalised"] and not info["truncated"] and info["status"] == "closed"
     assert info["end"]["reason"] == f"end from structure_node at step {N}"
     assert info["topics"][P.STATE] == N and info["topics"][P.CLOCK] == N
     assert set(info["topics"]) == set(P.TOPIC_TYPES)
-    check_states(bag.committed_states(bag_dir))
+    check_states(recording.committed_states(bag_dir))
     # the stream: log order, publish time = the sim-time stamp, per-topic sequence without gaps
     seen = {}
-    for m in bag.read_raw(bag_dir, [P.STATE, P.CLOCK]):
+    for m in recording.read_raw(bag_dir, [P.STATE, P.CLOCK]):
         seen.setdefault(m.topic, []).append((m.sequence, m.publish_time_ns))
     for topic in (P.STATE, P.CLOCK):
         seq, pub = zip(*seen[topic])
         assert list(seq) == list(range(1, N + 1))
         assert list(pub) == [round(0.2 * i * 1e9) for i in range(1, N + 1)]
-    events = [(m.node, m.kind) for _, _, m in bag.read_messages(bag_dir, [P.EVENTS])]
+    events = [(m.node, m.kind) for _, _, m in recording.read_messages(bag_dir, [P.EVENTS])]
     assert ("recorder", "ready") in events and events[-1] == ("structure_node", "end")
 
 
-def test_the_recording_opens_with_rosbags_and_with_the_mcap_reader(recording):
-    bag_dir, _ = recording
+def test_the_recording_opens_with_rosbags_and_with_the_mcap_reader(recorded):
+    bag_dir, _ = recorded
     from rosbags.highlevel import AnyReader
     from rosbags.rosbag2 import Reader
 
@@ -247,7 +247,7 @@ def test_the_recording_opens_with_rosbags_and_with_the_mcap_reader(recording):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    with open(bag.mcap_path(bag_dir), "rb") as fh:
+    with open(recording.mcap_path(bag_dir), "rb") as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         by_topic = {summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()}
@@ -256,15 +256,15 @@ def test_the_recording_opens_with_rosbags_and_with_the_mcap_reader(recording):
         decoded = [(m.log_time, d.step, list(d.f)) for _, _, m, d in reader.iter_decoded_messages(topics=[P.STATE])]
     assert [d[1] for d in decoded] == list(range(1, N + 1))
     assert all(d[2] == state_values(d[1])["f"] for d in decoded)
-    with open(bag.mcap_path(bag_dir), "rb") as fh:
+    with open(recording.mcap_path(bag_dir), "rb") as fh:
         meta = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
     assert json.loads(meta["aeroharvest"]["parameters"]) == PARAMS
     assert "serialized_metadata" in meta["rosbag2"]
 
 
-def test_the_run_information_is_in_the_mcap_metadata_and_in_metadata_yaml(recording):
-    bag_dir, _ = recording
-    meta = bag.run_metadata(bag_dir)
+def test_the_run_information_is_in_the_mcap_metadata_and_in_metadata_yaml(recorded):
+    bag_dir, _ = recorded
+    meta = recording.run_metadata(bag_dir)
     assert meta["parameters"] == PARAMS
     assert meta["version"] == analysis.__version__
     assert meta["git_commit"] == git_head()
@@ -292,9 +292,9 @@ def test_a_signal_finalises_the_recording(tmp_path, sig):
         pub.close()
         rec.kill()
     assert rc == 0, rec.lines
-    info = bag.info(bag_dir)
+    info = recording.info(bag_dir)
     assert info["finalised"] and info["end"]["reason"] == "signal" and info["status"] == "closed"
-    check_states(bag.committed_states(bag_dir))
+    check_states(recording.committed_states(bag_dir))
     from rosbags.rosbag2 import Reader
 
     with Reader(bag_dir) as r:
@@ -316,12 +316,12 @@ def test_a_killed_recorder_leaves_a_recording_readable_up_to_its_last_message(tm
         pub.close()
         rec.kill()
         clean_shm_of_killed(before)
-    st = bag.committed_states(bag_dir)
+    st = recording.committed_states(bag_dir)
     assert st.truncated
     check_states(st)
-    info = bag.info(bag_dir)
+    info = recording.info(bag_dir)
     assert info["truncated"] and not info["finalised"] and info["status"] == "recording" and info["end"] is None
-    assert bag.run_metadata(bag_dir)["parameters"] == PARAMS
+    assert recording.run_metadata(bag_dir)["parameters"] == PARAMS
     # seeking readers need the footer: they refuse the file; repair() writes a finalised copy
     from rosbags.rosbag2 import Reader
 
@@ -329,11 +329,11 @@ def test_a_killed_recorder_leaves_a_recording_readable_up_to_its_last_message(tm
         with Reader(bag_dir):
             pass
     fixed = tmp_path / "fixed"
-    assert bag.repair(bag_dir, fixed)["finalised"]
+    assert recording.repair(bag_dir, fixed)["finalised"]
     with Reader(fixed) as r:
         assert {c.topic: c.msgcount for c in r.connections}[P.STATE] == N
-    check_states(bag.committed_states(fixed))
-    assert bag.run_metadata(fixed)["parameters"] == PARAMS
+    check_states(recording.committed_states(fixed))
+    assert recording.run_metadata(fixed)["parameters"] == PARAMS
 
 
 def test_the_reader_stops_at_the_last_complete_message_wherever_the_file_is_cut(tmp_path):
@@ -343,7 +343,7 @@ def test_the_reader_stops_at_the_last_complete_message_wherever_the_file_is_cut(
 
     from aeroharvest_msgs.msg import CommittedState
 
-    w = bag.BagWriter(tmp_path / "full", {P.STATE: P.TOPIC_TYPES[P.STATE]}, info={"parameters": "{}"})
+    w = recording.BagWriter(tmp_path / "full", {P.STATE: P.TOPIC_TYPES[P.STATE]}, info={"parameters": "{}"})
     ends = []
     for i in range(1, 21):
         data = serialize_message(CommittedState(header=Header(stamp=P.stamp(0.2 * i)), step=i, tau=0.2 * i,
@@ -359,13 +359,13 @@ def test_the_reader_stops_at_the_last_complete_message_wherever_the_file_is_cut(
     sizes = list(range(ends[16] - 3, ends[19] + 1)) + list(range(ends[19] + 1, len(raw), 7)) + [len(raw) - 1]
     for size in sizes:
         (cut_dir / "cut.mcap").write_bytes(raw[:size])
-        st = bag.committed_states(cut_dir)
+        st = recording.committed_states(cut_dir)
         complete = sum(1 for e in ends if e <= size)
         np.testing.assert_array_equal(st.step, np.arange(1, complete + 1))
         assert st.truncated
-        assert bag.run_metadata(cut_dir)["parameters"] == {}
+        assert recording.run_metadata(cut_dir)["parameters"] == {}
     (cut_dir / "cut.mcap").write_bytes(raw)
-    assert not bag.committed_states(cut_dir).truncated and len(bag.committed_states(cut_dir)) == 20
+    assert not recording.committed_states(cut_dir).truncated and len(recording.committed_states(cut_dir)) == 20
 
 
 @pytest.fixture()
@@ -421,8 +421,8 @@ def run_replay(bag_dir: Path, dom: int, ex, got, **kw):
     return proc.wait(10), wall, proc.stderr.read()
 
 
-def test_replay_republishes_every_state_in_order_with_identical_values(recording, subscriber):
-    bag_dir, _ = recording
+def test_replay_republishes_every_state_in_order_with_identical_values(recorded, subscriber):
+    bag_dir, _ = recorded
     dom = domain(4)
     ex, got = subscriber(dom)
     rc, _, err = run_replay(bag_dir, dom, ex, got)
@@ -440,8 +440,8 @@ def test_replay_republishes_every_state_in_order_with_identical_values(recording
     assert got["clock"] == pytest.approx([0.2 * i for i in range(1, N + 1)], abs=1e-9)
 
 
-def test_replay_at_a_rate_follows_sim_time(recording, subscriber):
-    bag_dir, _ = recording
+def test_replay_at_a_rate_follows_sim_time(recorded, subscriber):
+    bag_dir, _ = recorded
     dom = domain(5)
     ex, got = subscriber(dom)
     rate = 0.2 * N / 1.5  # the whole recording in 1.5 s of wall time

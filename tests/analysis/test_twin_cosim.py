@@ -13,7 +13,7 @@ import pytest
 from aero_struct import CoupledSystem, SectionParams, Transducer
 from aero_struct.nodes import protocol
 from aero_struct.nodes.structure_node import StructureConfig
-from analysis import bag
+from analysis import recording
 from analysis.launch import launch
 from analysis.report import compare
 from euler_flow import EulerFlow
@@ -44,7 +44,7 @@ def test_the_twin_keeps_up_and_its_live_figures_equal_the_recording(twin_run):
     res = compare(twin_run, window=300.0)
     assert res["twin_windows"] == res["windows"] == 3000 and res["gaps"] == 0
     assert res["max_lag_windows"] <= 1  # never more than one window behind
-    live = [m for _, _, m in bag.read_messages(twin_run / "bag", topics=[protocol.TWIN_METRICS])]
+    live = [m for _, _, m in recording.read_messages(twin_run / "bag", topics=[protocol.TWIN_METRICS])]
     assert [m.step for m in live] == list(range(3001))
     last = [m for m in live if not math.isnan(m.fom_alpha)][-1]
     lc = res["last_cycle"]
@@ -89,7 +89,7 @@ def test_a_twin_driven_by_replay_equals_the_live_twin(twin_run, tmp_path):
         ex.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=ctx)
-    live = bag.committed_states(twin_run / "bag", topic=protocol.TWIN_STATE)
+    live = recording.committed_states(twin_run / "bag", topic=protocol.TWIN_STATE)
     assert [m.step for m in got] == list(range(3001))
     np.testing.assert_array_equal(np.array([m.q for m in got]), live.q)
     np.testing.assert_array_equal(np.array([m.v for m in got]), live.v)
@@ -107,7 +107,7 @@ def test_a_twin_on_the_flow_model_keeps_up(tmp_path):
     res = compare(run_dir, window=20.0)
     assert res["twin_windows"] == res["windows"] == 200 and res["gaps"] == 0
     assert res["max_lag_windows"] <= 1
-    twin = bag.committed_states(run_dir / "bag", topic=protocol.TWIN_STATE)
+    twin = recording.committed_states(run_dir / "bag", topic=protocol.TWIN_STATE)
     sec = SectionParams()
     flow = EulerFlow(sec, mach=0.10, mesh="16x6")
     rom = build_rom(lambda u: CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), flow, u), 7.0, "paper", 7.0)

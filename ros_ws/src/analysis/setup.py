@@ -5,7 +5,7 @@ package_name = 'analysis'
 setup(
     name=package_name,
     version='0.1.0',
-    packages=[package_name, package_name + '.nodes'],
+    packages=[package_name, package_name + '.nodes', package_name + '.recording'],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),

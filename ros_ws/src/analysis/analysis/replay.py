@@ -18,7 +18,7 @@ from aero_struct import InputError
 from aero_struct.nodes import protocol
 from aero_struct.nodes.runtime import NodeRuntime, domain_from_env
 
-from . import bag
+from . import recording
 
 BATCH = 50  # below the depth of /clock's queue (100), so a keep-last clock listener loses nothing
 ACK_TIMEOUT_S = 30.0
@@ -35,7 +35,7 @@ def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | N
     from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
 
-    recorded = bag.info(bag_dir)["types"]
+    recorded = recording.info(bag_dir)["types"]
     wanted = list(topics) if topics else list(recorded)
     rt = NodeRuntime("replay", domain_from_env(domain_id))
     try:
@@ -56,7 +56,7 @@ def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | N
             rt.executor.spin_once(timeout_sec=0.05)
         count, last_ns = 0, None
         wall0 = tau0 = None
-        for m in bag.read_raw(bag_dir, list(pubs)):
+        for m in recording.read_raw(bag_dir, list(pubs)):
             tau = m.publish_time_ns * 1e-9
             if rate:
                 if wall0 is None:

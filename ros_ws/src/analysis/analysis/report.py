@@ -11,7 +11,7 @@ from aero_struct import SectionParams, Transducer
 from aero_struct.cycles import differences, measure_cycle
 from aero_struct.nodes import protocol
 
-from . import bag
+from . import recording
 
 #: Measured tail of a recording when the run does not say otherwise (the paper's window).
 DEFAULT_WINDOW = 1000.0
@@ -29,7 +29,7 @@ def bag_dir(path: str | Path) -> Path:
 
 def run_parameters(bdir: Path, node: str = "structure_node") -> dict:
     """A node's parameters from its RunInfo message in the recording."""
-    for topic, _, msg in bag.read_messages(bdir, topics=[protocol.RUN_INFO]):
+    for topic, _, msg in recording.read_messages(bdir, topics=[protocol.RUN_INFO]):
         if msg.node == node:
             return json.loads(msg.parameters_json)
     raise ValueError(f"{bdir}: the recording holds no RunInfo of {node}")
@@ -37,7 +37,7 @@ def run_parameters(bdir: Path, node: str = "structure_node") -> dict:
 
 def end_summary(bdir: Path) -> dict | None:
     """structure_node's end-of-run summary (Event 'end'), None when the run did not end normally."""
-    for topic, _, msg in bag.read_messages(bdir, topics=[protocol.EVENTS]):
+    for topic, _, msg in recording.read_messages(bdir, topics=[protocol.EVENTS]):
         if msg.node == "structure_node" and msg.kind == "end":
             return json.loads(msg.detail)
     return None
@@ -47,7 +47,7 @@ def analyse(path: str | Path, window: float | None = None) -> dict:
     """Cycle figures (the keys of `aeroharvest lco --json`) and coupling statistics of a recording."""
     bdir = bag_dir(path)
     params = run_parameters(bdir)
-    st = bag.committed_states(bdir)
+    st = recording.committed_states(bdir)
     if len(st.step) < 2:
         raise ValueError(f"{bdir}: fewer than two committed windows were recorded")
     gaps = int(np.count_nonzero(np.diff(st.step) != 1))
@@ -82,7 +82,7 @@ def plot(path: str | Path, out_png: str | Path, window: float | None = None) -> 
 
     bdir = bag_dir(path)
     params = run_parameters(bdir)
-    st = bag.committed_states(bdir)
+    st = recording.committed_states(bdir)
     res = analyse(path, window)
     title = (f"co-simulation ({params['coupling']}), U* = {params['ustar']:g}, {params['mount']}, "
              f"chi {params['chi']:g}, r {params['r']:g} (from the recording; shaded: measured cycles)")
@@ -96,8 +96,8 @@ def compare(path: str | Path, window: float | None = None) -> dict:
     bdir = bag_dir(path)
     params = run_parameters(bdir)
     twin_params = run_parameters(bdir, "rom_node")
-    fom = bag.committed_states(bdir)
-    rom = bag.committed_states(bdir, topic=protocol.TWIN_STATE)
+    fom = recording.committed_states(bdir)
+    rom = recording.committed_states(bdir, topic=protocol.TWIN_STATE)
     if len(rom.step) < 2:
         raise ValueError(f"{bdir}: the recording holds no twin states (run cosim with --twin)")
     n = min(len(fom.step), len(rom.step))
@@ -112,7 +112,7 @@ def compare(path: str | Path, window: float | None = None) -> dict:
 
     f, r = meas(fom), meas(rom)
     diff = differences(r, f)
-    lags = [int(m.lag_windows) for _, _, m in bag.read_messages(bdir, topics=[protocol.TWIN_METRICS])]
+    lags = [int(m.lag_windows) for _, _, m in recording.read_messages(bdir, topics=[protocol.TWIN_METRICS])]
     return {"fom": f, "rom": r, "difference": diff, "last_cycle": last_cycle(fom, rom, n),
             "window": window, "windows": int(len(fom.step) - 1),
             "twin_windows": int(len(rom.step) - 1), "max_lag_windows": max(lags) if lags else None,

@@ -6,7 +6,7 @@
 Subscribes raw (serialized bytes, never deserialised except the events it acts on) to every topic
 of ``protocol.TOPIC_TYPES`` (or ``--topics``) with the protocol's QoS (DATA_QOS: reliable,
 transient local, depth 5000; /clock: CLOCK_QOS) and writes each message as it arrives through
-:class:`analysis.bag.BagWriter`: log time = receive time, publish time = the message's sim-time
+:class:`analysis.recording.BagWriter`: log time = receive time, publish time = the message's sim-time
 stamp.  The run's parameters (``--metadata-json``), ``analysis.__version__`` and the git commit go
 into the MCAP metadata record ``aeroharvest`` and metadata.yaml custom_data.
 
@@ -142,7 +142,7 @@ def subscription_qos(topic: str):
 def qos_to_dict(qos) -> dict:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
-    from ..bag import qos_dict
+    from ..recording import qos_dict
 
     return qos_dict(qos.depth, reliable=qos.reliability == ReliabilityPolicy.RELIABLE,
                     transient_local=qos.durability == DurabilityPolicy.TRANSIENT_LOCAL,
@@ -183,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from aeroharvest_msgs.msg import Event, RunInfo
 
-    from ..bag import BagWriter
+    from ..recording import BagWriter
 
     commit, dirty = git_commit()
     params_json = json.dumps(a.parameters, sort_keys=True)
