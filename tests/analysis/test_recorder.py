@@ -1,10 +1,14 @@
-"""The recorder node on real processes (Fast DDS), the bag readers and replay.
+"""The recorder node on real processes (Fast DDS): what it records, how it ends (end event,
+signals, SIGKILL), and replay of its recordings.  The recording files alone (chunk bounds, cut
+files, corrupt files) are tested in test_recording.py.
 
-Each test runs the recorder (`aeroharvest-recorder`) as a subprocess on a ROS domain of its own and
-publishes from this process in a private rclpy context, in chunks: after each chunk it waits until
-the recorder has written the chunk to its file (it flushes every message).  That flow control makes
-the counts exact, so every assertion below is an equality.  (Waiting for DDS acknowledgements
-instead costs a heartbeat period, 3 s by default, per small burst.)
+Each test runs the recorder (`aeroharvest-recorder`) as a subprocess on a ROS domain of its own,
+with chunks of K messages (and no sim-time bound), and publishes from this process in a private
+rclpy context, in batches: after each batch it waits until the recorder's file holds all of the
+batch but what can still sit in the open chunk (K - 1 messages).  That keeps fewer messages in
+flight than the /clock queue holds, so nothing is lost and the counts are exact: every assertion
+below is an equality.  (Waiting for DDS acknowledgements instead costs a heartbeat period, 3 s by
+default, per small burst.)
 """
 import json
 import os
@@ -24,11 +28,13 @@ from analysis import recording
 BIN = Path(sys.executable).parent
 BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "100"))
 N = 400            # committed states per recording
-CHUNK = 50         # messages per topic between waits, below CLOCK_QOS depth (100)
+BATCH = 50         # windows (a clock and a state each) between waits
+K = 20             # messages per chunk: BATCH + K - 1 in flight at most, below CLOCK_QOS depth (100)
 START_TIMEOUT = 30.0
 PARAMS = {"ustar": 7.0, "mount": "plunge", "chi": 0.2, "r": 1.0, "dt": 0.2, "note": "recorder test"}
 SHM = Path("/dev/shm")
 
+pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
@@ -55,7 +61,7 @@ class Recorder:
         self.ready = threading.Event()
         self.proc = subprocess.Popen(
             [str(BIN / "aeroharvest-recorder"), "--bag", str(bag_dir), "--domain-id", str(dom),
-             "--metadata-json", json.dumps(PARAMS), *args],
+             "--metadata-json", json.dumps(PARAMS), "--chunk-messages", str(K), "--chunk-sim-time", "1e9", *args],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         self._t = threading.Thread(target=self._read, daemon=True)
         self._t.start()
@@ -101,7 +107,7 @@ class Publisher:
             time.sleep(0.01)
 
     def publish_states(self, first: int, last: int, bag_dir: Path) -> None:
-        """Clock + CommittedState for windows first..last, waiting for the recorder every CHUNK."""
+        """Clock + CommittedState for windows first..last, waiting for the recorder every BATCH."""
         from std_msgs.msg import Header
 
         for i in range(first, last + 1):
@@ -109,8 +115,14 @@ class Publisher:
             self.clock.publish(self.Clock(clock=P.stamp(tau)))
             self.state.publish(self.CommittedState(header=Header(stamp=P.stamp(tau)), step=i, tau=tau,
                                                    **state_values(i)))
-            if i % CHUNK == 0 or i == last:
+            if i % BATCH == 0 or i == last:
                 wait_written(bag_dir, i)
+
+    def wait_acked(self) -> None:
+        from rclpy.duration import Duration
+
+        for p in self.pubs:
+            assert p.wait_for_all_acked(Duration(seconds=20)), "the recorder did not acknowledge"
 
     def end(self, step: int, kind: str = "end", node: str = "structure_node") -> None:
         from std_msgs.msg import Header
@@ -124,13 +136,25 @@ class Publisher:
 
 
 def wait_written(bag_dir: Path, n: int, timeout: float = 30.0) -> None:
-    """Until the recording holds n states and n clocks (read as the file is being written)."""
+    """Until the recording's complete chunks hold n - (K - 1) states and as many clocks (read as
+    the file is being written): the recorder has received at least that many."""
     t0 = time.monotonic()
     while True:
         topics = recording.info(bag_dir)["topics"]
-        if topics[P.STATE] >= n and topics[P.CLOCK] >= n:
+        if topics.get(P.STATE, 0) >= n - (K - 1) and topics.get(P.CLOCK, 0) >= n - (K - 1):
             return
         assert time.monotonic() - t0 < timeout, f"recorder wrote {topics} of {n}"
+        time.sleep(0.005)
+
+
+def wait_chunks(bag_dir: Path, chunks: int, timeout: float = 30.0) -> dict:
+    """Until the recording holds `chunks` complete chunks; its info()."""
+    t0 = time.monotonic()
+    while True:
+        info = recording.info(bag_dir)
+        if info["chunks"] >= chunks:
+            return info
+        assert time.monotonic() - t0 < timeout, f"recorder wrote {info['chunks']} chunks of {chunks}"
         time.sleep(0.005)
 
 
@@ -216,6 +240,9 @@ def test_end_event_closes_the_recording_with_one_state_per_window(recorded):
     assert info["end"]["reason"] == f"end from structure_node at step {N}"
     assert info["topics"][P.STATE] == N and info["topics"][P.CLOCK] == N
     assert set(info["topics"]) == set(P.TOPIC_TYPES)
+    # the recorder's ready event and RunInfo, a clock and a state per window, the end event: in
+    # chunks of K, the last one closed by the end
+    assert info["message_count"] == 2 * N + 3 and info["chunks"] == -(-(2 * N + 3) // K)
     check_states(recording.committed_states(bag_dir))
     # the stream: log order, publish time = the sim-time stamp, per-topic sequence without gaps
     seen = {}
@@ -253,6 +280,9 @@ def test_the_recording_opens_with_rosbags_and_with_the_mcap_reader(recorded):
         by_topic = {summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()}
         assert by_topic[P.STATE] == N and by_topic[P.CLOCK] == N
         assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert summary.statistics.chunk_count == len(summary.chunk_indexes) == -(-(2 * N + 3) // K)
+        assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+        assert sum(1 for _ in reader.iter_messages()) == summary.statistics.message_count == 2 * N + 3
         decoded = [(m.log_time, d.step, list(d.f)) for _, _, m, d in reader.iter_decoded_messages(topics=[P.STATE])]
     assert [d[1] for d in decoded] == list(range(1, N + 1))
     assert all(d[2] == state_values(d[1])["f"] for d in decoded)
@@ -301,26 +331,37 @@ def test_a_signal_finalises_the_recording(tmp_path, sig):
         assert {c.topic: c.msgcount for c in r.connections}[P.STATE] == N
 
 
-def test_a_killed_recorder_leaves_a_recording_readable_up_to_its_last_message(tmp_path):
+KILL_AT = 408  # windows published before the kill
+
+
+def test_a_sigkill_loses_at_most_the_open_chunk_and_repair_keeps_the_rest(tmp_path):
+    """The recorder receives 2 + 2 KILL_AT messages (its own ready event and RunInfo, then a clock
+    and a state per window), acknowledged to the publisher; once its file holds every chunk it
+    can close, it is killed: exactly the open chunk (818 mod 20 = 18 messages, < K) is lost."""
     bag_dir = tmp_path / "bag"
     dom = domain(3)
     before = shm_names()
     rec = Recorder(bag_dir, dom)
     pub = Publisher(dom)
+    total = 2 + 2 * KILL_AT
     try:
         pub.wait_matched()
-        pub.publish_states(1, N, bag_dir)
+        pub.publish_states(1, KILL_AT, bag_dir)
+        pub.wait_acked()
+        on_disk = wait_chunks(bag_dir, total // K)
         rec.proc.send_signal(signal.SIGKILL)
         assert rec.wait(10) == -signal.SIGKILL
     finally:
         pub.close()
         rec.kill()
         clean_shm_of_killed(before)
-    st = recording.committed_states(bag_dir)
-    assert st.truncated
-    check_states(st)
     info = recording.info(bag_dir)
+    assert info["chunks"] == on_disk["chunks"] == total // K == 40
+    assert info["message_count"] == K * (total // K) and total - info["message_count"] == total % K == 18
     assert info["truncated"] and not info["finalised"] and info["status"] == "recording" and info["end"] is None
+    st = recording.committed_states(bag_dir)
+    assert st.truncated and len(st) >= KILL_AT - (total % K)
+    check_states(st, len(st))
     assert recording.run_metadata(bag_dir)["parameters"] == PARAMS
     # seeking readers need the footer: they refuse the file; repair() writes a finalised copy
     from rosbags.rosbag2 import Reader
@@ -329,43 +370,13 @@ def test_a_killed_recorder_leaves_a_recording_readable_up_to_its_last_message(tm
         with Reader(bag_dir):
             pass
     fixed = tmp_path / "fixed"
-    assert recording.repair(bag_dir, fixed)["finalised"]
+    info_fixed = recording.repair(bag_dir, fixed)
+    assert info_fixed["finalised"] and info_fixed["message_count"] == info["message_count"]
+    assert info_fixed["topics"] == info["topics"]
     with Reader(fixed) as r:
-        assert {c.topic: c.msgcount for c in r.connections}[P.STATE] == N
-    check_states(recording.committed_states(fixed))
+        assert {c.topic: c.msgcount for c in r.connections}[P.STATE] == len(st)
+    check_states(recording.committed_states(fixed), len(st))
     assert recording.run_metadata(fixed)["parameters"] == PARAMS
-
-
-def test_the_reader_stops_at_the_last_complete_message_wherever_the_file_is_cut(tmp_path):
-    """No ROS: a file cut at every byte of its last records reads as its complete messages."""
-    from rclpy.serialization import serialize_message
-    from std_msgs.msg import Header
-
-    from aeroharvest_msgs.msg import CommittedState
-
-    w = recording.BagWriter(tmp_path / "full", {P.STATE: P.TOPIC_TYPES[P.STATE]}, info={"parameters": "{}"})
-    ends = []
-    for i in range(1, 21):
-        data = serialize_message(CommittedState(header=Header(stamp=P.stamp(0.2 * i)), step=i, tau=0.2 * i,
-                                                **state_values(i)))
-        w.write(P.STATE, data, 1000 + i)
-        w.flush()
-        ends.append(w.path.stat().st_size)
-    w.close(reason="test")
-    raw = w.path.read_bytes()
-    cut_dir = tmp_path / "cut"
-    cut_dir.mkdir()
-    # every byte of the last three messages, then every 7th byte of the summary and footer
-    sizes = list(range(ends[16] - 3, ends[19] + 1)) + list(range(ends[19] + 1, len(raw), 7)) + [len(raw) - 1]
-    for size in sizes:
-        (cut_dir / "cut.mcap").write_bytes(raw[:size])
-        st = recording.committed_states(cut_dir)
-        complete = sum(1 for e in ends if e <= size)
-        np.testing.assert_array_equal(st.step, np.arange(1, complete + 1))
-        assert st.truncated
-        assert recording.run_metadata(cut_dir)["parameters"] == {}
-    (cut_dir / "cut.mcap").write_bytes(raw)
-    assert not recording.committed_states(cut_dir).truncated and len(recording.committed_states(cut_dir)) == 20
 
 
 @pytest.fixture()
@@ -458,7 +469,9 @@ def test_recorder_rejects_bad_arguments_with_one_line(tmp_path):
     for args, text in ((["--bag", str(tmp_path / "exists")], "already exists"),
                        (["--bag", str(tmp_path / "b"), "--metadata-json", "{not json"], "--metadata-json"),
                        (["--bag", str(tmp_path / "b"), "--topics", "/nope"], "not a protocol topic"),
-                       (["--bag", str(tmp_path / "b"), "--domain-id", "300"], "0..232")):
+                       (["--bag", str(tmp_path / "b"), "--domain-id", "300"], "0..232"),
+                       (["--bag", str(tmp_path / "b"), "--chunk-messages", "0"], "--chunk-messages must be >= 1"),
+                       (["--bag", str(tmp_path / "b"), "--chunk-sim-time", "0"], "--chunk-sim-time > 0")):
         out = subprocess.run([str(BIN / "aeroharvest-recorder"), *args], capture_output=True, text=True, timeout=60)
         assert out.returncode == 2, (args, out.stderr)
         lines = out.stderr.strip().splitlines()

@@ -1,7 +1,8 @@
 """aeroharvest-recorder: record the co-simulation topics to a rosbag2-format directory (MCAP storage).
 
   aeroharvest-recorder --bag DIR [--topics TOPIC|TOPIC=pkg/msg/Type ...] [--metadata-json FILE_OR_JSON]
-                       [--domain-id N] [--linger S] [--flush-every N] [--executor {events,single}]
+                       [--domain-id N] [--linger S] [--chunk-messages N] [--chunk-sim-time T]
+                       [--executor {events,single}]
 
 Subscribes raw (serialized bytes, never deserialised except the events it acts on) to every topic
 of ``protocol.TOPIC_TYPES`` (or ``--topics``) with the protocol's QoS (DATA_QOS: reliable,
@@ -13,8 +14,9 @@ into the MCAP metadata record ``aeroharvest`` and metadata.yaml custom_data.
 When all subscriptions exist it publishes Event(node='recorder', kind='ready') and RunInfo (latched)
 and prints one ``recorder: ready ...`` line on stderr.  It closes the bag (summary, footer, final
 metadata.yaml) and exits 0 ``--linger`` seconds after an Event of kind 'end' or 'fault' from
-structure_node, or at once on SIGINT/SIGTERM.  If it is SIGKILLed, the file (unchunked, flushed
-every ``--flush-every`` messages, default 1) stays readable up to the last message written.
+structure_node, or at once on SIGINT/SIGTERM.  If it is SIGKILLed, the file stays readable up to
+its last complete chunk: a chunk is flushed every ``--chunk-messages`` messages (default 2500) or
+``--chunk-sim-time`` tau (default 50), whichever comes first (see analysis.recording).
 Bad arguments (including an existing --bag) exit 2 with one line; a failure while recording exits 1.
 """
 from __future__ import annotations
@@ -30,6 +32,7 @@ import time
 from pathlib import Path
 
 from .. import __version__
+from ..recording.conventions import CHUNK_MESSAGES, CHUNK_SIM_TIME
 
 PROG = "aeroharvest-recorder"
 #: nodes whose Event(kind in END_KINDS) ends the recording
@@ -84,8 +87,10 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--domain-id", type=int, default=None, help="ROS domain id (0..232); default ROS_DOMAIN_ID")
     p.add_argument("--linger", type=float, default=0.5,
                    help="seconds to keep recording after the end event (stragglers); default 0.5")
-    p.add_argument("--flush-every", type=int, default=1,
-                   help="flush the file every N messages (what a SIGKILL can lose); default 1")
+    p.add_argument("--chunk-messages", type=int, default=CHUNK_MESSAGES,
+                   help=f"close and flush a chunk at N messages (a SIGKILL loses the open chunk); default {CHUNK_MESSAGES}")
+    p.add_argument("--chunk-sim-time", type=float, default=CHUNK_SIM_TIME, metavar="T",
+                   help=f"... or when it spans T of sim time (tau), whichever first; default {CHUNK_SIM_TIME:g}")
     p.add_argument("--executor", choices=("events", "single"), default="events",
                    help="rclpy executor: experimental EventsExecutor (default; about 45 us of CPU per "
                         "message) or SingleThreadedExecutor (measured about 700 us per message)")
@@ -96,8 +101,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
         p.error(f"--domain-id must be in 0..232, got {a.domain_id}")
     if not a.linger >= 0:
         p.error(f"--linger must be >= 0, got {a.linger}")
-    if a.flush_every < 1:
-        p.error(f"--flush-every must be >= 1, got {a.flush_every}")
+    if a.chunk_messages < 1 or not a.chunk_sim_time > 0:
+        p.error(f"--chunk-messages must be >= 1 and --chunk-sim-time > 0, got {a.chunk_messages}, {a.chunk_sim_time}")
     try:
         a.parameters = load_json_arg(a.metadata_json)
     except ValueError as exc:
@@ -193,7 +198,8 @@ def main(argv: list[str] | None = None) -> int:
     sub_qos = {t: subscription_qos(t) for t in topics}
     try:
         writer = BagWriter(a.bag, topics, qos={t: [qos_to_dict(publisher_qos(t))] for t in topics},
-                           info=info, flush_every=a.flush_every, library=f"{PROG} {__version__}")
+                           info=info, chunk_messages=a.chunk_messages,
+                           chunk_sim_time=a.chunk_sim_time, library=f"{PROG} {__version__}")
     except (OSError, ValueError) as exc:
         sys.stderr.write(f"{PROG}: error: cannot create {a.bag}: {exc}\n")
         return 2 if isinstance(exc, FileExistsError) else 1

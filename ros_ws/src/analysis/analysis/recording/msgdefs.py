@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any, Iterator
 
-from .conventions import BagError
+from .conventions import RecordingError
 
 _SEP = "=" * 80
 _PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
@@ -21,8 +21,7 @@ _STAMPED_FIRST = {"std_msgs/msg/Header", "builtin_interfaces/msg/Time"}
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
 
-
-def _full_name(name: str, package: str | None = None) -> str:
+def full_name(name: str, package: str | None = None) -> str:
     """'pkg/Name', 'pkg/msg/Name' or 'Name' (relative to package) -> 'pkg/msg/Name'."""
     parts = name.split("/")
     if len(parts) == 1:
@@ -48,8 +47,8 @@ def _msg_file(full: str) -> Path:
         f = d / pkg / "msg" / f"{name}.msg"
         if f.is_file():
             return f
-    raise BagError(f"no installed definition for {full} (looked for share/{pkg}/msg/{name}.msg "
-                   f"under AMENT_PREFIX_PATH and {sys.prefix})")
+    raise RecordingError(f"no installed definition for {full} (looked for share/{pkg}/msg/{name}.msg "
+                         f"under AMENT_PREFIX_PATH and {sys.prefix})")
 
 
 def _fields(text: str) -> Iterator[tuple[str, bool]]:
@@ -67,15 +66,15 @@ def _fields(text: str) -> Iterator[tuple[str, bool]]:
 
 def _field_types(text: str, package: str) -> list[str]:
     """Full names of the non-primitive field types of a .msg text, in order."""
-    return [_full_name(base, package) for base, _ in _fields(text) if base not in _PRIMITIVES]
+    return [full_name(base, package) for base, _ in _fields(text) if base not in _PRIMITIVES]
 
 
-def _field_types_first(text: str, package: str) -> str | None:
+def _first_field_type(text: str, package: str) -> str | None:
     """Full name of the type of the first field if it is a single (non-array) message, else None."""
     for base, is_array in _fields(text):
         if is_array or base in _PRIMITIVES:
             return None
-        return _full_name(base, package)
+        return full_name(base, package)
     return None
 
 
@@ -87,7 +86,7 @@ def message_definition(msgtype: str) -> tuple[str, list[str]]:
     type's first field type, then that type's first field type, ... (used to tell whether the
     payload starts with a time stamp).
     """
-    full = _full_name(msgtype)
+    full = full_name(msgtype)
     main = _msg_file(full).read_text()
     seen: dict[str, str] = {}
 
@@ -104,7 +103,7 @@ def message_definition(msgtype: str) -> tuple[str, list[str]]:
         parts.append(f"{_SEP}\nMSG: {pkg}/{name}\n{text.rstrip(chr(10))}")
     chain, name, text = [], full, main
     while True:
-        first = _field_types_first(text, name.split("/")[0])
+        first = _first_field_type(text, name.split("/")[0])
         if first is None:
             break
         chain.append(first)
@@ -112,16 +111,20 @@ def message_definition(msgtype: str) -> tuple[str, list[str]]:
     return "\n".join(parts) + "\n", chain
 
 
+def starts_with_stamp(msgtype: str, chain: list[str]) -> bool:
+    """Whether a CDR payload of ``msgtype`` (first-field chain ``chain``) starts with a Time."""
+    return full_name(msgtype) in _STAMPED_FIRST or (bool(chain) and chain[0] in _STAMPED_FIRST)
 
-def _type_hash(msgtype: str) -> str:
+
+def type_hash(msgtype: str) -> str:
     """RIHS01 hash from the installed <Name>.json, or '' when not available."""
-    full = _full_name(msgtype)
+    full = full_name(msgtype)
     try:
         f = _msg_file(full).with_suffix(".json")
         for entry in json.loads(f.read_text()).get("type_hashes", []):
             if entry.get("type_name") == full:
                 return str(entry.get("hash_string", ""))
-    except (BagError, OSError, ValueError):
+    except (RecordingError, OSError, ValueError):
         pass
     return ""
 
@@ -134,4 +137,3 @@ def qos_dict(depth: int, reliable: bool = True, transient_local: bool = False,
             "durability": "transient_local" if transient_local else "volatile",
             "deadline": dict(_INFINITE), "lifespan": dict(_INFINITE), "liveliness": "automatic",
             "liveliness_lease_duration": dict(_INFINITE), "avoid_ros_namespace_conventions": False}
-

@@ -1,17 +1,45 @@
-"""Reading a recording without ROS: the crash-tolerant record scan, the serialized messages,
-decoding through rosbags typestores, info() and the run's information."""
+"""Reading a recording without ROS: a record scan of the MCAP file that tolerates a cut end,
+the serialized messages, decoding through rosbags typestores, info() and the run's information.
+
+The scan reads the data section record by record and expands each chunk (decompressed, its size
+and CRC checked).  Where it stops:
+
+* the file ends inside a record (a killed recorder, a copy cut short): it stops cleanly after the
+  last complete record, so after the last complete chunk; info() says ``truncated`` (not
+  finalised).  This is not an error.
+* the file is not MCAP, ends inside its header, or holds a record that is complete but wrong (a
+  chunk that fails its CRC or does not decompress, a record that does not parse, an unknown
+  opcode, a chunk whose length disagrees with its contents, a record running past the data
+  section of a finalised file, a summary that fails its CRC): :class:`RecordingError`, one line
+  naming the file.  A corrupt chunk is refused wherever it is, also in the middle of the file:
+  a crash only cuts a file, so a bad chunk means bytes changed on disk, and stopping before it
+  would present a shorter run as the whole recording.
+
+Files of the earlier writer (unchunked: messages at the top level) read the same way.
+"""
 from __future__ import annotations
 
+import io
 import json
 import os
 import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator, NamedTuple
 
 import yaml
 
-from .conventions import CUSTOM_PREFIX, END_RECORD, METADATA_RECORD, BagError
+from .conventions import CUSTOM_PREFIX, END_RECORD, METADATA_RECORD, RecordingError
+
+MAGIC = b"\x89MCAP0\r\n"
+_OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 1, 2, 3, 4, 5, 6
+_OP_METADATA, _OP_DATA_END = 0x0C, 0x0F
+_SKIPPED = {0x07, 0x08, 0x09, 0x0A, 0x0B, 0x0D, 0x0E}   # indexes, attachments, statistics, offsets
+_HEAD = struct.Struct("<BQ")
+_MSG = struct.Struct("<HIQQ")
+_CHUNK_HEAD = struct.Struct("<QQQII")                    # start, end, uncompressed size, crc, len(compression)
+_FOOTER_SIZE = 9 + 20                                    # opcode, length, summary start, offsets start, crc
 
 
 class RawMessage(NamedTuple):
@@ -24,13 +52,18 @@ class RawMessage(NamedTuple):
 
 
 @dataclass
-class _Scan:
+class Scan:
     """What a pass through the file found besides messages."""
+    path: Path
     schemas: dict[int, Any] = field(default_factory=dict)
     channels: dict[int, Any] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
-    footer: bool = False       # the file was finalised (summary + footer present)
-    truncated: bool = False    # the file ends inside a record or without a footer
+    finalised: bool = False    # summary and footer present (and the summary passes its CRC)
+    chunks: int = 0            # complete chunks read
+    compression: set[str] = field(default_factory=set)
+
+    def corrupt(self, offset: int, what: str) -> RecordingError:
+        return RecordingError(f"{self.path}: corrupt MCAP file at byte {offset}: {what}")
 
 
 def mcap_path(bag_dir: str | os.PathLike) -> Path:
@@ -39,7 +72,7 @@ def mcap_path(bag_dir: str | os.PathLike) -> Path:
     if p.is_file():
         return p
     if not p.is_dir():
-        raise BagError(f"no recording at {p}")
+        raise RecordingError(f"no recording at {p}")
     meta = p / "metadata.yaml"
     if meta.is_file():
         try:
@@ -47,82 +80,243 @@ def mcap_path(bag_dir: str | os.PathLike) -> Path:
             names = [n for n in info.get("relative_file_paths", []) if n.endswith(".mcap")]
             if names and (p / names[0]).is_file():
                 return p / names[0]
-        except (yaml.YAMLError, KeyError, TypeError):
+        except (yaml.YAMLError, KeyError, TypeError, AttributeError):
             pass
     found = sorted(p.glob("*.mcap"))
     if not found:
-        raise BagError(f"no .mcap file in {p}")
+        raise RecordingError(f"no .mcap file in {p}")
     return found[0]
 
 
-def _scan_records(path: Path, scan: _Scan) -> Iterator[Any]:
-    """MCAP records in file order (chunks expanded), stopping cleanly at a truncated end."""
-    from mcap.exceptions import EndOfFile, InvalidMagic
-    from mcap.records import Channel, Footer, Metadata, Schema
-    from mcap.stream_reader import StreamReader
+def _parse(scan: Scan, offset: int, kind: type, body: bytes):
+    """An mcap record class's read() on a complete record body; a failure is corruption."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.exceptions import McapError
 
-    with open(path, "rb") as f:
-        records = StreamReader(f, record_size_limit=1 << 32).records
+    try:
+        return kind.read(ReadDataStream(io.BytesIO(body)))
+    except (McapError, struct.error, UnicodeDecodeError, ValueError) as exc:
+        raise scan.corrupt(offset, f"{kind.__name__} record does not parse ({type(exc).__name__})") from None
+
+
+def _footer(scan: Scan, f, size: int) -> int:
+    """The end of the data section: the summary start of a valid footer, else the file size."""
+    if size < 8 + _FOOTER_SIZE + 8:
+        return size
+    f.seek(size - 8 - _FOOTER_SIZE)
+    tail = f.read(_FOOTER_SIZE + 8)
+    if tail[-8:] != MAGIC:
+        return size
+    op, length, summary_start, offsets_start, crc = struct.unpack_from("<BQQQI", tail)
+    footer_at = size - 8 - _FOOTER_SIZE
+    if op != _OP_FOOTER or length != 20 or not 8 <= (summary_start or 8) <= footer_at:
+        return size
+    start = summary_start or footer_at
+    if crc:
+        f.seek(start)
+        summary = f.read(footer_at - start)
+        got = zlib.crc32(struct.pack("<BQQQ", _OP_FOOTER, 20, summary_start, offsets_start),
+                         zlib.crc32(summary))
+        if got != crc:
+            raise scan.corrupt(start, "the summary fails its CRC")
+    scan.finalised = True
+    return start
+
+
+def _chunk_records(scan: Scan, offset: int, body: bytes) -> bytes:
+    """The decompressed, checked records of a complete Chunk record."""
+    try:
+        _, _, usize, crc, clen = _CHUNK_HEAD.unpack_from(body)
+        compression = body[32:32 + clen].decode()
+        (rlen,) = struct.unpack_from("<Q", body, 32 + clen)
+    except (struct.error, UnicodeDecodeError):
+        raise scan.corrupt(offset, "chunk header does not parse") from None
+    if 40 + clen + rlen != len(body):
+        raise scan.corrupt(offset, "chunk length disagrees with its contents")
+    payload = body[40 + clen:]
+    try:
+        if compression == "zstd":
+            import zstandard
+
+            data = zstandard.ZstdDecompressor().decompress(payload, max_output_size=usize)
+        elif compression == "lz4":
+            import lz4.frame
+
+            data = lz4.frame.decompress(payload)
+        elif compression == "":
+            data = payload
+        else:
+            raise scan.corrupt(offset, f"unknown chunk compression {compression[:20]!r}")
+    except RecordingError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - zstandard.ZstdError, lz4's RuntimeError, MemoryError ...
+        raise scan.corrupt(offset, f"chunk does not decompress ({compression}: {type(exc).__name__})") from None
+    if len(data) != usize:
+        raise scan.corrupt(offset, f"chunk decompresses to {len(data)} bytes, not {usize}")
+    if crc and zlib.crc32(data) != crc:
+        raise scan.corrupt(offset, "chunk fails its CRC")
+    scan.compression.add(compression or "none")
+    return data
+
+
+def _inner(scan: Scan, offset: int, data: bytes) -> Iterator[tuple]:
+    """(channel id, sequence, log time, publish time, payload) of the messages in a chunk's records."""
+    from mcap.records import Channel, Schema
+
+    p, n = 0, len(data)
+    found = []
+    while p < n:
+        if p + 9 > n:
+            raise scan.corrupt(offset, "chunk records end inside a record")
+        op, length = _HEAD.unpack_from(data, p)
+        end = p + 9 + length
+        if end > n:
+            raise scan.corrupt(offset, "chunk records end inside a record")
+        if op == _OP_MESSAGE:
+            if length < 22:
+                raise scan.corrupt(offset, "message record too short")
+            cid, seq, log, pub = _MSG.unpack_from(data, p + 9)
+            if cid not in scan.channels:
+                raise scan.corrupt(offset, f"message on unknown channel {cid}")
+            found.append((cid, seq, log, pub, data[p + 31:end]))
+        elif op == _OP_SCHEMA:
+            s = _parse(scan, offset, Schema, data[p + 9:end])
+            scan.schemas[s.id] = s
+        elif op == _OP_CHANNEL:
+            c = _parse(scan, offset, Channel, data[p + 9:end])
+            scan.channels[c.id] = c
+        p = end
+    return iter(found)
+
+
+def scan_messages(path: Path, scan: Scan) -> Iterator[tuple]:
+    """(channel id, sequence, log time, publish time, payload) of every complete message in file
+    order; fills ``scan`` as it goes (schemas, channels, metadata, chunks; whether finalised)."""
+    from mcap.records import Channel, Header, Metadata, Schema
+
+    try:
+        f = open(path, "rb")
+    except OSError as exc:
+        raise RecordingError(f"cannot open {path}: {exc.strerror or exc}") from None
+    with f:
+        size = os.fstat(f.fileno()).st_size
+        head = f.read(8)
+        if head != MAGIC:
+            if len(head) < 8 and MAGIC.startswith(head):
+                raise RecordingError(f"{path}: truncated inside its MCAP header ({size} bytes)")
+            raise RecordingError(f"{path} is not an MCAP file")
+        limit = _footer(scan, f, size)
+        if scan.finalised:
+            _summary(scan, f, limit, size - 8 - _FOOTER_SIZE)
+        f.seek(8)
+        hdr = f.read(9)
+        if len(hdr) == 9:
+            op, length = _HEAD.unpack(hdr)
+            if op != _OP_HEADER:
+                raise scan.corrupt(8, "the first record is not a header")
+            body = f.read(length) if 17 + length <= limit else b""
+        if len(hdr) < 9 or 17 + length > limit:
+            raise RecordingError(f"{path}: truncated inside its MCAP header ({size} bytes)")
+        _parse(scan, 8, Header, body)
+        pos = 17 + length
         while True:
-            try:
-                rec = next(records)
-            except StopIteration:
-                return
-            except InvalidMagic as exc:
-                if f.tell() <= 8:
-                    raise BagError(f"{path} is not an MCAP file") from exc
-                scan.truncated = True  # footer present but end magic cut off
-                return
-            except (EndOfFile, struct.error, UnicodeDecodeError):
-                scan.truncated = True
-                return
-            if isinstance(rec, Schema):
-                scan.schemas[rec.id] = rec
-            elif isinstance(rec, Channel):
-                scan.channels[rec.id] = rec
-            elif isinstance(rec, Metadata):
-                scan.metadata[rec.name] = dict(rec.metadata)
-            elif isinstance(rec, Footer):
-                scan.footer = True
-            yield rec
+            hdr = f.read(9) if pos + 9 <= limit else b""
+            if len(hdr) < 9:
+                if scan.finalised:
+                    raise scan.corrupt(pos, "the data section ends without a data end record")
+                return  # cut between records
+            op, length = _HEAD.unpack(hdr)
+            end = pos + 9 + length
+            if end > limit:
+                if scan.finalised:
+                    raise scan.corrupt(pos, "a record runs past the data section")
+                if op == _OP_CHUNK:  # a cut chunk: its header must agree with its length
+                    head = f.read(64)
+                    if len(head) >= 32:
+                        clen = struct.unpack_from("<I", head, 28)[0]
+                        if len(head) >= 40 + clen and 40 + clen + struct.unpack_from("<Q", head, 32 + clen)[0] != length:
+                            raise scan.corrupt(pos, "chunk length disagrees with its contents")
+                return  # cut inside a record: everything before it is read
+            if op == _OP_DATA_END or op == _OP_FOOTER:
+                return  # (a file cut inside its summary has every message)
+            if op in _SKIPPED or op >= 0x80:   # indexes, statistics ...; 0x80-0xff: private records
+                f.seek(end)
+                pos = end
+                continue
+            body = f.read(length)
+            if op == _OP_CHUNK:
+                yield from _inner(scan, pos, _chunk_records(scan, pos, body))
+                scan.chunks += 1
+            elif op == _OP_MESSAGE:
+                if length < 22:
+                    raise scan.corrupt(pos, "message record too short")
+                cid, seq, log, pub = _MSG.unpack_from(body)
+                if cid not in scan.channels:
+                    raise scan.corrupt(pos, f"message on unknown channel {cid}")
+                yield cid, seq, log, pub, body[22:]
+            elif op == _OP_SCHEMA:
+                s = _parse(scan, pos, Schema, body)
+                scan.schemas[s.id] = s
+            elif op == _OP_CHANNEL:
+                c = _parse(scan, pos, Channel, body)
+                scan.channels[c.id] = c
+            elif op == _OP_METADATA:
+                m = _parse(scan, pos, Metadata, body)
+                scan.metadata[m.name] = dict(m.metadata)
+            else:
+                raise scan.corrupt(pos, f"unknown record opcode 0x{op:02x}")
+            pos = end
+
+
+def _summary(scan: Scan, f, start: int, end: int) -> None:
+    """Schemas and channels repeated in the summary of a finalised file (those of a recording
+    without messages are only there)."""
+    from mcap.records import Channel, Schema
+
+    f.seek(start)
+    data = f.read(end - start)
+    p = 0
+    while p + 9 <= len(data):
+        op, length = _HEAD.unpack_from(data, p)
+        if p + 9 + length > len(data):
+            raise scan.corrupt(start + p, "a summary record runs past the footer")
+        if op == _OP_SCHEMA:
+            s = _parse(scan, start + p, Schema, data[p + 9:p + 9 + length])
+            scan.schemas.setdefault(s.id, s)
+        elif op == _OP_CHANNEL:
+            c = _parse(scan, start + p, Channel, data[p + 9:p + 9 + length])
+            scan.channels.setdefault(c.id, c)
+        p += 9 + length
 
 
 def read_raw(bag_dir: str | os.PathLike, topics: Iterable[str] | None = None,
-             _scan: _Scan | None = None) -> Iterator[RawMessage]:
-    """Serialized messages in recorded order (the recorder writes them in log-time order)."""
-    from mcap.records import Message
-
+             scan: Scan | None = None) -> Iterator[RawMessage]:
+    """Serialized messages in recorded order (the recorder writes them in log-time order), up to
+    the last complete chunk of a recording that was not closed."""
     path = mcap_path(bag_dir)
-    scan = _scan if _scan is not None else _Scan()
+    scan = scan if scan is not None else Scan(path)
     wanted = None if topics is None else set(topics)
-    for rec in _scan_records(path, scan):
-        if isinstance(rec, Message):
-            ch = scan.channels.get(rec.channel_id)
-            if ch is None:
-                raise BagError(f"{path}: message on unknown channel {rec.channel_id}")
-            if wanted is not None and ch.topic not in wanted:
-                continue
-            schema = scan.schemas.get(ch.schema_id)
-            yield RawMessage(ch.topic, schema.name if schema else "", rec.log_time, rec.publish_time,
-                             rec.sequence, rec.data)
+    for cid, seq, log, pub, data in scan_messages(path, scan):
+        ch = scan.channels[cid]
+        if wanted is not None and ch.topic not in wanted:
+            continue
+        schema = scan.schemas.get(ch.schema_id)
+        yield RawMessage(ch.topic, schema.name if schema else "", log, pub, seq, data)
 
 
 _STORES: dict[tuple[str, bytes], Any] = {}   # (schema name, schema text) -> rosbags typestore
 
 
-class _Decoder:
+class Decoder:
     """rosbags typestores built from the ros2msg schemas found in the file.
 
     One store per schema (each schema carries its dependencies), cached across files by the
     schema's name and text: building a store generates and compiles code (milliseconds).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, path: Path) -> None:
+        self.path = path
         self.stores: dict[str, Any] = {}
-
-    @property
-    def known(self) -> set[str]:
-        return set(self.stores)
 
     def add(self, schema: Any) -> None:
         if schema.name in self.stores:
@@ -133,16 +327,25 @@ class _Decoder:
             from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
             if schema.encoding != "ros2msg":
-                raise BagError(f"schema {schema.name}: encoding {schema.encoding!r} is not supported")
-            store = get_typestore(Stores.EMPTY)
-            store.register(get_types_from_msg(schema.data.decode(), schema.name))
+                raise RecordingError(f"{self.path}: schema {schema.name}: encoding {schema.encoding!r} "
+                                     "is not supported")
+            try:
+                store = get_typestore(Stores.EMPTY)
+                store.register(get_types_from_msg(schema.data.decode(), schema.name))
+            except Exception as exc:  # noqa: BLE001 - rosbags' parse errors have no common base
+                raise RecordingError(f"{self.path}: schema {schema.name} does not parse "
+                                     f"({type(exc).__name__})") from None
             if len(_STORES) > 256:
                 _STORES.clear()
             _STORES[key] = store
         self.stores[schema.name] = store
 
     def decode(self, data: bytes, msgtype: str) -> Any:
-        return self.stores[msgtype].deserialize_cdr(data, msgtype)
+        try:
+            return self.stores[msgtype].deserialize_cdr(data, msgtype)
+        except Exception as exc:  # noqa: BLE001 - a payload that does not match its schema
+            raise RecordingError(f"{self.path}: a {msgtype} message does not decode "
+                                 f"({type(exc).__name__})") from None
 
 
 def read_messages(bag_dir: str | os.PathLike, topics: Iterable[str] | None = None
@@ -150,31 +353,27 @@ def read_messages(bag_dir: str | os.PathLike, topics: Iterable[str] | None = Non
     """(topic, log_time_ns, decoded message) in recorded (log) order.
 
     Messages are rosbags dataclasses (attribute access like the rclpy ones; arrays as numpy).
-    A recording whose recorder was killed is read up to its last complete message.
+    A recording whose recorder was killed is read up to its last complete chunk.
     """
-    scan = _Scan()
-    dec = _Decoder()
-    for m in read_raw(bag_dir, topics, _scan=scan):
-        if m.msgtype not in dec.known:
+    path = mcap_path(bag_dir)
+    scan = Scan(path)
+    dec = Decoder(path)
+    for m in read_raw(path, topics, scan=scan):
+        if m.msgtype not in dec.stores:
             for s in scan.schemas.values():
                 if s.name == m.msgtype:
                     dec.add(s)
         yield m.topic, m.log_time_ns, dec.decode(m.data, m.msgtype)
 
 
-def _scan_meta(bag_dir: str | os.PathLike, messages: bool = False) -> tuple[_Scan, dict[str, int]]:
-    from mcap.records import Message
-
-    scan = _Scan()
-    counts: dict[str, int] = {}
-    for rec in _scan_records(mcap_path(bag_dir), scan):
-        if isinstance(rec, Message):
-            if not messages and METADATA_RECORD in scan.metadata:
-                # the run information is written before any message: stop early
-                break
-            topic = scan.channels[rec.channel_id].topic
-            counts[topic] = counts.get(topic, 0) + 1
-    return scan, counts
+def scan_counts(bag_dir: str | os.PathLike) -> tuple[Scan, dict[str, int]]:
+    """The whole file scanned (so a corrupt chunk anywhere is found): (scan, messages per topic)."""
+    path = mcap_path(bag_dir)
+    scan = Scan(path)
+    by_id: dict[int, int] = {}
+    for cid, *_ in scan_messages(path, scan):
+        by_id[cid] = by_id.get(cid, 0) + 1
+    return scan, {scan.channels[c].topic: n for c, n in by_id.items()}
 
 
 def _yaml_custom(bag_dir: str | os.PathLike) -> dict[str, str]:
@@ -182,7 +381,7 @@ def _yaml_custom(bag_dir: str | os.PathLike) -> dict[str, str]:
     try:
         info = yaml.safe_load(p.read_text())["rosbag2_bagfile_information"]
         return dict(info.get("custom_data") or {})
-    except (OSError, yaml.YAMLError, KeyError, TypeError):
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError, ValueError):
         return {}
 
 
@@ -190,21 +389,16 @@ def run_metadata(bag_dir: str | os.PathLike) -> dict[str, Any]:
     """The run's information as stored by the recorder.
 
     Returns ``{"parameters": <dict from the JSON>, "version": ..., "git_commit": ..., ...}``: every
-    key of the MCAP ``aeroharvest`` metadata record (falling back to metadata.yaml custom_data),
-    with ``parameters`` parsed from JSON.  Works on truncated recordings.
+    key of the MCAP ``aeroharvest`` metadata record (falling back to metadata.yaml custom_data when
+    the file lacks it), with ``parameters`` parsed from JSON.  Works on truncated recordings.
     """
-    data: dict[str, str] | None = None
-    try:
-        scan, _ = _scan_meta(bag_dir)
-        if METADATA_RECORD in scan.metadata:
-            data = dict(scan.metadata[METADATA_RECORD])
-    except BagError:
-        pass
+    scan, _ = scan_counts(bag_dir)
+    data = scan.metadata.get(METADATA_RECORD)
     if data is None:
         data = {k[len(CUSTOM_PREFIX):]: v for k, v in _yaml_custom(bag_dir).items()
                 if k.startswith(CUSTOM_PREFIX) and k != CUSTOM_PREFIX + "status"}
     if not data:
-        raise BagError(f"{bag_dir}: no aeroharvest run information found")
+        raise RecordingError(f"{scan.path}: no aeroharvest run information found")
     out: dict[str, Any] = dict(data)
     try:
         out["parameters"] = json.loads(data.get("parameters", "{}"))
@@ -214,12 +408,13 @@ def run_metadata(bag_dir: str | os.PathLike) -> dict[str, Any]:
 
 
 def info(bag_dir: str | os.PathLike) -> dict[str, Any]:
-    """Counts per topic, whether the file was finalised, and how the recording ended."""
-    scan, counts = _scan_meta(bag_dir, messages=True)
-    return {"path": str(mcap_path(bag_dir)), "finalised": scan.footer and not scan.truncated,
-            "truncated": scan.truncated or not scan.footer, "message_count": sum(counts.values()),
+    """Counts per topic, whether the file was finalised, its complete chunks and compression, and
+    how the recording ended (None: the recorder did not close it)."""
+    scan, counts = scan_counts(bag_dir)
+    return {"path": str(scan.path), "finalised": scan.finalised, "truncated": not scan.finalised,
+            "message_count": sum(counts.values()), "chunks": scan.chunks,
+            "compression": sorted(scan.compression),
             "topics": {ch.topic: counts.get(ch.topic, 0) for ch in scan.channels.values()},
             "types": {ch.topic: scan.schemas[ch.schema_id].name for ch in scan.channels.values()
                       if ch.schema_id in scan.schemas},
             "end": scan.metadata.get(END_RECORD), "status": _yaml_custom(bag_dir).get(CUSTOM_PREFIX + "status")}
-

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .conventions import STATE_TYPE
-from .reader import _Decoder, _Scan, _scan_records, mcap_path
+from .reader import Decoder, Scan, mcap_path, scan_messages
 
 
 @dataclass
@@ -23,7 +23,7 @@ class CommittedStates:
     coupling_iterations: np.ndarray    # int64
     interface_residual: np.ndarray
     log_time_ns: np.ndarray            # receive time, int64 (not for analysis)
-    truncated: bool = False            # the recording ended without being finalised
+    truncated: bool = False            # the recording was not finalised (read up to its last complete chunk)
 
     def __len__(self) -> int:
         return int(self.step.size)
@@ -33,20 +33,21 @@ def committed_states(bag_dir: str | os.PathLike, msgtype: str = STATE_TYPE,
                      topic: str = "/aeroharvest/state") -> CommittedStates:
     """The CommittedState messages on `topic` (the full model's; the twin's is
     /aeroharvest/twin/state), as arrays sorted by step."""
-    scan = _Scan()
-    dec = _Decoder()
+    path = mcap_path(bag_dir)
+    scan = Scan(path)
+    dec = Decoder(path)
     rows = []
-    for rec in _scan_records(mcap_path(bag_dir), scan):
-        if type(rec).__name__ != "Message":
+    for cid, _, log, _, data in scan_messages(path, scan):
+        ch = scan.channels[cid]
+        if ch.topic != topic:
             continue
-        ch = scan.channels.get(rec.channel_id)
-        schema = scan.schemas.get(ch.schema_id) if ch is not None else None
-        if schema is None or schema.name != msgtype or ch.topic != topic:
+        schema = scan.schemas.get(ch.schema_id)
+        if schema is None or schema.name != msgtype:
             continue
         dec.add(schema)
-        m = dec.decode(rec.data, msgtype)
+        m = dec.decode(data, msgtype)
         rows.append((m.step, m.tau, m.q, m.qd, m.v, m.power, m.f, m.coupling_iterations,
-                     m.interface_residual, rec.log_time))
+                     m.interface_residual, log))
     n = len(rows)
     step = np.array([r[0] for r in rows], dtype=np.int64)
     order = np.argsort(step, kind="stable")
@@ -61,5 +62,4 @@ def committed_states(bag_dir: str | os.PathLike, msgtype: str = STATE_TYPE,
     return CommittedStates(step=step[order], tau=col(1), q=col(2, width=3), qd=col(3, width=3),
                            v=col(4), power=col(5), f=col(6, width=3),
                            coupling_iterations=col(7, np.int64), interface_residual=col(8),
-                           log_time_ns=col(9, np.int64), truncated=scan.truncated or not scan.footer)
-
+                           log_time_ns=col(9, np.int64), truncated=not scan.finalised)

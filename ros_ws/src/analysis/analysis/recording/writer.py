@@ -1,4 +1,14 @@
-"""BagWriter: a rosbag2 directory (metadata.yaml version 9) with one unchunked MCAP file."""
+"""BagWriter: a rosbag2 directory (metadata.yaml version 9) with one chunked, compressed MCAP file
+written through ``mcap.writer.Writer``, with the message indexes and summary (schemas, channels,
+statistics, chunk and metadata indexes, summary offsets) that ``ros2 bag record -s mcap`` writes.
+
+A chunk is closed, compressed, written with its message index and flushed to the file when it
+reaches ``chunk_messages`` messages, ``chunk_sim_time`` of sim time or ``chunk_bytes`` of records,
+whichever comes first (defaults in :mod:`.conventions`).  mcap's Writer closes a chunk on its own
+only by size; this writer gives it a size it never reaches and closes every chunk itself through
+the Writer's public ``flush()`` (which finishes the chunk in progress and flushes the stream), so
+the only chunk not on disk is the one being filled: that is all a SIGKILL loses.
+"""
 from __future__ import annotations
 
 import os
@@ -8,8 +18,14 @@ from typing import Any, Mapping
 
 import yaml
 
-from .conventions import CUSTOM_PREFIX, END_RECORD, METADATA_RECORD, ROSBAG2_VERSION
-from .msgdefs import _STAMPED_FIRST, _full_name, _type_hash, message_definition
+from .conventions import (CHUNK_BYTES, CHUNK_MESSAGES, CHUNK_SIM_TIME, COMPRESSION, CUSTOM_PREFIX, END_RECORD,
+                          METADATA_RECORD, ROSBAG2_RECORD, ROSBAG2_VERSION)
+from .msgdefs import full_name, message_definition, starts_with_stamp, type_hash
+
+COMPRESSIONS = ("zstd", "lz4", "none")
+_CLOCK = "rosgraph_msgs/msg/Clock"
+_MESSAGE_OVERHEAD = 31      # opcode, length, channel id, sequence, log time, publish time
+_NEVER = 1 << 62            # mcap's own size trigger, out of reach: this writer closes the chunks
 
 
 def sim_stamp_ns(data: bytes) -> int | None:
@@ -21,127 +37,30 @@ def sim_stamp_ns(data: bytes) -> int | None:
     return max(0, sec * 1_000_000_000 + nsec)
 
 
-_MAGIC = b"\x89MCAP0\r\n"
-_MSG_HEAD = struct.Struct("<BQHIQQ")   # opcode, record length, channel id, sequence, log time, publish time
-
-
-class _McapStream:
-    """A minimal unchunked MCAP writer: records go straight to the file in call order.
-
-    Messages are packed by hand (about 3 us each with a flush, against about 17 us through
-    ``mcap.writer.Writer``); the other records use the ``mcap`` package's record classes.  The
-    summary (schemas, channels, statistics, metadata index, summary offsets) and footer are
-    written by :meth:`finish`.
-    """
-
-    def __init__(self, f, profile: str, library: str) -> None:
-        from mcap.records import Header
-
-        self.f = f
-        self.schemas: list = []
-        self.channels: list = []
-        self.meta_index: list = []
-        self.counts: dict[int, int] = {}
-        self.message_count = 0
-        self.start = 0
-        self.end = 0
-        f.write(_MAGIC)
-        self._record(Header(profile=profile, library=library))
-
-    def _record(self, record) -> tuple[int, int]:
-        from mcap.data_stream import RecordBuilder
-
-        b = RecordBuilder()
-        record.write(b)
-        data = b.end()
-        offset = self.f.tell()
-        self.f.write(data)
-        return offset, len(data)
-
-    def schema(self, name: str, encoding: str, data: bytes) -> int:
-        from mcap.records import Schema
-
-        s = Schema(id=len(self.schemas) + 1, name=name, encoding=encoding, data=data)
-        self.schemas.append(s)
-        self._record(s)
-        return s.id
-
-    def channel(self, topic: str, encoding: str, schema_id: int, metadata: dict[str, str]) -> int:
-        from mcap.records import Channel
-
-        c = Channel(id=len(self.channels) + 1, topic=topic, message_encoding=encoding, schema_id=schema_id,
-                    metadata=dict(metadata))
-        self.channels.append(c)
-        self.counts[c.id] = 0
-        self._record(c)
-        return c.id
-
-    def metadata(self, name: str, data: dict[str, str]) -> None:
-        from mcap.records import Metadata, MetadataIndex
-
-        offset, length = self._record(Metadata(name=name, metadata=dict(data)))
-        self.meta_index.append(MetadataIndex(offset=offset, length=length, name=name))
-
-    def message(self, channel_id: int, log_time: int, publish_time: int, sequence: int, data: bytes) -> None:
-        self.f.write(_MSG_HEAD.pack(5, 22 + len(data), channel_id, sequence & 0xFFFFFFFF, log_time, publish_time))
-        self.f.write(data)
-        if not self.message_count:
-            self.start = log_time
-        self.end = log_time
-        self.message_count += 1
-        self.counts[channel_id] += 1
-
-    def finish(self) -> None:
-        import zlib
-
-        from mcap.data_stream import RecordBuilder
-        from mcap.opcode import Opcode
-        from mcap.records import DataEnd, Footer, Statistics, SummaryOffset
-
-        self._record(DataEnd(data_section_crc=0))
-        summary_start = self.f.tell()
-        b = RecordBuilder()
-        offsets = []
-
-        def group(opcode, records) -> None:
-            if records:
-                start = b.count
-                for r in records:
-                    r.write(b)
-                offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start,
-                                             group_length=b.count - start))
-
-        group(Opcode.SCHEMA, self.schemas)
-        group(Opcode.CHANNEL, self.channels)
-        group(Opcode.STATISTICS, [Statistics(
-            message_count=self.message_count, schema_count=len(self.schemas), channel_count=len(self.channels),
-            attachment_count=0, metadata_count=len(self.meta_index), chunk_count=0,
-            message_start_time=self.start, message_end_time=self.end, channel_message_counts=dict(self.counts))])
-        group(Opcode.METADATA_INDEX, self.meta_index)
-        summary_offset_start = summary_start + b.count
-        for o in offsets:
-            o.write(b)
-        summary = b.end()
-        crc = zlib.crc32(summary)
-        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, summary_offset_start), crc)
-        self.f.write(summary)
-        self._record(Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc))
-        self.f.write(_MAGIC)
-
-
 class BagWriter:
-    """Writes a rosbag2 directory (version 9) with one unchunked MCAP file.
+    """Writes a rosbag2 directory (version 9) with one chunked MCAP file.
 
     ``topics`` maps topic -> message type; ``qos`` maps topic -> list of QoS dicts (see
-    :func:`qos_dict`); ``info`` is the run's information (str values) stored in the MCAP metadata
-    record ``aeroharvest`` and in metadata.yaml custom_data.  ``flush_every``: flush the file after
-    this many messages (1: every message; what a SIGKILL can lose).  Messages are written in call
-    order; log times are made non-decreasing (rosbags refuses unindexed files that go back).
+    :func:`~.msgdefs.qos_dict`); ``info`` is the run's information (str values) stored in the MCAP
+    metadata record ``aeroharvest`` (written first, before any chunk, so it survives a crash) and in
+    metadata.yaml custom_data.  ``compression``: 'zstd', 'lz4' or 'none'.  Chunk bounds: see the
+    module.  Messages are written in call order; log times are made non-decreasing; the publish
+    time defaults to the message's own sim-time stamp (``header.stamp``, a Clock's value, else the
+    last Clock value).
     """
 
     def __init__(self, bag_dir: str | os.PathLike, topics: Mapping[str, str], *,
                  qos: Mapping[str, list[dict]] | None = None, info: Mapping[str, str] | None = None,
-                 flush_every: int = 1, library: str = "aeroharvest") -> None:
+                 compression: str = COMPRESSION, chunk_messages: int = CHUNK_MESSAGES,
+                 chunk_sim_time: float = CHUNK_SIM_TIME, chunk_bytes: int = CHUNK_BYTES,
+                 library: str = "aeroharvest") -> None:
+        from mcap.writer import CompressionType, IndexType, Writer
+
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"compression must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
+        if int(chunk_messages) < 1 or int(chunk_bytes) < 1 or not float(chunk_sim_time) > 0.0:
+            raise ValueError(f"chunk bounds must be positive, got {chunk_messages} messages, "
+                             f"{chunk_sim_time} sim time, {chunk_bytes} bytes")
         self.dir = Path(bag_dir)
         if self.dir.exists():
             raise FileExistsError(f"{self.dir} already exists")
@@ -149,68 +68,89 @@ class BagWriter:
         self.file_name = f"{self.dir.name}_0.mcap"
         self.path = self.dir / self.file_name
         self.info = {str(k): str(v) for k, v in (info or {}).items()}
-        self.flush_every = max(1, int(flush_every))
+        self.compression = compression
+        self.chunk_messages = int(chunk_messages)
+        self.chunk_sim_ns = int(round(float(chunk_sim_time) * 1e9))
+        self.chunk_bytes = int(chunk_bytes)
         self._f = open(self.path, "wb")
-        self._w = _McapStream(self._f, profile="ros2", library=library)
-        self._w.metadata(METADATA_RECORD, self.info)
+        kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[compression]
+        self._w = Writer(self._f, chunk_size=_NEVER, compression=kind, index_types=IndexType.ALL,
+                         repeat_channels=True, repeat_schemas=True, use_chunking=True, use_statistics=True,
+                         use_summary_offsets=True, enable_crcs=True)
+        self._w.start(profile="ros2", library=library)
+        self._w.add_metadata(METADATA_RECORD, dict(self.info))
         self.topics: dict[str, dict[str, Any]] = {}
         schema_ids: dict[str, int] = {}
         for topic, msgtype in topics.items():
-            msgtype = _full_name(msgtype)
+            msgtype = full_name(msgtype)
             text, chain = message_definition(msgtype)
-            rihs = _type_hash(msgtype)
-            if msgtype not in schema_ids:
-                schema_ids[msgtype] = self._w.schema(msgtype, "ros2msg", text.encode())
+            rihs = type_hash(msgtype)
+            if msgtype not in schema_ids:   # schemas and channels go into the first chunk
+                schema_ids[msgtype] = self._w.register_schema(msgtype, "ros2msg", text.encode())
             profiles = list((qos or {}).get(topic, []))
             meta = {"offered_qos_profiles": yaml.safe_dump(profiles, sort_keys=False).strip() if profiles else ""}
             if rihs:
                 meta["topic_type_hash"] = rihs
-            cid = self._w.channel(topic, "cdr", schema_ids[msgtype], meta)
-            stamped = msgtype in _STAMPED_FIRST or (bool(chain) and chain[0] in _STAMPED_FIRST)
+            cid = self._w.register_channel(topic, "cdr", schema_ids[msgtype], meta)
             self.topics[topic] = {"type": msgtype, "channel": cid, "count": 0, "qos": profiles,
-                                  "hash": rihs, "stamped": stamped}
+                                  "hash": rihs, "stamped": starts_with_stamp(msgtype, chain)}
         self.count = 0
-        self._unflushed = 0
+        self.chunks = 0              # complete chunks written and flushed
+        self._open = 0               # messages in the chunk being filled
+        self._open_bytes = 0
+        self._open_sim = (0, 0)      # (lowest, highest) publish time in it
         self.first_ns: int | None = None
         self.last_ns = 0
         self.last_sim_ns = 0
         self.closed = False
         self._write_yaml(status="recording")
-        self.flush()
+        self._w.flush()  # magic, header and the run information are on disk before any message
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None,
               sequence: int | None = None) -> None:
-        """Write one serialized message.  publish_time defaults to its sim-time stamp (see module)."""
+        """Write one serialized message (into the open chunk; see the module for when it closes)."""
         t = self.topics[topic]
         log_time_ns = max(int(log_time_ns), self.last_ns)
         if publish_time_ns is None:
             stamp = sim_stamp_ns(data) if t["stamped"] else None
             publish_time_ns = self.last_sim_ns if stamp is None else stamp
-        if t["type"] == "rosgraph_msgs/msg/Clock":
+        if t["type"] == _CLOCK:
             self.last_sim_ns = publish_time_ns  # the clock value, for messages without a stamp
         t["count"] += 1
-        self._w.message(t["channel"], log_time_ns, publish_time_ns, t["count"] if sequence is None else sequence,
-                        data)
+        self._w.add_message(t["channel"], log_time_ns, data, publish_time_ns,
+                            t["count"] if sequence is None else sequence)
         self.count += 1
         if self.first_ns is None:
             self.first_ns = log_time_ns
         self.last_ns = log_time_ns
-        self._unflushed += 1
-        if self._unflushed >= self.flush_every:
+        if self._open:
+            lo, hi = self._open_sim
+            self._open_sim = (min(lo, publish_time_ns), max(hi, publish_time_ns))
+        else:
+            self._open_sim = (publish_time_ns, publish_time_ns)
+        self._open += 1
+        self._open_bytes += _MESSAGE_OVERHEAD + len(data)
+        if (self._open >= self.chunk_messages or self._open_bytes >= self.chunk_bytes
+                or self._open_sim[1] - self._open_sim[0] >= self.chunk_sim_ns):
             self.flush()
 
     def flush(self) -> None:
-        self._f.flush()
-        self._unflushed = 0
+        """Close the open chunk (if it holds messages) and flush the file."""
+        self._w.flush()
+        if self._open:
+            self.chunks += 1
+            self._open = self._open_bytes = 0
 
     def close(self, **end: str) -> None:
-        """Finish the MCAP file (summary, footer) and write the final metadata.yaml."""
+        """Close the last chunk, write the end and rosbag2 metadata records, the summary and footer,
+        and the final metadata.yaml."""
         if self.closed:
             return
         self.closed = True
-        self._w.metadata(END_RECORD, {k: str(v) for k, v in end.items()})
+        self.flush()
+        self._w.add_metadata(END_RECORD, {k: str(v) for k, v in end.items()})
         meta = self._metadata(status="closed")
-        self._w.metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(meta, sort_keys=False)})
+        self._w.add_metadata(ROSBAG2_RECORD, {"serialized_metadata": yaml.safe_dump(meta, sort_keys=False)})
         self._w.finish()
         self._f.close()
         self._write_yaml(status="closed", meta=meta)
@@ -231,7 +171,7 @@ class BagWriter:
                                     "offered_qos_profiles": t["qos"], "type_description_hash": t["hash"]},
                  "message_count": t["count"]}
                 for topic, t in self.topics.items()],
-            "compression_format": "",
+            "compression_format": "",   # rosbag2's file/message compression; MCAP compresses its chunks
             "compression_mode": "",
             "relative_file_paths": [self.file_name],
             "files": [{"path": self.file_name, "starting_time": {"nanoseconds_since_epoch": start},
