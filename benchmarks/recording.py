@@ -76,7 +76,8 @@ def main():
         counts = {t: c for t, c in inf["topics"].items() if c}
         sizes = sorted({len(s[4]) for s in stream})
         tau = (stream[-1][2] - stream[0][2]) * 1e-9 if n else 0.0
-        print(f"stream: {n} messages over {tau:.0f} tau of sim time from {'--bag ' + str(src) if a.bag else 'a 3000-tau strip co-simulation'}")
+        where = f"--bag {src}" if a.bag else "a 3000-tau strip co-simulation"
+        print(f"stream: {n} messages over {tau:.0f} tau of sim time from {where}")
         print("  " + ", ".join(f"{t} {c}" for t, c in counts.items()) + f"; payloads {sizes[0]}-{sizes[-1]} bytes")
         writers = [
             ("baseline (pre-change)", lambda out, tp: BaselineBagWriter(out, tp, flush_every=1)),

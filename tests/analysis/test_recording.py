@@ -3,7 +3,6 @@ anywhere, repair, the seeking readers (rosbags, mcap) on a closed file without r
 foreign, truncated-header and corrupt files (one error naming the file, exit 2 from the command
 line).  Messages are serialized with rclpy's serializer in this process; no node is started."""
 import json
-import os
 import re
 import shutil
 import struct
@@ -266,7 +265,8 @@ def test_an_unchunked_file_reads_up_to_its_last_complete_message(tmp_path):
     with open(path, "wb") as fh:
         w = Writer(fh, use_chunking=False)
         w.start(profile="ros2", library="test")
-        sid = w.register_schema(P.TOPIC_TYPES[P.STATE], "ros2msg", message_definition(P.TOPIC_TYPES[P.STATE])[0].encode())
+        text = message_definition(P.TOPIC_TYPES[P.STATE])[0]
+        sid = w.register_schema(P.TOPIC_TYPES[P.STATE], "ros2msg", text.encode())
         cid = w.register_channel(P.STATE, "cdr", sid)
         for i in range(1, 11):
             w.add_message(cid, 1000 + i, state(i), round(0.2 * i * 1e9), i)

@@ -88,7 +88,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--linger", type=float, default=0.5,
                    help="seconds to keep recording after the end event (stragglers); default 0.5")
     p.add_argument("--chunk-messages", type=int, default=CHUNK_MESSAGES,
-                   help=f"close and flush a chunk at N messages (a SIGKILL loses the open chunk); default {CHUNK_MESSAGES}")
+                   help=f"close and flush a chunk at N messages (SIGKILL loses the open one); default {CHUNK_MESSAGES}")
     p.add_argument("--chunk-sim-time", type=float, default=CHUNK_SIM_TIME, metavar="T",
                    help=f"... or when it spans T of sim time (tau), whichever first; default {CHUNK_SIM_TIME:g}")
     p.add_argument("--executor", choices=("events", "single"), default="events",

@@ -234,7 +234,8 @@ def scan_messages(path: Path, scan: Scan) -> Iterator[tuple]:
                     head = f.read(64)
                     if len(head) >= 32:
                         clen = struct.unpack_from("<I", head, 28)[0]
-                        if len(head) >= 40 + clen and 40 + clen + struct.unpack_from("<Q", head, 32 + clen)[0] != length:
+                        records = struct.unpack_from("<Q", head, 32 + clen)[0] if len(head) >= 40 + clen else None
+                        if records is not None and 40 + clen + records != length:
                             raise scan.corrupt(pos, "chunk length disagrees with its contents")
                 return  # cut inside a record: everything before it is read
             if op == _OP_DATA_END or op == _OP_FOOTER:
