@@ -218,9 +218,12 @@ def test_a_file_cut_anywhere_reads_exactly_its_complete_chunks(tmp_path):
                     fn(cut_dir)
             continue
         complete = sum(1 for e in ends if e <= size)
+        steps = list(range(1, min(per * complete, 23) + 1))
         st = recording.committed_states(cut_dir)
-        np.testing.assert_array_equal(st.step, np.arange(1, min(per * complete, 23) + 1), err_msg=str(size))
+        np.testing.assert_array_equal(st.step, steps, err_msg=str(size))
         assert st.truncated
+        assert [m.sequence for m in recording.read_raw(cut_dir)] == steps
+        assert [m.step for _, _, m in recording.read_messages(cut_dir)] == steps
         info = recording.info(cut_dir)
         assert info["chunks"] == complete and not info["finalised"]
         assert (info["end"] is not None) == (size >= end_end)  # the end record follows the last chunk
