@@ -118,12 +118,12 @@ def cmd_replay(args) -> int:
 
 
 def cmd_repair(args) -> int:
-    from .. import bag
+    from .. import recording
 
     bdir = _recording(args.dir)
     if Path(args.out).exists():
         raise InputError(f"{args.out} already exists")
-    info = bag.repair(bdir, args.out)
+    info = recording.repair(bdir, args.out)
     if args.json:
         return output.emit_json(info)
     print(f"repaired {bdir} into {args.out}: {info['message_count']} messages, finalised {info['finalised']}")

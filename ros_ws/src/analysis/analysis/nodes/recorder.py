@@ -1,20 +1,22 @@
 """aeroharvest-recorder: record the co-simulation topics to a rosbag2-format directory (MCAP storage).
 
   aeroharvest-recorder --bag DIR [--topics TOPIC|TOPIC=pkg/msg/Type ...] [--metadata-json FILE_OR_JSON]
-                       [--domain-id N] [--linger S] [--flush-every N] [--executor {events,single}]
+                       [--domain-id N] [--linger S] [--chunk-messages N] [--chunk-sim-time T]
+                       [--executor {events,single}]
 
 Subscribes raw (serialized bytes, never deserialised except the events it acts on) to every topic
 of ``protocol.TOPIC_TYPES`` (or ``--topics``) with the protocol's QoS (DATA_QOS: reliable,
 transient local, depth 5000; /clock: CLOCK_QOS) and writes each message as it arrives through
-:class:`analysis.bag.BagWriter`: log time = receive time, publish time = the message's sim-time
+:class:`analysis.recording.BagWriter`: log time = receive time, publish time = the message's sim-time
 stamp.  The run's parameters (``--metadata-json``), ``analysis.__version__`` and the git commit go
 into the MCAP metadata record ``aeroharvest`` and metadata.yaml custom_data.
 
 When all subscriptions exist it publishes Event(node='recorder', kind='ready') and RunInfo (latched)
 and prints one ``recorder: ready ...`` line on stderr.  It closes the bag (summary, footer, final
 metadata.yaml) and exits 0 ``--linger`` seconds after an Event of kind 'end' or 'fault' from
-structure_node, or at once on SIGINT/SIGTERM.  If it is SIGKILLed, the file (unchunked, flushed
-every ``--flush-every`` messages, default 1) stays readable up to the last message written.
+structure_node, or at once on SIGINT/SIGTERM.  If it is SIGKILLed, the file stays readable up to
+its last complete chunk: a chunk is flushed every ``--chunk-messages`` messages (default 2500) or
+``--chunk-sim-time`` tau (default 50), whichever comes first (see analysis.recording).
 Bad arguments (including an existing --bag) exit 2 with one line; a failure while recording exits 1.
 """
 from __future__ import annotations
@@ -37,7 +39,8 @@ from aero_struct.nodes.runtime import ArgumentParser, NodeRuntime, git_revision,
 from aeroharvest_msgs.msg import Event, RunInfo
 
 from .. import __version__
-from ..bag import BagWriter, qos_dict
+from ..recording import BagWriter, qos_dict
+from ..recording.conventions import CHUNK_MESSAGES, CHUNK_SIM_TIME
 
 PROG = "aeroharvest-recorder"
 #: nodes whose Event(kind in END_KINDS) ends the recording
@@ -70,8 +73,10 @@ def _parse(argv: list[str] | None):
     p.add_argument("--domain-id", type=int, default=None, help="ROS domain id (0..232); default ROS_DOMAIN_ID")
     p.add_argument("--linger", type=float, default=0.5,
                    help="seconds to keep recording after the end event (stragglers); default 0.5")
-    p.add_argument("--flush-every", type=int, default=1,
-                   help="flush the file every N messages (what a SIGKILL can lose); default 1")
+    p.add_argument("--chunk-messages", type=int, default=CHUNK_MESSAGES,
+                   help=f"close and flush a chunk at N messages (SIGKILL loses the open one); default {CHUNK_MESSAGES}")
+    p.add_argument("--chunk-sim-time", type=float, default=CHUNK_SIM_TIME, metavar="T",
+                   help=f"... or when it spans T of sim time (tau), whichever first; default {CHUNK_SIM_TIME:g}")
     p.add_argument("--executor", choices=("events", "single"), default="events",
                    help="rclpy executor: experimental EventsExecutor (default; about 45 us of CPU per "
                         "message) or SingleThreadedExecutor (measured about 700 us per message)")
@@ -82,8 +87,8 @@ def _parse(argv: list[str] | None):
         p.error(f"--domain-id must be in 0..232, got {a.domain_id}")
     if not a.linger >= 0:
         p.error(f"--linger must be >= 0, got {a.linger}")
-    if a.flush_every < 1:
-        p.error(f"--flush-every must be >= 1, got {a.flush_every}")
+    if a.chunk_messages < 1 or not a.chunk_sim_time > 0:
+        p.error(f"--chunk-messages must be >= 1 and --chunk-sim-time > 0, got {a.chunk_messages}, {a.chunk_sim_time}")
     try:
         a.parameters = load_json_arg(a.metadata_json)
     except ValueError as exc:
@@ -136,7 +141,8 @@ class Recorder:
                 "recorder": PROG, "started_unix_ns": str(time.time_ns()), "host": socket.gethostname(),
                 "python": "%d.%d.%d" % sys.version_info[:3], "ros_distro": os.environ.get("ROS_DISTRO", "kilted")}
         self.writer = BagWriter(a.bag, a.topics, qos={t: [qos_to_dict(P.publisher_qos(t))] for t in a.topics},
-                                info=info, flush_every=a.flush_every, library=f"{PROG} {__version__}")
+                                info=info, chunk_messages=a.chunk_messages, chunk_sim_time=a.chunk_sim_time,
+                                library=f"{PROG} {__version__}")
         self.deadline = self.end = self.error = None
 
     def on_message(self, topic: str, data: bytes) -> None:
