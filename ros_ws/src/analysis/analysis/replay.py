@@ -21,7 +21,7 @@ from aero_struct.nodes.window import PeerTimeout
 
 from . import recording
 
-BATCH = 50  # below the depth of /clock's queue (100), so a keep-last clock listener loses nothing
+BATCH = 50  # below the depth of every protocol queue (100 and more), so a keep-last listener loses nothing
 ACK_TIMEOUT_S = 30.0
 
 

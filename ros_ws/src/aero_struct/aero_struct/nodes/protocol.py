@@ -41,8 +41,11 @@ DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=R
 #: Run information, flow information and events: latched for late joiners.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: /clock: reliable publisher (compatible with rclpy's best-effort TimeSource subscription).
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+#: /clock: reliable publisher (compatible with rclpy's best-effort TimeSource subscription), as deep
+#: as the data topics: a reliable keep-last writer drops its oldest samples once its history is full,
+#: acknowledged or not, so a recorder that falls 100 windows behind (seen on a machine at load 5-6:
+#: 17 and 171 of 15001 /clock messages missing, every other topic complete) loses clock samples.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 
 
