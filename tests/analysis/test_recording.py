@@ -256,6 +256,21 @@ def test_repair_of_a_cut_file_keeps_every_complete_chunk(tmp_path):
     assert list(recording.read_raw(tmp_path / "fixed")) == list(recording.read_raw(src))
 
 
+def test_aeroharvest_repair_writes_the_finalised_copy(tmp_path, capsys):
+    from analysis.cli import main
+
+    w = write_states(tmp_path / "full", 60, chunk_messages=20)
+    src = tmp_path / "run" / "bag"
+    src.mkdir(parents=True)
+    (src / "bag_0.mcap").write_bytes(w.path.read_bytes()[:chunk_spans(w.path)[2][1] + 7])  # 3 chunks and a bit
+    assert main(["repair", str(tmp_path / "run"), str(tmp_path / "fixed"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["finalised"] and out["message_count"] == 60
+    check_states(recording.committed_states(tmp_path / "fixed"), 30)
+    assert main(["repair", str(tmp_path / "run"), str(tmp_path / "fixed")]) == 2  # never over a recording
+    assert capsys.readouterr().err.strip() == f"aeroharvest: error: {tmp_path / 'fixed'} already exists"
+
+
 def test_an_unchunked_file_reads_up_to_its_last_complete_message(tmp_path):
     """Files of the earlier writer (messages at the top level, as mcap's Writer writes them
     unchunked) read the same way, a cut one up to its last complete message."""
@@ -399,7 +414,7 @@ def test_a_missing_recording_is_refused_with_its_path(tmp_path):
         recording.committed_states(tmp_path / "empty")
 
 
-COMMANDS = {"report": [], "compare": [], "replay": ["--domain-id", "199"]}
+COMMANDS = {"report": [], "compare": [], "replay": ["--domain-id", "199"], "repair": ["OUT"]}
 SPOILED = [not_mcap, header_cut, random_bytes_mid_chunk]
 SPOILED_IDS = ["not-mcap", "header-cut", "corrupt-chunk"]
 
@@ -410,7 +425,8 @@ def test_the_commands_exit_2_with_one_line_naming_the_file(closed, tmp_path, cas
     bag_dir, target, _ = spoil(closed, tmp_path, case)
     with pytest.raises(RecordingError) as err:
         recording.info(bag_dir)
-    out = subprocess.run([str(BIN / "aeroharvest"), command, str(bag_dir.parent), *COMMANDS[command]],
+    extra = [str(tmp_path / a) if a == "OUT" else a for a in COMMANDS[command]]
+    out = subprocess.run([str(BIN / "aeroharvest"), command, str(bag_dir.parent), *extra],
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr
     assert out.stderr.splitlines() == [f"aeroharvest: error: {err.value}"]

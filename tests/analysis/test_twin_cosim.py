@@ -1,5 +1,6 @@
 """The live twin on real processes: no window dropped, its live figures equal those recomputed
 from the recording, and a twin driven by a replay equals the twin that ran live."""
+import json
 import math
 import os
 import subprocess
@@ -56,6 +57,16 @@ def test_the_twin_keeps_up_and_its_live_figures_equal_the_recording(twin_run):
             assert value == getattr(last, key), key
     # the strip ROM's character (the companion paper): pitch to a percent, a fifth of the voltage lost
     assert abs(res["difference"]["alpha"]) < 2.0 and -30.0 < res["difference"]["v"] < -10.0
+
+
+def test_aeroharvest_compare_prints_the_comparison_and_draws_the_twin_beside_the_full_model(twin_run, capsys):
+    from analysis.cli import main
+
+    assert main(["compare", str(twin_run), "--window", "300", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["difference"] == compare(twin_run, window=300.0)["difference"]
+    png = Path(out["plot"])
+    assert png == twin_run / "compare.png" and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_a_twin_driven_by_replay_equals_the_live_twin(twin_run, tmp_path):
