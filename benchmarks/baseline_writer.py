@@ -17,7 +17,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from analysis.recording.conventions import METADATA_RECORD, END_RECORD
+from analysis.recording.conventions import END_RECORD, METADATA_RECORD
 from analysis.recording.msgdefs import full_name as _full_name
 from analysis.recording.msgdefs import message_definition, starts_with_stamp
 from analysis.recording.msgdefs import type_hash as _type_hash

@@ -11,7 +11,7 @@ twin's windows and its largest lag behind the full model, from the recording.
 
     .venv/bin/python benchmarks/cosim.py [--t-end T] [--accel iqn-ils] [--twin]
 """
-import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
+import aero_struct  # noqa: F401  # isort: skip  (before numpy: one BLAS thread, aero_struct/__init__.py)
 import argparse
 import tempfile
 import time

@@ -14,11 +14,12 @@ refactorised for every U* (the unexploited full rebuild); with --march, the 3000
 march (U* = 7, plunge, chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle (and with --march-baseline
 the same march keeping only the factor in use, in the same process, with the ratio).
 
-  .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--repeat 5] [--march [--march-baseline]] [--no-eigen]
+  .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--repeat 5] [--march [--march-baseline]]
+                                      [--no-eigen]
 """
 from __future__ import annotations
 
-import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
+import aero_struct  # noqa: F401  # isort: skip  (before numpy: one BLAS thread, aero_struct/__init__.py)
 import argparse
 import statistics
 import time
@@ -64,7 +65,8 @@ def main():
     t0 = time.perf_counter()
     fl = EulerFlow(sec, mach=a.mach, mesh=a.mesh)
     print(f"mesh {a.mesh} ({fl.mesh.n_cells} cells, coupled n = {fl.n + 7}), M = {a.mach}: "
-          f"model ready in {time.perf_counter() - t0:.2f} s ({'cache' if fl.from_cache else f'steady state, {fl.steady_iterations} PTC iterations'})")
+          f"model ready in {time.perf_counter() - t0:.2f} s "
+          f"({'cache' if fl.from_cache else f'steady state, {fl.steady_iterations} PTC iterations'})")
     rep = a.repeat
     if not a.no_kernels:
         kernels(fl, sec, a, rep)
@@ -138,8 +140,8 @@ def kernels(fl, sec, a, rep):
 
 
 def eigen_benchmarks(fl, sec):
-    from aero_struct.stability import leading_oscillatory
     from aero_struct.stability import flutter_boundary as generic_boundary
+    from aero_struct.stability import leading_oscillatory
     from euler_flow.flutter import coalescence_shift, flutter_boundary
     from euler_flow.spectrum import FlowEigen
 
@@ -153,7 +155,8 @@ def eigen_benchmarks(fl, sec):
     t0 = time.perf_counter()
     spec2 = fe.spectrum(CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), fl, 7.1), shifts)
     t_reuse = time.perf_counter() - t0
-    print(f"spectrum, {len(shifts)} shifts x k = {k}, bordered (incl. {len(shifts)} flow factorisations): {t_first:8.2f} s, "
+    print(f"spectrum, {len(shifts)} shifts x k = {k}, bordered (incl. {len(shifts)} flow factorisations): "
+          f"{t_first:8.2f} s, "
           f"{spec.solves} solves; at another U* reusing them: {t_reuse:.2f} s, {spec2.solves} solves")
     J = S.jacobian(S.equilibrium()).tocsc().astype(complex)
     t0 = time.perf_counter()
@@ -179,7 +182,8 @@ def eigen_benchmarks(fl, sec):
 
     def rebuild_spectrum(system):
         """The unexploited path: factor the coupled J(U*) - sigma I for every U* (tuned LU)."""
-        A = (system.jacobian(system.equilibrium()).astype(complex) - sigma * sp.identity(system.n, format="csc")).tocsc()
+        J = system.jacobian(system.equilibrium()).astype(complex)
+        A = (J - sigma * sp.identity(system.n, format="csc")).tocsc()
         lu = fl.coupled_factor(A)
         op = spla.LinearOperator(A.shape, matvec=lu.solve, dtype=complex)
         return spla.eigs(spla.LinearOperator(A.shape, matvec=lambda x: x, dtype=complex), k=4, sigma=sigma, OPinv=op,
@@ -203,16 +207,19 @@ def march_benchmark(fl, sec, baseline: bool):
     for name, keep in runs:
         print(f"march 3000 tau, {name}:")
         res = march(S, 0.2, 15000, window=1000, keep_factors=keep,
-                    progress=lambda p: print(f"  window {p.window:3d}  tau {p.tau:7.1f}  Newton {p.newton_iterations:5d}  "
+                    progress=lambda p: print(f"  window {p.window:3d}  tau {p.tau:7.1f}  "
+                                             f"Newton {p.newton_iterations:5d}  "
                                              f"factorisations {p.factorisations:3d}  residual {p.residual:.2e}  "
                                              f"{p.wall_s:7.1f} s", flush=True))
         y = res.y
         m = measure_cycle(res.t, y[:, 1], y[:, 0], y[:, 2], y[:, 6], tr.power(y[:, 6]), 1000.0, tr.common_factor(sec))
         st = res.stats
         walls.append(st["wall_s"])
-        print(f"march 3000 tau ({st['steps']} steps): {st['wall_s']:.1f} s, {st['newton_iterations'] / st['steps']:.2f} "
+        print(f"march 3000 tau ({st['steps']} steps): {st['wall_s']:.1f} s, "
+              f"{st['newton_iterations'] / st['steps']:.2f} "
               f"Newton iterations per step, {st['factorisations']} factorisations, {st['factors_kept']} kept")
-        print(f"  cycle: alpha {m.alpha:.5f}  xi {m.xi:.5f}  v {m.v:.5f}  power {m.power:.4e}  period {m.period:.3f}  {m.status}")
+        print(f"  cycle: alpha {m.alpha:.5f}  xi {m.xi:.5f}  v {m.v:.5f}  power {m.power:.4e}  "
+              f"period {m.period:.3f}  {m.status}")
     if baseline:
         print(f"ratio baseline/library: {walls[1] / walls[0]:.2f}x")
 

@@ -21,7 +21,7 @@ read back the same messages as the stream.
 
     .venv/bin/python benchmarks/recording.py [--bag DIR] [--repeats 5]
 """
-import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
+import aero_struct  # noqa: F401  # isort: skip  (before numpy: one BLAS thread, aero_struct/__init__.py)
 import argparse
 import shutil
 import statistics
@@ -90,7 +90,7 @@ def main():
         want = recording.committed_states(src)
         cpu = {name: [] for name, _ in writers}
         wall = {name: [] for name, _ in writers}
-        for r in range(a.repeats):
+        for _ in range(a.repeats):
             for k, (name, make) in enumerate(writers):
                 out = tmp / f"w{k}"
                 if out.exists():

@@ -8,12 +8,13 @@ Budgets (docs/benchmarks.md): ROM march over 3000 tau <= 0.5 s, build on 96x32 <
 
     .venv/bin/python benchmarks/rom.py [--repeats N] [--euler [NIxNJ]]
 """
-import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
+import aero_struct  # noqa: F401  # isort: skip  (before numpy: one BLAS thread, aero_struct/__init__.py)
 import argparse
+
+from timing import strip_case, timed
 
 from aero_struct.cycles import measure_cycle
 from aero_struct.integrate import march_bdf2, march_heun
-from timing import strip_case, timed
 from harvester_rom import build_rom
 
 BUDGET_MARCH_S = 0.5
@@ -44,7 +45,8 @@ def euler(mesh: str):
     at = lambda u: CoupledSystem(sec, tr, flow, u)  # noqa: E731
     t_build, rom = timed(lambda: build_rom(at, 7.0, "paper", 7.0), 1)
     b = rom.build
-    print(f"euler {mesh}: ROM build {t_build:.1f} s (eigen-analysis {b['eigen_s']:.1f} s, tensors {b['tensors_s']:.1f} s, "
+    print(f"euler {mesh}: ROM build {t_build:.1f} s (eigen-analysis {b['eigen_s']:.1f} s, "
+          f"tensors {b['tensors_s']:.1f} s, "
           f"{b['evaluations']} residual evaluations)")
     s = rom.system
     t_full, _ = timed(lambda: march(s, 0.2, 100, window=100), 1)
@@ -53,7 +55,8 @@ def euler(mesh: str):
         t_rom, _ = timed(lambda: rom.march(3000.0, 0.2, scheme), 3)
         ok = "within" if t_rom <= BUDGET_MARCH_S else "OVER"
         print(f"euler {mesh}: 3000-tau reduced march, {scheme} dt 0.2: {t_rom:.3f} s | full model's BDF2 march "
-              f"(100 steps x 150) {t_full:.0f} s | ratio full/ROM {t_full / t_rom:.0f} | budget {BUDGET_MARCH_S} s: {ok}")
+              f"(100 steps x 150) {t_full:.0f} s | ratio full/ROM {t_full / t_rom:.0f} | "
+              f"budget {BUDGET_MARCH_S} s: {ok}")
 
 
 def strip(n: int):

@@ -7,15 +7,15 @@ Budgets (docs/benchmarks.md): flutter boundary < 50 ms, 3000-tau BDF2 march < 2 
 
     .venv/bin/python benchmarks/strip.py [--repeats N]
 """
-import aero_struct  # noqa: F401  before numpy: one BLAS thread (aero_struct/__init__.py)
+import aero_struct  # noqa: F401  # isort: skip  (before numpy: one BLAS thread, aero_struct/__init__.py)
 import argparse
 
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
+from timing import strip_case, timed
 
 from aero_struct.integrate import march_bdf2, march_heun
-from timing import strip_case, timed
 from aero_struct.stability import flutter_boundary, leading_oscillatory
 
 

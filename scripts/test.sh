@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Run the test suite in the project venv (created/updated by scripts/setup_venv.sh).
 #
-#   ./scripts/test.sh              all tests except those marked `slow` (pytest -m "not slow")
+#   ./scripts/test.sh              ruff check, then all tests except those marked `slow` (pytest -m "not slow")
 #   ./scripts/test.sh --slow       all tests, slow ones included
+#   ./scripts/test.sh -m ros       the multi-process ROS 2 tests alone (a marker of the caller's is
+#                                  ANDed with "not slow" unless --slow is given too)
 #   ./scripts/test.sh ARGS...      other arguments go to pytest unchanged (e.g. -k, -x, a path).
-#                                  An explicit -m ... given by the caller replaces the default marker filter.
 #
 # ROS isolation: RMW_IMPLEMENTATION is unset (the wheels only ship rmw_fastrtps_cpp; a stray value
 # kills the process). ROS_DOMAIN_ID, unless already set, is 1 + (PID mod 200), i.e. in 1..200, so that
@@ -25,21 +26,33 @@ export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"  # one BLAS thread (aer
 export FASTDDS_DEFAULT_PROFILES_FILE="$ROOT/ros_ws/src/aero_struct/aero_struct/nodes/fastdds_fastdisc.xml"
 
 slow=0
-user_marker=0
+user_marker=""
 args=()
-for a in "$@"; do
-    case "$a" in
+while [[ $# -gt 0 ]]; do
+    case "$1" in
         --slow) slow=1 ;;
-        -m|-m*) user_marker=1; args+=("$a") ;;
-        *) args+=("$a") ;;
+        -m) user_marker="$2"; shift ;;
+        -m*) user_marker="${1#-m}" ;;
+        *) args+=("$1") ;;
     esac
+    shift
 done
-marker=()
-if [[ $slow -eq 0 && $user_marker -eq 0 ]]; then
+# the slow tests run only with --slow, also under a marker of the caller's (-m ros: the ROS tests
+# that are not slow)
+if [[ -n "$user_marker" ]]; then
+    marker=(-m "$([[ $slow -eq 1 ]] && echo "$user_marker" || echo "($user_marker) and not slow")")
+elif [[ $slow -eq 0 ]]; then
     marker=(-m "not slow")
+else
+    marker=()
 fi
 
 echo "test.sh: ROS_DOMAIN_ID=$ROS_DOMAIN_ID$([[ $slow -eq 1 ]] && echo ', including slow tests' || true)"
+# the lint first (pyproject.toml [tool.ruff]): a finding fails the run like a failing test
+if ! "$ROOT/.venv/bin/ruff" check --quiet "$ROOT"; then
+    echo "test.sh: FAILURE: ruff check found the problems above" >&2
+    exit 1
+fi
 rc=0
 "$ROOT/.venv/bin/python" -m pytest ${marker[@]+"${marker[@]}"} ${args[@]+"${args[@]}"} || rc=$?
 if [[ $rc -eq 5 ]]; then

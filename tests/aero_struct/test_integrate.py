@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
-from aero_struct import integrate
+from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer, integrate
 from aero_struct.integrate import BDF2, MarchError, march_bdf2, march_heun
 
 SEC = SectionParams()

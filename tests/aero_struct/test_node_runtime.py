@@ -5,13 +5,12 @@ import subprocess
 from pathlib import Path
 
 import pytest
-
 import rclpy
-from aeroharvest_msgs.msg import Event
 
 from aero_struct.nodes import protocol, runtime
 from aero_struct.nodes.runtime import EXIT_FAULT, NodeRuntime, message_class, node_main, run_node
 from aero_struct.nodes.window import LoadsGate, PeerTimeout
+from aeroharvest_msgs.msg import Event
 
 pytestmark = pytest.mark.ros
 

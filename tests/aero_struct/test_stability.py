@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
+from aero_struct.section import normalisation
 from aero_struct.stability import flutter_boundary, leading_oscillatory, modes
 from aero_struct.strip import WAGNER_EPS, WAGNER_PSI
-from aero_struct.section import normalisation
 
 SEC = SectionParams()
 AERO = StripTheory(SEC)

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from aero_struct import CoupledSystem, InputError, SectionParams, StripTheory, Transducer
-from aero_struct.strip import WAGNER_EPS, WAGNER_PSI
 from aero_struct.section import normalisation
+from aero_struct.strip import WAGNER_EPS, WAGNER_PSI
 from aero_struct.theodorsen import theodorsen_functions
 
 SEC = SectionParams()

@@ -6,8 +6,18 @@ import sys
 import numpy as np
 import pytest
 
-from aero_struct.nodes.window import (ITERATE, LATE, NEXT, REPEAT, START, Fault, LoadsGate, MotionGate,
-                                      PeerTimeout, Waiter)
+from aero_struct.nodes.window import (
+    ITERATE,
+    LATE,
+    NEXT,
+    REPEAT,
+    START,
+    Fault,
+    LoadsGate,
+    MotionGate,
+    PeerTimeout,
+    Waiter,
+)
 
 Q, QD = [0.0, 0.01, 0.0], [0.0, 0.0, 0.0]
 

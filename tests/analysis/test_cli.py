@@ -139,7 +139,8 @@ def test_bad_input_through_the_console_script():
     assert p.stderr.strip().splitlines() == ["aeroharvest: error: r must be > 0, got -1"]
 
 
-@pytest.mark.parametrize("cls_path", ["euler_flow.nodes.flow_node:FlowConfig", "harvester_rom.nodes.rom_node:RomConfig"])
+@pytest.mark.parametrize("cls_path", ["euler_flow.nodes.flow_node:FlowConfig",
+                                      "harvester_rom.nodes.rom_node:RomConfig"])
 @pytest.mark.parametrize("kw, words", [({"aero": "panel"}, "unknown aerodynamic model 'panel'"),
                                        ({"aero": "strip", "mach": 0.2}, "strip theory takes no options, got mach")])
 def test_a_node_refuses_a_model_it_cannot_build_before_it_starts(cls_path, kw, words):

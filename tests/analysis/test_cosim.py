@@ -103,10 +103,10 @@ def test_explicit_coupling_against_the_monolithic_march(tmp_path, monolithic):
 
 def test_replay_republishes_the_recording_with_sim_time(implicit_run):
     import rclpy
-    from aeroharvest_msgs.msg import CommittedState
     from rclpy.experimental import EventsExecutor
 
     from aero_struct.nodes import protocol
+    from aeroharvest_msgs.msg import CommittedState
 
     run_dir, _ = implicit_run
     dom = domain(2)

@@ -88,8 +88,9 @@ class Publisher:
     """The structure side, in a private rclpy context of this process."""
 
     def __init__(self, dom: int):
-        from aeroharvest_msgs.msg import CommittedState, Event
         from rosgraph_msgs.msg import Clock
+
+        from aeroharvest_msgs.msg import CommittedState, Event
 
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=dom, signal_handler_options=SignalHandlerOptions.NO)
@@ -384,9 +385,9 @@ def subscriber():
     """A subscriber on the state and /clock topics in a private context; yields (spin, got)."""
     from rclpy.experimental import EventsExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile
+    from rosgraph_msgs.msg import Clock
 
     from aeroharvest_msgs.msg import CommittedState
-    from rosgraph_msgs.msg import Clock
 
     made = []
 

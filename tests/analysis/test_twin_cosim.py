@@ -71,8 +71,9 @@ def test_aeroharvest_compare_prints_the_comparison_and_draws_the_twin_beside_the
 
 def test_a_twin_driven_by_replay_equals_the_live_twin(twin_run, tmp_path):
     import rclpy
-    from aeroharvest_msgs.msg import CommittedState
     from rclpy.experimental import EventsExecutor
+
+    from aeroharvest_msgs.msg import CommittedState
 
     dom = domain(1)
     ctx = rclpy.Context()

@@ -9,9 +9,9 @@ from aero_struct import CoupledSystem, InputError, SectionParams, StripTheory, T
 from aero_struct.stability import leading_oscillatory, modes
 from euler_flow import EulerFlow
 from euler_flow.flutter import flutter_boundary
+from euler_flow.registry import case_options, make_aero
 from euler_flow.shift_invert import ShiftInvert
 from euler_flow.spectrum import FlowEigen
-from euler_flow.registry import case_options, make_aero
 
 SEC = SectionParams()
 U, R = 7.0, 1.0

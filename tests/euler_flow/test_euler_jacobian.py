@@ -121,7 +121,8 @@ def test_coupled_jacobian_against_central_differences(flow16, mount):
 def test_chi_zero_adds_exactly_the_electrical_pole(flow16):
     """With chi = 0 the dense spectrum is the baseline spectrum plus -1/(U* r), mode for mode."""
     u, r = 7.0, 1.0
-    base = np.linalg.eigvals(CoupledSystem(SEC, Transducer(), flow16, u).jacobian(CoupledSystem(SEC, Transducer(), flow16, u).equilibrium()).toarray())
+    base_system = CoupledSystem(SEC, Transducer(), flow16, u)
+    base = np.linalg.eigvals(base_system.jacobian(base_system.equilibrium()).toarray())
     S = CoupledSystem(SEC, Transducer("plunge", 0.0, r), flow16, u)
     with_t = np.linalg.eigvals(S.jacobian(S.equilibrium()).toarray())
     # baseline carries the decoupled dummy pole v' = -v; replace it by -1/(U* r)

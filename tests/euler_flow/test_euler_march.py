@@ -51,7 +51,8 @@ def test_restart_equals_continuous_run(system16, tmp_path):
     part = march(S, 0.2, n, window=win, checkpoint=cp, stop_after=3)  # interrupted after 3 windows
     assert not part.stats["complete"] and part.stats["steps"] == 3 * win
     data = read_checkpoint(cp)
-    assert int(data["step"]) == 3 * win and np.array_equal(data["x"], part.x) and np.array_equal(data["x_prev"], part.x_prev)
+    assert int(data["step"]) == 3 * win
+    assert np.array_equal(data["x"], part.x) and np.array_equal(data["x_prev"], part.x_prev)
     rest = march(S, 0.2, n, window=win, checkpoint=cp)
     assert rest.stats["restarted_at"] == 3 * win and rest.stats["complete"]
     # the same floating-point operations: identical to the last bit, records and both BDF2 levels

@@ -36,7 +36,8 @@ def test_baseline_flutter_boundary(baseline):
 def test_boundary_falls_with_mach(baseline):
     u = [baseline.ustar_f]
     for mach in (0.20, 0.30):
-        u.append(flutter_boundary(EulerFlow(SEC, mach=mach, mesh="96x32"), SEC, Transducer(), 5.5, 10.0, 0.5, 1e-6).ustar_f)
+        flow = EulerFlow(SEC, mach=mach, mesh="96x32")
+        u.append(flutter_boundary(flow, SEC, Transducer(), 5.5, 10.0, 0.5, 1e-6).ustar_f)
     assert u[0] > u[1] > u[2]
 
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from aero_struct import InputError, SectionParams, Transducer
-from analysis.runs import system_factory
 from aero_struct.stability import dense_eigensolver
+from analysis.runs import system_factory
 from harvester_rom import ModeSelectionError, build_rom, classify, eigenpairs, make_basis, select
 
 AT = system_factory("strip", SectionParams(), Transducer("plunge", 0.2, 1.0))

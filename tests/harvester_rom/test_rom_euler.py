@@ -13,10 +13,10 @@ import pytest
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
 from euler_flow import EulerFlow
-from euler_flow.params import MeshParams
-from euler_flow.modes import TABLE_EIGEN
-from euler_flow.spectrum import FlowEigen
 from euler_flow.march import march
+from euler_flow.modes import TABLE_EIGEN
+from euler_flow.params import MeshParams
+from euler_flow.spectrum import FlowEigen
 from harvester_rom import build_rom, classify, eigenpairs, select
 from harvester_rom.selection import ModeSelectionError, SelectionParams, eligible_pairs
 from harvester_rom.tensors import spring_tensor
@@ -111,7 +111,8 @@ def test_added_modes_on_the_flow_model(eig16_pole, system_at):
     # the transducer pole: the real mode of largest electrical participation (measured 0.711 at
     # -0.1439, against -1/(U* r) = -0.1429; the next real mode 0.017)
     r, pole = select(modes, "+electrical")[2]
-    assert r == "electrical" and pole.type == "real" and pole.electrical >= SelectionParams().electrical_min_participation
+    assert r == "electrical" and pole.type == "real"
+    assert pole.electrical >= SelectionParams().electrical_min_participation
     assert pole.eigenvalue.real == pytest.approx(-S.decay_rate, rel=0.02)
     assert pole.electrical == max(m.electrical for m in modes if m.type == "real")
     assert [r for r, _ in select(modes, "+all")] == ["flutter", "second", "flap", "electrical", "lag"]

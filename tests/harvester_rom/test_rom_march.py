@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from aero_struct import SectionParams, Transducer
-from aero_struct.integrate import march_bdf2
 from aero_struct.cycles import measure_cycle
+from aero_struct.integrate import march_bdf2
 from analysis.runs import run_lco, system_factory
 from harvester_rom import build_rom, orbit_shape, project_history
 
@@ -38,7 +38,8 @@ def test_at_small_amplitude_the_reduced_march_follows_the_full_march(ustar):
     full = march_bdf2(s.F, s.jacobian, s.initial_state(a0), 0.2, n)
     red = rom.march(n * 0.2, 0.2, "bdf2", alpha0=a0)
     late = red.t >= 200.0
-    for k, (mine, ref) in enumerate(((red.q[:, 1], full.y[:, 1]), (red.q[:, 0], full.y[:, 0]), (red.v, full.y[:, s.iv]))):
+    pairs = ((red.q[:, 1], full.y[:, 1]), (red.q[:, 0], full.y[:, 0]), (red.v, full.y[:, s.iv]))
+    for k, (mine, ref) in enumerate(pairs):
         err = np.abs(mine[late] - ref[late]).max() / np.abs(ref[late]).max()
         assert err < 1e-3, (ustar, k, err)  # measured <= 1.8e-4
     assert np.abs(full.y[:, 1]).max() < 2e-3  # still small

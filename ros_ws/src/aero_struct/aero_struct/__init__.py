@@ -11,10 +11,9 @@ import os
 # as every entry point, package and benchmark of aeroharvest does; scripts/*.sh also export it.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from .coupled import ALPHA0, CoupledSystem
 from .checks import InputError
-from .section import SectionParams
+from .coupled import ALPHA0, CoupledSystem
+from .section import MOUNTS, SectionParams, Transducer
 from .strip import StripTheory
-from .section import MOUNTS, Transducer
 
 __all__ = ["ALPHA0", "CoupledSystem", "InputError", "MOUNTS", "SectionParams", "StripTheory", "Transducer"]

@@ -23,8 +23,8 @@ from typing import Callable
 import numpy as np
 
 from .aero_model import AeroModel
-from .integrate import BDF2, Newton, TrackedJacobian
 from .checks import InputError
+from .integrate import BDF2, Newton, TrackedJacobian
 from .section import SectionDynamics, SectionParams, Transducer
 
 COUPLINGS = ("explicit", "implicit")
@@ -248,7 +248,8 @@ def coupled_window(structure: StructurePartition,
 
 
 def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows: int, coupling: str = "implicit",
-                   accel: str = "iqn-ils", tol: float = 1e-10, max_iterations: int = 50) -> tuple[np.ndarray, np.ndarray]:
+                   accel: str = "iqn-ils", tol: float = 1e-10, max_iterations: int = 50
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """Both partitions coupled in one process, without ROS (the reference for the distributed run):
     returns the structure states s = (q, q', v) of every level (n + 1, 7) and the exchanges per window."""
     structure.start(flow.start(structure.s[0:3], structure.s[3:6]))

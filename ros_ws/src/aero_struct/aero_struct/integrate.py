@@ -25,7 +25,6 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-
 #: The time-marching schemes of the command line (BDF2 first: the default).
 SCHEMES = ("bdf2", "heun")
 
@@ -206,8 +205,9 @@ class BDF2:
         Newton's stats as split_steps); a BDF2 step Newton fails on is retaken so from x_n.  The
         start from rest with alpha(0) is impulsive for a flow model (the wall turns, the flow has
         not): on flow meshes finer than 96x32 its first steps can be beyond one Newton solve
-        (measured on 96x48 and 128x48 with geometric rings: the first and the second step).  BDF2 substeps after the first damp the stiff flow modes that the
-        trapezoidal rule alone would leave ringing."""
+        (measured on 96x48 and 128x48 with geometric rings: the first and the second step).  BDF2
+        substeps after the first damp the stiff flow modes that the trapezoidal rule alone would leave
+        ringing."""
         split = parts > 1
         while True:
             h = self.dt / parts

@@ -43,7 +43,8 @@ def theodorsen_functions(c: float, a: float) -> TheodorsenT:
     s = math.sqrt(1.0 - c * c)
     A = math.acos(c)
     T1 = -(1.0 / 3.0) * s * (2.0 + c * c) + c * A
-    T3 = -(1.0 / 8.0 + c * c) * A * A + 0.25 * c * s * A * (7.0 + 2.0 * c * c) - (1.0 / 8.0) * (1.0 - c * c) * (5.0 * c * c + 4.0)
+    T3 = (-(1.0 / 8.0 + c * c) * A * A + 0.25 * c * s * A * (7.0 + 2.0 * c * c)
+          - (1.0 / 8.0) * (1.0 - c * c) * (5.0 * c * c + 4.0))
     T4 = -A + c * s
     T5 = -(1.0 - c * c) - A * A + 2.0 * c * s * A
     T7 = -(1.0 / 8.0 + c * c) * A + (1.0 / 8.0) * c * s * (7.0 + 2.0 * c * c)

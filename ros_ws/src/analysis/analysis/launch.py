@@ -23,10 +23,10 @@ from pathlib import Path
 
 import yaml
 
+from aero_struct.checks import InputError
 from aero_struct.nodes import protocol
 from aero_struct.nodes.runtime import domain_from_env
 from aero_struct.nodes.structure_node import StructureConfig
-from aero_struct.checks import InputError
 from euler_flow.nodes.flow_node import FlowConfig
 from harvester_rom.nodes.rom_node import RomConfig
 

@@ -29,7 +29,7 @@ def bag_dir(path: str | Path) -> Path:
 
 def run_parameters(bdir: Path, node: str = "structure_node") -> dict:
     """A node's parameters from its RunInfo message in the recording."""
-    for topic, _, msg in recording.read_messages(bdir, topics=[protocol.RUN_INFO]):
+    for _, _, msg in recording.read_messages(bdir, topics=[protocol.RUN_INFO]):
         if msg.node == node:
             return json.loads(msg.parameters_json)
     raise ValueError(f"{bdir}: the recording holds no RunInfo of {node}")
@@ -37,7 +37,7 @@ def run_parameters(bdir: Path, node: str = "structure_node") -> dict:
 
 def end_summary(bdir: Path) -> dict | None:
     """structure_node's end-of-run summary (Event 'end'), None when the run did not end normally."""
-    for topic, _, msg in recording.read_messages(bdir, topics=[protocol.EVENTS]):
+    for _, _, msg in recording.read_messages(bdir, topics=[protocol.EVENTS]):
         if msg.node == "structure_node" and msg.kind == "end":
             return json.loads(msg.detail)
     return None

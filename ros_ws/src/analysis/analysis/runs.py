@@ -9,10 +9,10 @@ from typing import Callable
 import numpy as np
 
 from aero_struct import ALPHA0, CoupledSystem, InputError, SectionParams, Transducer
-from aero_struct.cycles import CycleMeasure, differences, measure_cycle
 from aero_struct.aero_model import AeroModel
-from aero_struct.integrate import SCHEMES, MarchResult, march_bdf2, march_heun
 from aero_struct.checks import check_finite
+from aero_struct.cycles import CycleMeasure, differences, measure_cycle
+from aero_struct.integrate import SCHEMES, MarchResult, march_bdf2, march_heun
 from aero_struct.stability import FlutterResult
 from euler_flow.registry import make_aero
 
@@ -127,8 +127,8 @@ def rom_lco(rom, scheme: str = "heun", dt: float = 0.05, t_end: float = 3000.0, 
 
 def project_cycle(rom, dt: float = 0.2, t_end: float = 3000.0, window: float = 1000.0,
                   alpha0: float = ALPHA0, progress=None) -> dict:
-    """Paper section 4.7: march the full model at the ROM's U* (rom.system, BDF2), project its state at every level onto the
-    ROM's basis (the best the basis can represent: x_e + V W (x - x_e), recorded as the coordinates
+    """Paper section 4.7: march the full model at the ROM's U* (rom.system, BDF2), project its state at
+    every level onto the ROM's basis (the best the basis can represent: x_e + V W (x - x_e), recorded as the coordinates
     W (x - x_e), so a flow model's states are never all kept) and march the ROM; all measured
     like the full model and given as percent differences from it."""
     from harvester_rom import outputs

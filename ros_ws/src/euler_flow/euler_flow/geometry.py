@@ -56,7 +56,8 @@ def farfield_projectors(nx, ny, vgn, fp: FlowParams) -> np.ndarray:
     q2 = u * u + v * v
     dwdV = np.array([[1, 0, 0, 0], [u, rho, 0, 0], [v, 0, rho, 0], [0.5 * q2, rho * u, rho * v, 1 / (g - 1)]], float)
     dVdw = np.array(
-        [[1, 0, 0, 0], [-u / rho, 1 / rho, 0, 0], [-v / rho, 0, 1 / rho, 0], [(g - 1) * 0.5 * q2, -(g - 1) * u, -(g - 1) * v, g - 1]],
+        [[1, 0, 0, 0], [-u / rho, 1 / rho, 0, 0], [-v / rho, 0, 1 / rho, 0],
+         [(g - 1) * 0.5 * q2, -(g - 1) * u, -(g - 1) * v, g - 1]],
         float,
     )
     nf = nx.shape[0]

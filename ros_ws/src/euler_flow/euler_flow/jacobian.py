@@ -20,8 +20,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .geometry import Geometry
-from .residual import residual
 from .params import FlowParams
+from .residual import residual
 
 H_CS = 1e-30
 N_COLOURS = 16
@@ -45,13 +45,13 @@ class ColouredJacobian:
         self.n = 4 * ni * ncj
         col = colours(ni, ncj)
         rows, cols, gather = [], [], []
-        I, J = np.meshgrid(np.arange(ni), np.arange(ncj), indexing="ij")
+        ci, cj = np.meshgrid(np.arange(ni), np.arange(ncj), indexing="ij")
         a = np.arange(4)[:, None]
         m = np.arange(4)[None, :]
         for di, dj in STENCIL:
-            nbj = J + dj
+            nbj = cj + dj
             ok = (nbj >= 0) & (nbj < ncj)
-            i0, j0 = I[ok], J[ok]
+            i0, j0 = ci[ok], cj[ok]
             ni_, nj_ = (i0 + di) % ni, nbj[ok]
             k, nb = i0 * ncj + j0, ni_ * ncj + nj_
             cc = col[ni_, nj_]

@@ -97,7 +97,8 @@ class EulerFlow(AeroModel):
                 cache.save(key, data)
         self.w_s = np.array(data["w"])
         self.steady_iterations = int(data["iterations"])
-        self._blocks0 = self._blocks(self.w_s, self.cj.assemble(data["C"]), data["R_q"], data["R_qd"], data["f_q"], self.g0)
+        self._blocks0 = self._blocks(self.w_s, self.cj.assemble(data["C"]), data["R_q"], data["R_qd"], data["f_q"],
+                                     self.g0)
 
     # -- geometry -----------------------------------------------------------------------------
     def geometry(self, q, qd) -> Geometry:

@@ -82,7 +82,8 @@ class MeshParams:
             try:
                 kw = {**kw, "far_height": float(m.group(3))}
             except ValueError:
-                raise InputError(f"far-field cell height in the mesh label must be a number, got {m.group(3)!r}") from None
+                raise InputError(f"far-field cell height in the mesh label must be a number, "
+                                 f"got {m.group(3)!r}") from None
         return cls(ni=int(m.group(1)), nj=int(m.group(2)), **kw)
 
     @property

@@ -31,8 +31,6 @@ import scipy.sparse.linalg as spla
 from aero_struct.coupled import CoupledSystem
 
 
-
-
 class ShiftedFlow:
     """The U*-independent part of one shift sigma: LU of Z = R_w - sigma I, Z^-1 C, Z^-H f_w^H."""
 

@@ -49,7 +49,9 @@ def cell_spectral_radius(w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarr
     Q = primitives(np.moveaxis(w.reshape(ni, ncj, 4), -1, 0).real, fp.gamma)
     u, v, c = Q[4], Q[5], Q[7]
     lam = np.zeros((ni, ncj))
-    for Sx, Sy in ((g.Six[1:], g.Siy[1:]), (g.Six[:-1], g.Siy[:-1]), (g.Sjx[:, 1:], g.Sjy[:, 1:]), (g.Sjx[:, :-1], g.Sjy[:, :-1])):
+    faces = ((g.Six[1:], g.Siy[1:]), (g.Six[:-1], g.Siy[:-1]),
+             (g.Sjx[:, 1:], g.Sjy[:, 1:]), (g.Sjx[:, :-1], g.Sjy[:, :-1]))
+    for Sx, Sy in faces:
         lam += np.abs(u * Sx + v * Sy) + c * np.hypot(Sx, Sy)
     return lam
 

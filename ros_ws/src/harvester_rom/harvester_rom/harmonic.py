@@ -31,9 +31,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from aero_struct.checks import InputError
 from aero_struct.coupled import CoupledSystem
 from aero_struct.cycles import differences
-from aero_struct.checks import InputError
 
 from .basis import Basis
 from .tensors import DifferenceParams, Projected, second_differences, spring_tensor, third_differences

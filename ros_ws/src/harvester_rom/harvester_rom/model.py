@@ -22,9 +22,9 @@ from typing import Callable
 
 import numpy as np
 
+from aero_struct.checks import InputError, check_finite
 from aero_struct.coupled import ALPHA0, CoupledSystem
 from aero_struct.integrate import SCHEMES, MarchResult, march_bdf2, march_heun
-from aero_struct.checks import InputError, check_finite
 
 from .basis import Basis, Outputs, make_basis, outputs
 from .eigen import Eigensolver, eigenpairs

@@ -15,7 +15,8 @@ weights), an aerodynamic model with ``norm_weights()``, or weights passed explic
 under any scaling of the states, and is what euler_flow.modes.mode_table uses: on the flow model
 the unweighted f_s of the coupled pairs is only 1e-3..5e-3 (the flow's many entries dominate the
 norm), while p_s is 0.4..0.9 for them and below 1e-3 for the convected flow modes (32x10, U* = 7).
-A mode is flap-dominated when s_delta is its largest share.  With omega_F the Im lambda of the least damped structural pair that is not flap-dominated,
+A mode is flap-dominated when s_delta is its largest share.  With omega_F the Im lambda of the least
+damped structural pair that is not flap-dominated,
 the *eligible* pairs are the structural, not flap-dominated pairs with Im lambda > omega_F / 3
 (this excludes the flow's lag modes, which are real or nearly so).  The named bases:
 
@@ -36,8 +37,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from aero_struct.coupled import CoupledSystem
 from aero_struct.checks import InputError
+from aero_struct.coupled import CoupledSystem
 from aero_struct.section import FREEDOMS
 
 from .eigen import Eigenpairs

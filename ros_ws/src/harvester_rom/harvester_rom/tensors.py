@@ -170,7 +170,7 @@ def power_sums(B_r: np.ndarray, C_r: np.ndarray) -> tuple[np.ndarray, np.ndarray
         P3[:, j] -= c_iij
         P3[:, i] -= c_jji
     base = m + 2 * npair
-    for k, (i, j, l) in enumerate(triples):
+    for k, (i, j, h) in enumerate(triples):
         for s, sign in enumerate((1.0, -1.0, -1.0, 1.0)):
-            P3[:, base + s * len(triples) + k] = sign * C_r[:, i, j, l] / 4.0
+            P3[:, base + s * len(triples) + k] = sign * C_r[:, i, j, h] / 4.0
     return Q, P2, P3 / 6.0

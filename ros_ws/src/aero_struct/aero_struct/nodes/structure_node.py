@@ -18,12 +18,12 @@ import numpy as np
 from rclpy.executors import ExternalShutdownException
 
 from .. import __version__
+from ..checks import InputError
 from ..cosim import ACCELERATIONS, COUPLINGS, CouplingError, StructurePartition, coupled_window, make_accelerator
 from ..integrate import MarchError
-from ..checks import InputError
 from ..section import SectionParams, Transducer
 from . import protocol
-from .runtime import CaseConfig, EXIT_OK, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
+from .runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from .window import LoadsGate
 
 NAME = "structure_node"
@@ -59,8 +59,9 @@ class StructureConfig(CaseConfig):
 
 class StructureNode:
     def __init__(self, cfg: StructureConfig, domain_id: int | None = None):
-        from aeroharvest_msgs.msg import CommittedState, FlowInfo, Loads, Motion, RunInfo
         from rosgraph_msgs.msg import Clock
+
+        from aeroharvest_msgs.msg import CommittedState, FlowInfo, Loads, Motion, RunInfo
 
         self.cfg = cfg
         self.section = SectionParams().with_values(**cfg.section)

@@ -136,7 +136,8 @@ def build_parser() -> Parser:
     p.add_argument("--max-iterations", type=int, default=50, help="coupling iterations per window (default 50)")
     p.add_argument("--peer-timeout", type=finite, default=10.0, help="seconds a node waits for its peer (default 10)")
     p.add_argument("--bag", required=True, metavar="DIR", help="run folder: params/, logs/, bag/, run.json")
-    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's, else random)")
+    p.add_argument("--domain-id", type=int, default=None,
+                   help="ROS_DOMAIN_ID (default: the environment's, else random)")
     p.add_argument("--twin", choices=("off", "free", "assimilate"), default="off",
                    help="run rom_node, the reduced model, live beside the full model")
     p.add_argument("--twin-every", type=int, default=10, help="assimilate: re-project every N windows (default 10)")
@@ -157,7 +158,8 @@ def build_parser() -> Parser:
 
     p = sub.add_parser("replay", help="republish a recording with /clock in sim time")
     p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim, or its bag/ directory")
-    p.add_argument("--rate", type=finite, default=None, help="sim time (tau) per wall second (default: as fast as possible)")
+    p.add_argument("--rate", type=finite, default=None,
+                   help="sim time (tau) per wall second (default: as fast as possible)")
     p.add_argument("--topics", nargs="+", default=None, help="only these topics (default all)")
     p.add_argument("--domain-id", type=int, default=None)
 

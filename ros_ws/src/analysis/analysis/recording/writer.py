@@ -18,8 +18,17 @@ from typing import Any, Mapping
 
 import yaml
 
-from .conventions import (CHUNK_BYTES, CHUNK_MESSAGES, CHUNK_SIM_TIME, COMPRESSION, CUSTOM_PREFIX, END_RECORD,
-                          METADATA_RECORD, ROSBAG2_RECORD, ROSBAG2_VERSION)
+from .conventions import (
+    CHUNK_BYTES,
+    CHUNK_MESSAGES,
+    CHUNK_SIM_TIME,
+    COMPRESSION,
+    CUSTOM_PREFIX,
+    END_RECORD,
+    METADATA_RECORD,
+    ROSBAG2_RECORD,
+    ROSBAG2_VERSION,
+)
 from .msgdefs import full_name, message_definition, starts_with_stamp, type_hash
 
 COMPRESSIONS = ("zstd", "lz4", "none")

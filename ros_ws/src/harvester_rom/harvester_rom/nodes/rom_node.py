@@ -18,9 +18,9 @@ import numpy as np
 from rclpy.executors import ExternalShutdownException
 
 from aero_struct import CoupledSystem, InputError, SectionParams, Transducer, __version__
-from aero_struct.nodes import protocol
-from aero_struct.nodes.runtime import EXIT_OK, Fault, CaseConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 from aero_struct.checks import check_ustar
+from aero_struct.nodes import protocol
+from aero_struct.nodes.runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from euler_flow.registry import case_options, make_aero
 
 from ..model import build_rom
