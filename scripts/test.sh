@@ -4,7 +4,7 @@
 #   ./scripts/test.sh              ruff check, then all tests except those marked `slow` (pytest -m "not slow")
 #   ./scripts/test.sh --slow       all tests, slow ones included
 #   ./scripts/test.sh -m ros       the multi-process ROS 2 tests alone (a marker of the caller's is
-#                                  ANDed with "not slow" unless --slow is given too)
+#                                  ANDed with "not slow" unless it names slow or --slow is given)
 #   ./scripts/test.sh ARGS...      other arguments go to pytest unchanged (e.g. -k, -x, a path).
 #
 # ROS isolation: RMW_IMPLEMENTATION is unset (the wheels only ship rmw_fastrtps_cpp; a stray value
@@ -37,10 +37,14 @@ while [[ $# -gt 0 ]]; do
     esac
     shift
 done
-# the slow tests run only with --slow, also under a marker of the caller's (-m ros: the ROS tests
-# that are not slow)
+# the slow tests run only with --slow or a marker that names them, also under a marker of the
+# caller's (-m ros: the ROS tests that are not slow; -m slow: the slow ones)
 if [[ -n "$user_marker" ]]; then
-    marker=(-m "$([[ $slow -eq 1 ]] && echo "$user_marker" || echo "($user_marker) and not slow")")
+    if [[ $slow -eq 1 || "$user_marker" == *slow* ]]; then
+        marker=(-m "$user_marker")
+    else
+        marker=(-m "($user_marker) and not slow")
+    fi
 elif [[ $slow -eq 0 ]]; then
     marker=(-m "not slow")
 else
