@@ -75,7 +75,8 @@ def test_loads_gate_ignores_late_handshake_answers():
     ((40, 2), (40, 1), [1.0, 2.0, 3.0], "loads for step 40 carry iteration 1 where 2 was expected"),
     ((40, 0), (40, 0), [math.nan, 2.0, 3.0], "non-finite loads from flow_node at step 40 iteration 0"),
     ((40, 3), (40, 3), [1.0, 2.0, -math.inf], "non-finite loads from flow_node at step 40 iteration 3"),
-], ids=["step-ahead", "step-behind", "iteration-ahead", "iteration-behind", "nan", "inf"])
+    ((0, 3), (0, 1), [1.0, math.nan, 3.0], "non-finite loads from flow_node at step 0 iteration 1"),
+], ids=["step-ahead", "step-behind", "iteration-ahead", "iteration-behind", "nan", "inf", "nan-handshake"])
 def test_loads_gate_faults(expect, got, f, message):
     with pytest.raises(Fault) as err:
         LoadsGate().accept(*expect, *got, f)

@@ -24,11 +24,10 @@ import numpy as np
 
 from .checks import InputError, check_finite, check_ustar
 
-#: The mechanical freedoms in state order: their symbols and the names of their motion.
-COORDINATES = ("xi", "alpha", "delta")
+#: The mechanical freedoms in the order of q = (xi, alpha, delta).
 FREEDOMS = ("plunge", "pitch", "flap")
 #: Mountings and the freedom index each one drives (None: no transducer).
-MOUNTS = {"none": None, "plunge": 0, "pitch": 1, "flap": 2}
+MOUNTS = {"none": None, **{name: j for j, name in enumerate(FREEDOMS)}}
 
 
 @dataclass(frozen=True)

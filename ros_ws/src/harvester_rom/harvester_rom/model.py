@@ -25,6 +25,7 @@ import numpy as np
 from aero_struct.checks import InputError, check_finite
 from aero_struct.coupled import ALPHA0, CoupledSystem
 from aero_struct.integrate import SCHEMES, MarchResult, march_bdf2, march_heun
+from aero_struct.section import FREEDOMS
 
 from .basis import Basis, Outputs, make_basis, outputs
 from .eigen import Eigensolver, eigenpairs
@@ -185,7 +186,7 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     if eigensolver is None:
         _, added = parse_basis(basis)
         eigensolver = construction.aero.eigen_analysis().eigensolver(
-            freedoms=("plunge", "pitch", "flap") if "flap" in added else ("plunge", "pitch"),
+            freedoms=FREEDOMS if "flap" in added else FREEDOMS[:2],
             transducer_pole="electrical" in added and construction.j is not None)
     t_eig = time.perf_counter()
     eig = eigenpairs(construction, eigensolver)

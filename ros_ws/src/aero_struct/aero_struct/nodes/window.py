@@ -55,11 +55,9 @@ class LoadsGate(_Gate):
         self._once(got_step, got_iteration)
         if got_step != step:
             raise Fault(f"loads carry step {got_step} where step {step} was expected")
-        if step == 0:
-            return True  # any handshake attempt may be the one answered
-        if got_iteration != iteration:
+        if step != 0 and got_iteration != iteration:  # any handshake attempt may be the one answered
             raise Fault(f"loads for step {step} carry iteration {got_iteration} where {iteration} was expected")
-        self._finite(step, iteration, f)
+        self._finite(got_step, got_iteration, f)  # the handshake's loads start the first window
         return True
 
 
