@@ -5,7 +5,7 @@ equilibrium: the largest real part among eigenvalues with |Im| > 1e-3 (docs/stri
 The boundary is bracketed by a scan in U* and refined by the Illinois rule (regula falsi that
 halves the retained end's value).  DenseEigenAnalysis is the eigen-analysis of a small model
 (AeroModel.eigen_analysis): the dense solve of the whole spectrum; the flow model has its own
-(euler_flow.analysis), which plugs its spectra into the same search.
+(euler_flow.eigen_analysis), which plugs its spectra into the same search.
 """
 from __future__ import annotations
 
