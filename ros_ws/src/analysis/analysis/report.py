@@ -3,6 +3,7 @@ statistics from the recording alone, with the same measurement code as `aeroharv
 from __future__ import annotations
 
 import json
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -27,37 +28,74 @@ def bag_dir(path: str | Path) -> Path:
     raise FileNotFoundError(f"no recording at {p}")
 
 
-def run_parameters(bdir: Path, node: str = "structure_node") -> dict:
-    """A node's parameters from its RunInfo message in the recording."""
-    for _, _, msg in recording.read_messages(bdir, topics=[protocol.RUN_INFO]):
-        if msg.node == node:
-            return json.loads(msg.parameters_json)
-    raise ValueError(f"{bdir}: the recording holds no RunInfo of {node}")
+class RunRecording:
+    """A run's recording, each part read once, on first use: the nodes' parameters (RunInfo),
+    structure_node's end summary, the committed states of the full model and of the twin, and the
+    twin's largest lag.  Every function below takes one (or the path of a run)."""
+
+    def __init__(self, path: str | Path):
+        self.dir = bag_dir(path)
+        self._parameters: dict[str, dict] = {}
+
+    def parameters(self, node: str = "structure_node") -> dict:
+        """A node's parameters from its first RunInfo message (the scan stops there: the nodes
+        announce themselves at the start)."""
+        if node not in self._parameters:
+            for _, _, msg in recording.read_messages(self.dir, topics=[protocol.RUN_INFO]):
+                if msg.node == node:
+                    self._parameters[node] = json.loads(msg.parameters_json)
+                    break
+            else:
+                raise ValueError(f"{self.dir}: the recording holds no RunInfo of {node}")
+        return self._parameters[node]
+
+    @cached_property
+    def end_summary(self) -> dict | None:
+        """structure_node's end-of-run summary (Event 'end'), None when the run did not end normally."""
+        for _, _, msg in recording.read_messages(self.dir, topics=[protocol.EVENTS]):
+            if msg.node == "structure_node" and msg.kind == "end":
+                return json.loads(msg.detail)
+        return None
+
+    @cached_property
+    def states(self) -> recording.CommittedStates:
+        return recording.committed_states(self.dir)
+
+    @cached_property
+    def twin_states(self) -> recording.CommittedStates:
+        return recording.committed_states(self.dir, topic=protocol.TWIN_STATE)
+
+    @cached_property
+    def max_lag_windows(self) -> int | None:
+        lags = [int(m.lag_windows) for _, _, m in recording.read_messages(self.dir, topics=[protocol.TWIN_METRICS])]
+        return max(lags) if lags else None
+
+    def common_factor(self) -> float:
+        params = self.parameters()
+        return Transducer(params["mount"], params["chi"], params["r"]).common_factor(
+            SectionParams().with_values(**params.get("section", {})))
+
+    def case(self) -> str:
+        p = self.parameters()
+        return f"U* = {p['ustar']:g}, {p['mount']}, chi {p['chi']:g}, r {p['r']:g}"
 
 
-def end_summary(bdir: Path) -> dict | None:
-    """structure_node's end-of-run summary (Event 'end'), None when the run did not end normally."""
-    for _, _, msg in recording.read_messages(bdir, topics=[protocol.EVENTS]):
-        if msg.node == "structure_node" and msg.kind == "end":
-            return json.loads(msg.detail)
-    return None
+def as_run(path: str | Path | RunRecording) -> RunRecording:
+    return path if isinstance(path, RunRecording) else RunRecording(path)
 
 
-def analyse(path: str | Path, window: float | None = None) -> dict:
+def analyse(path: str | Path | RunRecording, window: float | None = None) -> dict:
     """Cycle figures (the keys of `aeroharvest lco --json`) and coupling statistics of a recording."""
-    bdir = bag_dir(path)
-    params = run_parameters(bdir)
-    st = recording.committed_states(bdir)
+    run = as_run(path)
+    params = run.parameters()
+    st = run.states
     if len(st.step) < 2:
-        raise ValueError(f"{bdir}: fewer than two committed windows were recorded")
+        raise ValueError(f"{run.dir}: fewer than two committed windows were recorded")
     gaps = int(np.count_nonzero(np.diff(st.step) != 1))
     span = float(st.tau[-1] - st.tau[0])
     if window is None:
         window = min(DEFAULT_WINDOW, span)
-    section = SectionParams().with_values(**params.get("section", {}))
-    transducer = Transducer(params["mount"], params["chi"], params["r"])
-    m = measure_cycle(st.tau, st.q[:, 1], st.q[:, 0], st.q[:, 2], st.v, st.power, window,
-                      transducer.common_factor(section))
+    m = measure_cycle(st.tau, st.q[:, 1], st.q[:, 0], st.q[:, 2], st.v, st.power, window, run.common_factor())
     windows = st.step[1:]
     its = st.coupling_iterations[1:]
     expected = int(round(params["t_end"] / params["dt"]))
@@ -70,72 +108,62 @@ def analyse(path: str | Path, window: float | None = None) -> dict:
         "coupling_iterations_mean": float(np.mean(its)), "coupling_iterations_max": int(np.max(its)),
         "interface_residual_max": float(np.max(st.interface_residual[1:])),
     }
-    summary = end_summary(bdir)
+    summary = run.end_summary
     if summary is not None:
         out["wall_per_window_s"] = summary["wall_per_window_s"]
         out["round_trip_median_s"] = summary["round_trip_median_s"]
     return out
 
 
-def plot(path: str | Path, out_png: str | Path, window: float | None = None) -> Path:
+def plot(path: str | Path | RunRecording, out_png: str | Path, res: dict) -> Path:
+    """alpha, xi, v of the full model against tau, the cycles analyse() measured (res) shaded."""
     from .plots import plot_response
 
-    bdir = bag_dir(path)
-    params = run_parameters(bdir)
-    st = recording.committed_states(bdir)
-    res = analyse(path, window)
-    title = (f"co-simulation ({params['coupling']}), U* = {params['ustar']:g}, {params['mount']}, "
-             f"chi {params['chi']:g}, r {params['r']:g} (from the recording; shaded: measured cycles)")
+    run = as_run(path)
+    st = run.states
+    title = (f"co-simulation ({res['coupling']}), {run.case()} (from the recording; shaded: measured cycles)")
     span = (res["t_start"], res["t_end"]) if res["cycles"] else None
     return plot_response(st.tau, st.q[:, 1], st.q[:, 0], st.v, out_png, title, span)
 
 
-def compare(path: str | Path, window: float | None = None) -> dict:
+def compare(path: str | Path | RunRecording, window: float | None = None) -> dict:
     """The twin against the full model from a recording alone: both cycles measured with the same
     code over the same window, and the twin's differences (percent; the phase in degrees)."""
-    bdir = bag_dir(path)
-    params = run_parameters(bdir)
-    twin_params = run_parameters(bdir, "rom_node")
-    fom = recording.committed_states(bdir)
-    rom = recording.committed_states(bdir, topic=protocol.TWIN_STATE)
+    run = as_run(path)
+    twin_params = run.parameters("rom_node")
+    fom, rom = run.states, run.twin_states
     if len(rom.step) < 2:
-        raise ValueError(f"{bdir}: the recording holds no twin states (run cosim with --twin)")
+        raise ValueError(f"{run.dir}: the recording holds no twin states (run cosim with --twin)")
     n = min(len(fom.step), len(rom.step))
     span = float(fom.tau[n - 1] - fom.tau[0])
     window = min(DEFAULT_WINDOW, span) if window is None else window
-    factor = Transducer(params["mount"], params["chi"], params["r"]).common_factor(
-        SectionParams().with_values(**params.get("section", {})))
+    factor = run.common_factor()
 
     def meas(st):
         return measure_cycle(st.tau[:n], st.q[:n, 1], st.q[:n, 0], st.q[:n, 2], st.v[:n], st.power[:n], window,
                              factor).as_dict()
 
     f, r = meas(fom), meas(rom)
-    diff = differences(r, f)
-    lags = [int(m.lag_windows) for _, _, m in recording.read_messages(bdir, topics=[protocol.TWIN_METRICS])]
-    return {"fom": f, "rom": r, "difference": diff, "last_cycle": last_cycle(fom, rom, n),
+    return {"fom": f, "rom": r, "difference": differences(r, f), "last_cycle": last_cycle(fom, rom, n),
             "window": window, "windows": int(len(fom.step) - 1),
-            "twin_windows": int(len(rom.step) - 1), "max_lag_windows": max(lags) if lags else None,
+            "twin_windows": int(len(rom.step) - 1), "max_lag_windows": run.max_lag_windows,
             "mode": twin_params["mode"], "basis": twin_params["basis"],
             "gaps": int(np.count_nonzero(np.diff(rom.step) != 1))}
 
 
-def plot_compare(path: str | Path, out_png: str | Path, res: dict) -> Path:
+def plot_compare(path: str | Path | RunRecording, out_png: str | Path, res: dict) -> Path:
     """The twin beside the full model from the recording (alpha, xi, v against tau), the window that
-    compare() measured shaded; res is compare()'s result."""
+    compare() measured (res) shaded."""
     from .plots import plot_twin
 
-    bdir = bag_dir(path)
-    params = run_parameters(bdir)
-    fom = recording.committed_states(bdir)
-    rom = recording.committed_states(bdir, topic=protocol.TWIN_STATE)
+    run = as_run(path)
+    fom, rom = run.states, run.twin_states
     n = min(len(fom.step), len(rom.step))
 
     def series(st):
         return {"alpha": st.q[:n, 1], "xi": st.q[:n, 0], "v": st.v[:n]}
 
-    title = (f"twin ({res['mode']}, basis {res['basis']}) beside the full model, U* = {params['ustar']:g}, "
-             f"{params['mount']}, chi {params['chi']:g}, r {params['r']:g} (from the recording)")
+    title = f"twin ({res['mode']}, basis {res['basis']}) beside the full model, {run.case()} (from the recording)"
     span = (res["fom"]["t_start"], res["fom"]["t_end"]) if res["fom"]["cycles"] else None
     return plot_twin(fom.tau[:n], series(fom), series(rom), out_png, title, span)
 

@@ -22,7 +22,7 @@ def cmd_cosim(args) -> int:
 
     case = Case.from_args(args)  # checks the model's options before anything starts
     section, transducer = case.section.as_dict(), case.transducer
-    check_ustar(args.ustar)
+    check_ustar(args.ustar)  # before any node is configured
     march_steps(args.dt, args.t_end, args.window)
     domain_from_env(args.domain_id)
     scfg = StructureConfig(ustar=args.ustar, mount=transducer.mount, chi=transducer.chi, r=transducer.r,
@@ -70,15 +70,16 @@ def _recording(path: str) -> Path:
 
 
 def cmd_report(args) -> int:
-    from ..report import analyse, plot
+    from ..report import RunRecording, analyse, plot
 
     bdir = _recording(args.dir)
+    run = RunRecording(bdir)
     try:
-        res = analyse(bdir, args.window)
+        res = analyse(run, args.window)
     except ValueError as err:  # an InputError (a recording that cannot be read) passes as it is
         raise InputError(str(err)) from None
     png = Path(args.plot) if args.plot else bdir.parent / "report.png"
-    plot(bdir, png, args.window)
+    plot(run, png, res)
     res["plot"] = str(png)
     if args.json:
         return output.emit_json(res)
@@ -89,15 +90,16 @@ def cmd_report(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from ..report import compare, plot_compare
+    from ..report import RunRecording, compare, plot_compare
 
     bdir = _recording(args.dir)
+    run = RunRecording(bdir)
     try:
-        res = compare(bdir, args.window)
+        res = compare(run, args.window)
     except ValueError as err:
         raise InputError(str(err)) from None
     png = Path(args.plot) if args.plot else bdir.parent / "compare.png"
-    plot_compare(bdir, png, res)
+    plot_compare(run, png, res)
     res["plot"] = str(png)
     if args.json:
         return output.emit_json(res)
