@@ -159,10 +159,32 @@ def _chunk_records(scan: Scan, offset: int, body: bytes) -> bytes:
     return data
 
 
-def _inner(scan: Scan, offset: int, data: bytes) -> Iterator[tuple]:
-    """(channel id, sequence, log time, publish time, payload) of the messages in a chunk's records."""
-    from mcap.records import Channel, Schema
+def _record(scan: Scan, offset: int, op: int, body: bytes) -> tuple | None:
+    """A message, schema, channel or metadata record (at the top level or inside a chunk): the
+    message as (channel id, sequence, log time, publish time, payload); the others fill scan."""
+    from mcap.records import Channel, Metadata, Schema
 
+    if op == _OP_MESSAGE:
+        if len(body) < 22:
+            raise scan.corrupt(offset, "message record too short")
+        cid, seq, log, pub = _MSG.unpack_from(body)
+        if cid not in scan.channels:
+            raise scan.corrupt(offset, f"message on unknown channel {cid}")
+        return cid, seq, log, pub, body[22:]
+    if op == _OP_SCHEMA:
+        s = _parse(scan, offset, Schema, body)
+        scan.schemas[s.id] = s
+    elif op == _OP_CHANNEL:
+        c = _parse(scan, offset, Channel, body)
+        scan.channels[c.id] = c
+    elif op == _OP_METADATA:
+        m = _parse(scan, offset, Metadata, body)
+        scan.metadata[m.name] = dict(m.metadata)
+    return None
+
+
+def _inner(scan: Scan, offset: int, data: bytes) -> list[tuple]:
+    """The messages of a chunk's records, every record checked before any message is handed out."""
     p, n = 0, len(data)
     found = []
     while p < n:
@@ -172,27 +194,17 @@ def _inner(scan: Scan, offset: int, data: bytes) -> Iterator[tuple]:
         end = p + 9 + length
         if end > n:
             raise scan.corrupt(offset, "chunk records end inside a record")
-        if op == _OP_MESSAGE:
-            if length < 22:
-                raise scan.corrupt(offset, "message record too short")
-            cid, seq, log, pub = _MSG.unpack_from(data, p + 9)
-            if cid not in scan.channels:
-                raise scan.corrupt(offset, f"message on unknown channel {cid}")
-            found.append((cid, seq, log, pub, data[p + 31:end]))
-        elif op == _OP_SCHEMA:
-            s = _parse(scan, offset, Schema, data[p + 9:end])
-            scan.schemas[s.id] = s
-        elif op == _OP_CHANNEL:
-            c = _parse(scan, offset, Channel, data[p + 9:end])
-            scan.channels[c.id] = c
+        msg = _record(scan, offset, op, data[p + 9:end])
+        if msg is not None:
+            found.append(msg)
         p = end
-    return iter(found)
+    return found
 
 
 def scan_messages(path: Path, scan: Scan) -> Iterator[tuple]:
     """(channel id, sequence, log time, publish time, payload) of every complete message in file
     order; fills ``scan`` as it goes (schemas, channels, metadata, chunks; whether finalised)."""
-    from mcap.records import Channel, Header, Metadata, Schema
+    from mcap.records import Header
 
     try:
         f = open(path, "rb")
@@ -248,22 +260,10 @@ def scan_messages(path: Path, scan: Scan) -> Iterator[tuple]:
             if op == _OP_CHUNK:
                 yield from _inner(scan, pos, _chunk_records(scan, pos, body))
                 scan.chunks += 1
-            elif op == _OP_MESSAGE:
-                if length < 22:
-                    raise scan.corrupt(pos, "message record too short")
-                cid, seq, log, pub = _MSG.unpack_from(body)
-                if cid not in scan.channels:
-                    raise scan.corrupt(pos, f"message on unknown channel {cid}")
-                yield cid, seq, log, pub, body[22:]
-            elif op == _OP_SCHEMA:
-                s = _parse(scan, pos, Schema, body)
-                scan.schemas[s.id] = s
-            elif op == _OP_CHANNEL:
-                c = _parse(scan, pos, Channel, body)
-                scan.channels[c.id] = c
-            elif op == _OP_METADATA:
-                m = _parse(scan, pos, Metadata, body)
-                scan.metadata[m.name] = dict(m.metadata)
+            elif op in (_OP_MESSAGE, _OP_SCHEMA, _OP_CHANNEL, _OP_METADATA):
+                msg = _record(scan, pos, op, body)
+                if msg is not None:
+                    yield msg
             else:
                 raise scan.corrupt(pos, f"unknown record opcode 0x{op:02x}")
             pos = end
