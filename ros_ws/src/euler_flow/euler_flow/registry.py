@@ -44,11 +44,10 @@ def check_name(name: str) -> str:
 def make_aero(name: str, section: SectionParams, progress=None, **options) -> AeroModel:
     """The aerodynamic model called `name` for this section (options given as None are unset)."""
     options = {k: v for k, v in options.items() if v is not None}
-    check_name(name)
     if name == "strip":
-        if options:
-            raise InputError(f"strip theory takes no options, got {', '.join(sorted(options))}")
+        case_options(name, **options)  # it takes none
         return StripTheory(section)
+    check_name(name)
     unknown = sorted(set(options) - set(EULER_OPTIONS))
     if unknown:
         raise InputError(f"unknown option {unknown[0]!r} of the euler model; known: {', '.join(EULER_OPTIONS)}")
