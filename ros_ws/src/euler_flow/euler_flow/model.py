@@ -148,6 +148,14 @@ class EulerFlow(AeroModel):
         Rq, Rqd, fq = self._motion_columns(w, q, qd)
         return self._blocks(w, Rw, Rq, Rqd, fq, g)
 
+    def steady_lift_slope(self) -> float:
+        """dC_L/dalpha at alpha = 0 (per rad) of the steady flow, by linearisation about w_s:
+        dw/dalpha = -R_w^-1 dR/dalpha,  dC_L/dalpha = dF_y/dw dw/dalpha + dF_y/dalpha,
+        with C_L = F_y / (rho U^2 b) the vertical force (= -f_vw[0], the lift at alpha = 0)."""
+        b = self._blocks0
+        dw = self.flow_factor(b["R_w"].tocsc()).solve(-b["R_q"][:, 1])
+        return float(-(b["f_w"][[0]] @ dw + b["f_q"][0, 1])[0] / self._scale[0])
+
     def factor_library(self, capacity: int = 16) -> FactorLibrary:
         """Factorisations cost about 60 solves on 96x32 and a limit cycle revisits its states."""
         return FactorLibrary(capacity)

@@ -6,8 +6,11 @@ semichord b, so tau = U t / b is also the flow's time, the freestream is
 
 Mesh label convention (the paper's; docs/euler_model.md, Mesh): ``NIxNJ`` means NI cells around
 the aerofoil and NJ node rings outward, i.e. NJ - 1 cell layers.  ``96x32`` therefore has
-96 x 31 = 2976 cells and the coupled system n = 6 + 4 * 2976 + 1 = 11 911 states.  A suffix
-``:far=H`` sets the last cell height at the far field in b (``96x32:far=9.11``; default square cells).
+96 x 31 = 2976 cells and the coupled system n = 6 + 4 * 2976 + 1 = 11 911 states.  Suffixes
+``:radius=R`` (far-field radius in b, default 40), ``:first=H`` (first cell height at the wall in b,
+default 0.1024 / NJ) and ``:far=H`` (last cell height at the far field in b, default square cells)
+set the rest: ``96x44:radius=320:first=0.0032`` is the paper's mesh with the far field moved out
+eight times and four rings added, the wall spacing held.
 """
 from __future__ import annotations
 
@@ -19,6 +22,10 @@ from aero_struct.checks import InputError, check_finite
 
 #: Lattice colouring (i + 3 j) mod 16 of the Jacobian needs NI to be a multiple of this.
 NI_MULTIPLE = 16
+#: The paper's far-field radius: 20 chords.
+DEFAULT_RADIUS = 40.0
+#: The options of a mesh label ``NIxNJ:key=value...`` and the MeshParams field each sets.
+LABEL_KEYS = {"radius": "radius", "first": "first_height", "far": "far_height"}
 
 
 @dataclass(frozen=True)
@@ -36,7 +43,7 @@ class MeshParams:
 
     ni: int = 96
     nj: int = 32
-    radius: float = 40.0
+    radius: float = DEFAULT_RADIUS
     thickness: float = 0.12
     first_height: float | None = None
     far_height: float | None = None
@@ -73,24 +80,37 @@ class MeshParams:
 
     @classmethod
     def from_label(cls, label: str, **kw) -> "MeshParams":
-        """``'96x32'`` -> MeshParams(ni=96, nj=32) (NI cells around, NJ node rings);
-        ``'96x32:far=9.11'`` also sets far_height = 9.11 b."""
-        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*(?::\s*far\s*=\s*([^\s]+)\s*)?", str(label))
+        """``'96x32'`` -> MeshParams(ni=96, nj=32) (NI cells around, NJ node rings), followed by any of
+        ``:radius=R`` (far-field radius in b), ``:first=H`` (first cell height at the wall in b) and
+        ``:far=H`` (last cell height at the far field in b), e.g. ``'96x44:radius=320:first=0.0032'``."""
+        head, *opts = str(label).split(":")
+        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", head)
         if m is None:
-            raise InputError(f"mesh label must look like NIxNJ or NIxNJ:far=H (e.g. 96x32), got {label!r}")
-        if m.group(3) is not None:
+            raise InputError(f"mesh label must look like NIxNJ[:radius=R][:first=H][:far=H] (e.g. 96x32), got {label!r}")
+        kw = dict(kw)
+        for opt in opts:
+            key, eq, value = (part.strip() for part in opt.partition("="))
+            if key not in LABEL_KEYS or not eq:
+                raise InputError(f"mesh label option must be one of {', '.join(k + '=' for k in LABEL_KEYS)}, "
+                                 f"got {opt.strip()!r} in {label!r}")
+            field = LABEL_KEYS[key]
+            if field in kw:
+                raise InputError(f"mesh label option {key}= given twice in {label!r}")
             try:
-                kw = {**kw, "far_height": float(m.group(3))}
+                kw[field] = float(value)
             except ValueError:
-                raise InputError(f"far-field cell height in the mesh label must be a number, "
-                                 f"got {m.group(3)!r}") from None
+                raise InputError(f"mesh label option {key}= must be a number, got {value!r}") from None
         return cls(ni=int(m.group(1)), nj=int(m.group(2)), **kw)
 
     @property
     def label(self) -> str:
-        """NIxNJ, with :far=H when the far-field cells are not the default square ones."""
-        square = 2.0 * math.pi * self.radius / self.ni
-        return f"{self.ni}x{self.nj}" + ("" if self.far_height == square else f":far={self.far_height:g}")
+        """NIxNJ, with :radius=R, :first=H and :far=H where they differ from their defaults;
+        ``MeshParams.from_label(mp.label) == mp``."""
+        defaults = {"radius": DEFAULT_RADIUS, "first_height": 0.1024 / self.nj,
+                    "far_height": 2.0 * math.pi * self.radius / self.ni}
+        opts = "".join(f":{key}={repr(getattr(self, field)).removesuffix('.0')}"
+                       for key, field in LABEL_KEYS.items() if getattr(self, field) != defaults[field])
+        return f"{self.ni}x{self.nj}{opts}"
 
     @property
     def ncj(self) -> int:

@@ -100,11 +100,10 @@ def _mirror(Qc, g: Geometry, gamma):
     return np.stack([rho, rho * ug, rho * vg, E, ug, vg, p, c])
 
 
-def residual(w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarray:
-    """R(w; geometry) (module docstring); w of shape (..., n), returns the same shape."""
+def _fluxes(w: np.ndarray, g: Geometry, fp: FlowParams):
+    """Conserved W (4, ..., NI, NJc) and the face fluxes Fi (4, ..., NI+1, NJc), Fj (4, ..., NI, NJc+1)."""
     ni, ncj = g.V.shape
-    shape = w.shape
-    W = np.moveaxis(w.reshape(shape[:-1] + (ni, ncj, 4)), -1, 0)  # (4, ..., NI, NJc)
+    W = np.moveaxis(w.reshape(w.shape[:-1] + (ni, ncj, 4)), -1, 0)
     gam = fp.gamma
     Q = primitives(W, gam)
     # far-field ghost from the last cell layer
@@ -119,10 +118,27 @@ def residual(w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarray:
     pw = Q[6][..., 0:1]
     zero = np.zeros_like(pw)
     Fw = np.stack([zero, pw * g.Sjx[:, 0:1], pw * g.Sjy[:, 0:1], pw * g.vSj[:, 0:1]])
-    Fj = np.concatenate([Fw, Fj], axis=-1)  # faces j = 0..NJc
+    return W, Fi, np.concatenate([Fw, Fj], axis=-1)  # faces j = 0..NJc
+
+
+def _cells(X: np.ndarray, shape) -> np.ndarray:
+    """(4, ..., NI, NJc) -> the flat cell-major layout of w."""
+    return np.moveaxis(X, 0, -1).reshape(shape)
+
+
+def residual(w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarray:
+    """R(w; geometry) (module docstring); w of shape (..., n), returns the same shape."""
+    W, Fi, Fj = _fluxes(w, g, fp)
     div = Fi[..., 1:, :] - Fi[..., :-1, :] + Fj[..., 1:] - Fj[..., :-1]
-    Rr = -(div + W * g.Vdot) / g.V
-    return np.moveaxis(Rr, 0, -1).reshape(shape)
+    return _cells(-(div + W * g.Vdot) / g.V, w.shape)
+
+
+def flux_magnitude(w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarray:
+    """sum over the faces of |Phi_f| + |w dV/dtau| per cell and equation, the layout of w: the size
+    of the terms whose sum is the net flux V R, so eps times it is the round-off V R can reach."""
+    W, Fi, Fj = _fluxes(w, g, fp)
+    mag = np.abs(Fi[..., 1:, :]) + np.abs(Fi[..., :-1, :]) + np.abs(Fj[..., 1:]) + np.abs(Fj[..., :-1])
+    return _cells(mag + np.abs(W * g.Vdot), w.shape)
 
 
 def wall_pressure(w: np.ndarray, ni: int, ncj: int, gamma: float) -> np.ndarray:

@@ -5,9 +5,14 @@
   CFL  = min(cfl0 (||V R||_0 / ||V R||)^ser, cfl_max)     (switched evolution relaxation),
 
 with the exact coloured complex-step Jacobian and the tuned sparse LU; s halves until density
-and pressure stay positive.  Converged when ||V R||_inf <= tol ||V R_inf||_inf where R_inf is the
-residual of the impulsively started freestream on the same geometry (V R is the net flux of a
-cell), whatever the starting state.
+and pressure stay positive.  Converged when, in every cell and equation,
+
+  |V R| <= max(tol ||V R_inf||_inf,  ROUNDOFF eps sum_faces |Phi_f|)
+
+where R_inf is the residual of the impulsively started freestream on the same geometry (V R is the
+net flux of a cell), whatever the starting state, and the second bound is what double precision
+can reach in a cell whose face fluxes of size |Phi_f| cancel (residual.flux_magnitude): the large
+outer cells of a far field at 320 b stop near 2e-12 ||V R_inf|| however many iterations run.
 """
 from __future__ import annotations
 
@@ -20,7 +25,10 @@ from .geometry import Geometry
 from .jacobian import ColouredJacobian
 from .linsolve import TunedLU
 from .params import FlowParams
-from .residual import primitives, residual
+from .residual import flux_magnitude, primitives, residual
+
+#: Multiple of eps times the flux magnitude of a cell that its net flux can be expected to reach.
+ROUNDOFF = 64.0
 
 
 class SteadyStateError(RuntimeError):
@@ -75,11 +83,17 @@ def steady_state(
     ni, ncj = g.V.shape
     w = np.tile(np.array(fp.w_inf), ni * ncj) if w0 is None else np.array(w0, dtype=float)
     Vc = np.repeat(g.V.ravel(), 4)
-    R = residual(w, g, fp)
-    r0 = rn = float(np.abs(Vc * R).max())
     rref = float(np.abs(Vc * residual(np.tile(np.array(fp.w_inf), ni * ncj), g, fp)).max())
+
+    def reached(w, VR):
+        bound = np.maximum(opts.tol * rref, ROUNDOFF * np.finfo(float).eps * flux_magnitude(w, g, fp))
+        return bool(np.all(np.abs(VR) <= bound))
+
+    R = residual(w, g, fp)
+    VR = Vc * R
+    r0 = rn = float(np.abs(VR).max())
     history = [rn]
-    if rn <= opts.tol * rref:
+    if reached(w, VR):
         return SteadyResult(w, 0, history)
     for it in range(1, opts.max_iter + 1):
         cfl = min(opts.cfl0 * (r0 / rn) ** opts.ser, opts.cfl_max)
@@ -93,12 +107,14 @@ def steady_state(
                 raise SteadyStateError(f"no admissible update at iteration {it}")
         w = w + s * dw
         R = residual(w, g, fp)
-        rn = float(np.abs(Vc * R).max())
+        VR = Vc * R
+        rn = float(np.abs(VR).max())
         history.append(rn)
         if progress is not None:
             progress(it, rn / rref, cfl)
         if not np.isfinite(rn):
             raise SteadyStateError(f"non-finite residual at iteration {it}")
-        if rn <= opts.tol * rref:
+        if reached(w, VR):
             return SteadyResult(w, it, history)
-    raise SteadyStateError(f"not converged in {opts.max_iter} iterations (||V R|| / ||V R_inf|| = {rn / rref:.3g})")
+    raise SteadyStateError(f"not converged in {opts.max_iter} iterations (||V R|| / ||V R_inf|| = {rn / rref:.3g}, "
+                           f"above both tol {opts.tol:g} and the round-off of the cell's fluxes)")

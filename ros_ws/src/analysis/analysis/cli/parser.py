@@ -50,7 +50,8 @@ def _common(p: argparse.ArgumentParser, ustar: bool, lco: bool = False) -> None:
     p.add_argument("--mach", type=finite, default=None, help="euler: Mach number (default 0.10)")
     p.add_argument("--mesh", default=None, metavar="NIxNJ",
                    help="euler: NI cells around, NJ node rings (default 96x32, the paper's mesh); "
-                        "NIxNJ:far=H sets the far-field cell height H in b (default square cells)")
+                        "suffixes :radius=R (far-field radius in b, default 40), :first=H (wall cell height in b, "
+                        "default 0.1024/NJ) and :far=H (far-field cell height in b, default square cells)")
     if ustar:
         p.add_argument("--ustar", type=finite, default=PAPER["ustar"], help="reduced velocity U* (default 7.0)")
     p.add_argument("--mount", choices=tuple(MOUNTS), default=PAPER["mount"] if ustar else "none",
