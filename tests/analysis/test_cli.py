@@ -89,6 +89,8 @@ BAD = [
     (["flutter", "--aero", "euler", "--mesh", "96by32"], "NIxNJ"),
     (["flutter", "--aero", "euler", "--mesh", "96x32:far=deep"], "must be a number"),
     (["flutter", "--aero", "euler", "--mesh", "96x32:far=600"], "far_height"),
+    (["flutter", "--aero", "euler", "--mesh", "96x32:radius=-5"], "radius"),
+    (["lco", "--aero", "euler", "--mesh", "96x32:first=nan"], "first_height must be finite"),
     (["flutter", "--aero", "euler", "--mach", "1.5"], "Mach number"),
     (["flutter", "--u-range", "5", "4"], "U* range"),
     (["cosim", "--bag", "/tmp/x", "--tol", "-1"], "tol must be > 0"),

@@ -9,7 +9,7 @@ from euler_flow import EulerFlow
 from euler_flow.geometry import MeshMotion
 from euler_flow.jacobian import H_CS, ColouredJacobian, loads_w
 from euler_flow.linsolve import TunedLU, flow_permutation
-from euler_flow.params import FlowParams, MeshParams, MotionParams
+from euler_flow.params import FAR_FIELDS, FlowParams, MeshParams, MotionParams
 from euler_flow.residual import residual, virtual_work_loads
 
 FP = FlowParams(mach=0.10)
@@ -29,19 +29,26 @@ def flow16():
     return EulerFlow(SEC, mach=0.10, mesh="16x6")
 
 
-def test_coloured_equals_dense_complex_step():
-    """16 colours x 4 components recover every column of R_w (no missing or mixed couplings)."""
+@pytest.mark.parametrize("far_field", FAR_FIELDS)
+def test_coloured_equals_dense_complex_step(far_field):
+    """16 colours x 4 components recover every column of R_w (no missing or mixed couplings); with
+    the point-vortex far field the rank-one circulation term adds the wall-to-far-field couplings."""
+    fp = FlowParams(mach=0.10, far_field=far_field)
     mp = MeshParams.from_label("16x6")
-    g = MeshMotion(mp, MotionParams(), FP).geometry(Q, QD)
+    g = MeshMotion(mp, MotionParams(), fp).geometry(Q, QD)
     w = _perturbed_state(mp)
-    J = ColouredJacobian(mp.ni, mp.ncj).flow_jacobian(w, g, FP).toarray()
+    J = ColouredJacobian(mp.ni, mp.ncj).flow_jacobian(w, g, fp).toarray()
     n = w.size
     dense = np.empty((n, n))
     for k in range(n):
         e = np.zeros(n)
         e[k] = H_CS
-        dense[:, k] = residual(w + 1j * e, g, FP).imag / H_CS
+        dense[:, k] = residual(w + 1j * e, g, fp).imag / H_CS
     assert np.abs(J - dense).max() <= 1e-15 * np.abs(dense).max()
+    # the far-field rows depend on the wall cells exactly when the far field carries the circulation
+    wall_cols = (4 * (np.arange(mp.ni) * mp.ncj)[:, None] + np.arange(4)).ravel()
+    far_rows = (4 * (np.arange(mp.ni) * mp.ncj + mp.ncj - 1)[:, None] + np.arange(4)).ravel()
+    assert (np.abs(dense[np.ix_(far_rows, wall_cols)]).max() > 0) == (far_field == "vortex")
 
 
 def test_jacobian_vector_against_directional_complex_step_and_central_differences():

@@ -26,6 +26,27 @@ def test_label_convention():
     assert mp.far_height == pytest.approx(2.0 * np.pi * 40.0 / 96) and mp.label == "96x32"
     deep = MeshParams.from_label("96x32:far=9.11")
     assert deep.far_height == 9.11 and deep.label == "96x32:far=9.11" and MeshParams.from_label(deep.label) == deep
+    # the radius and the wall spacing, in any order; the label names what differs from the defaults
+    far = MeshParams.from_label("96x44:first=0.0032:radius=320")
+    assert (far.radius, far.first_height, far.far_height) == (320.0, 0.0032, pytest.approx(2.0 * np.pi * 320 / 96))
+    assert far.label == "96x44:radius=320:first=0.0032" and MeshParams.from_label(far.label) == far
+    assert MeshParams.from_label("96x32:first=0.0032").label == "96x32"  # 0.1024 / 32 is the default
+    x = msh.o_mesh_nodes(far)
+    assert np.hypot(*x[:, -1].T) == pytest.approx(320.0)
+    assert np.hypot(*(x[:, 1] - x[:, 0]).T).min() == pytest.approx(0.0032, rel=0.05)
+
+
+@pytest.mark.parametrize("label, message", [
+    ("96x32:radius=1", "radius must exceed the chord"),
+    ("96x32:radius=big", "radius= must be a number"),
+    ("96x32:first=0", "first_height"),
+    ("96x32:radius=80:radius=90", "given twice"),
+    ("96x32:size=3", "must be one of radius=, first=, far="),
+    ("96x32:radius", "must be one of"),
+])
+def test_label_refusals(label, message):
+    with pytest.raises(InputError, match=message):
+        MeshParams.from_label(label)
 
 
 @pytest.mark.parametrize("label", ["16x6", "32x10", "96x32", "128x48"])

@@ -9,6 +9,7 @@ import pytest
 from aero_struct import SectionParams, StripTheory
 from aero_struct.section import normalisation
 from euler_flow import EulerFlow
+from euler_flow.params import FAR_FIELDS, FlowParams
 
 SEC = SectionParams()
 
@@ -16,13 +17,6 @@ SEC = SectionParams()
 def theory_lift_slope(mach, t=0.12):
     """2 pi (1 + 0.77 t/c) / sqrt(1 - M^2): inviscid NACA 00xx, Prandtl-Glauert corrected."""
     return 2 * math.pi * (1 + 0.77 * t) / math.sqrt(1 - mach**2)
-
-
-def linear_load_slopes(fl):
-    """d f_vw / d alpha of the steady flow at alpha = 0: f_w dw/dalpha + f_q, R_w dw/dalpha = -R_alpha."""
-    b = fl.jacobian_blocks(fl.w_s, np.zeros(3), np.zeros(3))
-    dw = -fl.flow_factor(b["R_w"].tocsc()).solve(b["R_q"][:, 1])
-    return (b["f_w"] @ dw + b["f_q"][:, 1]) / fl._scale
 
 
 def drag(fl):
@@ -62,9 +56,45 @@ def test_lift_slope_against_thin_aerofoil_theory(flow64):
     The thickness factor 1 + 0.77 t/c is itself an approximation (about 1 %); the discretisation
     error of 64x24 is below 1 % and falls on refinement (32x10: 6.60, 64x24: 6.84, 96x32: 6.89).
     """
-    cla = -linear_load_slopes(flow64)[0]
+    cla = -flow64.steady_load_slopes()[0]
     assert cla == pytest.approx(theory_lift_slope(0.10), rel=0.015)
     assert abs(drag(flow64)) < 0.01  # spurious (numerical) drag of the scalar dissipation at M = 0.1
+
+
+def test_far_cells_converge_to_the_round_off_of_their_fluxes():
+    """A far field at 3000 b: the outer cells' net flux stops near 1e-11 ||V R_inf||, above the
+    tolerance 1e-12, yet at 7 eps times the size of the fluxes that cancel in it: converged (the
+    test that compared with 1e-12 alone refused 96x44 at 320 b at 2.0e-12)."""
+    from euler_flow.residual import flux_magnitude, residual
+    from euler_flow.steady import ROUNDOFF, steady_state
+
+    fl = EulerFlow(SEC, mach=0.10, mesh="32x12:radius=3000", use_cache=False)
+    g, fp = fl.g0, fl.flow
+    Vc = np.repeat(g.V.ravel(), 4)
+    res = steady_state(g, fp, fl.cj, fl.flow_perm)
+    assert res.iterations < 10
+    r_inf = np.abs(Vc * residual(np.tile(np.array(fp.w_inf), fl.mesh.n_cells), g, fp)).max()
+    VR = np.abs(Vc * residual(res.w, g, fp))
+    assert VR.max() > 1e-12 * r_inf  # the plain tolerance is out of reach ...
+    assert np.all(VR <= ROUNDOFF * np.finfo(float).eps * flux_magnitude(res.w, g, fp))  # ... round-off is not
+    assert np.abs(fl.loads_vw(res.w, np.zeros(3))).max() < 1e-10  # zero lift and moments at zero incidence
+
+
+def test_vortex_far_field_removes_the_radius_dependence_of_the_lift_slope():
+    """32-cell meshes with the wall spacing held (first 0.01 b, square outer cells) at 20, 80 and
+    320 b: the free-stream far field's lift slope moves by 0.9 % (6.752, 6.794, 6.815), the point
+    vortex's by 0.17 % (6.807, 6.811, 6.819), what is left being the mesh (the rings added outward)."""
+    slopes = {}
+    for far_field in FAR_FIELDS:
+        flow = FlowParams(mach=0.10, far_field=far_field)
+        slopes[far_field] = [-EulerFlow(SEC, mesh=f"32x{nj}:radius={r}:first=0.01", flow=flow).steady_load_slopes()[0]
+                             for r, nj in ((20, 16), (80, 20), (320, 24))]
+    spread = {k: (max(v) - min(v)) / v[-1] for k, v in slopes.items()}
+    assert spread["freestream"] > 0.006
+    assert spread["vortex"] < 0.25 * spread["freestream"]
+    # both tend to the same limit: at 320 b they differ by less than a quarter of the 20 b difference
+    vortex, free = slopes["vortex"], slopes["freestream"]
+    assert abs(vortex[-1] - free[-1]) < 0.25 * abs(vortex[0] - free[0])
 
 
 def test_nonlinear_incidence_matches_linear_slope():
@@ -78,7 +108,7 @@ def test_nonlinear_incidence_matches_linear_slope():
     from euler_flow.residual import virtual_work_loads
 
     f = virtual_work_loads(res.w, g, fl.flow) / a
-    lin = linear_load_slopes(fl)
+    lin = fl.steady_load_slopes()
     # the loads are odd in alpha at zero incidence: the difference is O(alpha^2) relative
     assert np.allclose(f, lin, rtol=1e-3, atol=1e-3 * abs(lin[0]))
 
@@ -87,7 +117,7 @@ def test_load_signs_against_strip_theory(flow64):
     """Slow pitch: Euler and strip theory agree on the sign of the plunge (lift up: f_xi < 0) and
     hinge (trailing edge pushed up: f_delta < 0) loads; the lift ratio is the thickness and
     compressibility factor (1 + 0.77 t/c)/sqrt(1 - M^2) = 1.098 to discretisation error."""
-    euler = linear_load_slopes(flow64) * np.diag(normalisation(SEC)) / (math.pi * SEC.mu)
+    euler = flow64.steady_load_slopes() * np.diag(normalisation(SEC)) / (math.pi * SEC.mu)
     st = StripTheory(SEC)
     q = np.array([0.0, 1.0, 0.0])
     wag = np.zeros(st.n)
@@ -122,6 +152,6 @@ def test_cache_round_trip(tmp_path, monkeypatch):
 def test_lift_slope_paper_mesh():
     """96x32, M = 0.1: C_L_alpha within 0.5 % of 2 pi (1 + 0.77 t/c)/sqrt(1 - M^2) (measured 0.07 %)."""
     fl = EulerFlow(SEC, mach=0.10, mesh="96x32")
-    cla = -linear_load_slopes(fl)[0]
+    cla = -fl.steady_load_slopes()[0]
     assert cla == pytest.approx(theory_lift_slope(0.10), rel=0.005)
     assert np.abs(fl.loads_vw(fl.w_s, np.zeros(3))).max() < 1e-11

@@ -1,6 +1,7 @@
 """The far-field radius study of the flow model (docs/euler_model.md, Far field).
 
-  python -m analysis.farfield_study [--radii 20 40 80 160 320] [--mach 0.1] [--json FILE]
+  python -m analysis.farfield_study [--far-field vortex|freestream] [--radii 20 40 80 160 320]
+                                   [--mach 0.1] [--json FILE]
 
 For each radius R the paper's 96x32 mesh is extended outward with the wall spacing held: first
 cell height 0.0032 b, square outer cells, and four node rings added per doubling of R (96x28 at
@@ -19,6 +20,7 @@ import time
 from aero_struct import SectionParams, Transducer
 from aero_struct.checks import InputError
 from euler_flow.model import EulerFlow
+from euler_flow.params import FAR_FIELDS, FlowParams
 
 from .runs import flutter
 
@@ -41,20 +43,20 @@ def richardson(rows: list[dict], key: str) -> float:
     return (b[key] * ha - a[key] * hb) / (ha - hb)
 
 
-def study(radii: list[float], mach: float, progress=print) -> dict:
+def study(radii: list[float], mach: float, far_field: str, progress=print) -> dict:
     section = SectionParams()
     rows = []
     for radius in radii:
         label = mesh_label(radius)
         t0 = time.perf_counter()
-        aero = EulerFlow(section, mach=mach, mesh=label)
+        aero = EulerFlow(section, mesh=label, flow=FlowParams(mach=mach, far_field=far_field))
         res = flutter(aero, section, Transducer("none", 0.0, 1.0))
-        row = {"radius": radius, "mesh": label, "lift_slope": aero.steady_lift_slope(),
+        row = {"radius": radius, "mesh": label, "lift_slope": -float(aero.steady_load_slopes()[0]),
                "ustar_f": res.ustar_f, "omega_f": res.omega_f, "wall_s": time.perf_counter() - t0}
         rows.append(row)
         progress(f"  R = {radius:5g} b  {label:<28s} dC_L/dalpha {row['lift_slope']:.5f}  U*_F {row['ustar_f']:.5f}"
                  f"  omega_F {row['omega_f']:.5f}  ({row['wall_s']:.0f} s)")
-    out = {"mach": mach, "rows": rows}
+    out = {"mach": mach, "far_field": far_field, "rows": rows}
     if len(rows) >= 2:
         out["limit"] = {k: richardson(rows, k) for k in ("lift_slope", "ustar_f", "omega_f")}
         lim = out["limit"]
@@ -65,13 +67,16 @@ def study(radii: list[float], mach: float, progress=print) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m analysis.farfield_study", description=__doc__.split("\n\n")[0])
+    p.add_argument("--far-field", choices=FAR_FIELDS, default=FlowParams().far_field,
+                   help=f"reference state of the far-field condition (default {FlowParams().far_field})")
     p.add_argument("--radii", type=float, nargs="+", default=[20.0, 40.0, 80.0, 160.0, 320.0])
     p.add_argument("--mach", type=float, default=0.10)
     p.add_argument("--json", metavar="FILE", default=None, help="also write the rows and the limit to FILE")
     args = p.parse_args(argv)
     try:
-        print(f"far-field radius study, M = {args.mach:g}, wall spacing {FIRST_HEIGHT:g} b held", flush=True)
-        out = study(args.radii, args.mach, progress=lambda line: print(line, flush=True))
+        print(f"far-field radius study, {args.far_field} far field, M = {args.mach:g}, wall spacing "
+              f"{FIRST_HEIGHT:g} b held", flush=True)
+        out = study(args.radii, args.mach, args.far_field, progress=lambda line: print(line, flush=True))
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -9,15 +9,8 @@ sweeps area, so the cell area rate is (geometric conservation law, semi-discrete
 
 The residual uses this sum, so a uniform flow is preserved to round-off under any motion.
 
-Far field (docs/euler_model.md): linear characteristic condition about the
-freestream, w_g = w_inf + P (w_int - w_inf), with per face
-  P = (dw/dV) R_p diag(s(lambda_k)) L_p (dV/dw)   at w_inf,
-  lambda = (v_n, v_n, v_n + c, v_n - c),  v_n = u_inf . n - x'_f . n  (relative to the face),
-  s(l) = (1 + l / sqrt(l^2 + eps^2)) / 2  (smooth selector of the outgoing waves, eps = far_eps c),
-in primitive variables V = (rho, u, v, p) with the characteristic rows
-  L_p = [(1, 0, 0, -1/c^2), (0, -n_y, n_x, 0), (0, n_x, n_y, 1/(rho c)), (0, -n_x, -n_y, 1/(rho c))]
-and R_p = L_p^-1 (columns (1,0,0,0), (0,-n_y,n_x,0), (rho/2c, n_x/2, n_y/2, rho c/2),
-(rho/2c, -n_x/2, -n_y/2, rho c/2)).
+Far field: the face normals and grid velocities give the projectors of the characteristic
+condition, and the face midpoints their position about the moving quarter chord (farfield.py).
 
 Wall: unit normal n into the fluid, face velocity x'_f, and the virtual displacements
 g_k = S_f . dx_f/dq_k of the generalised loads (loads.py).
@@ -28,8 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import farfield
 from . import mesh as msh
-from .motion import flap_weight, node_motion
+from .motion import flap_weight, node_motion, rigid_point
 from .params import FlowParams, MeshParams, MotionParams
 
 
@@ -46,47 +40,9 @@ class Geometry:
     wall_n: tuple  # unit normal (n_x, n_y), each (NI, 1)
     wall_v: tuple  # face velocity (v_x, v_y), each (NI, 1)
     wall_g: np.ndarray  # (3, NI): S_f . dx_f/dq_k
+    wall_Sy: np.ndarray  # (NI,) S_y of the wall faces (the vertical force, the circulation)
     far_P: np.ndarray  # (NI, 4, 4) far-field projectors
-
-
-def farfield_projectors(nx, ny, vgn, fp: FlowParams) -> np.ndarray:
-    """P (NI, 4, 4) of the linear characteristic far field (equation in the module docstring)."""
-    g = fp.gamma
-    rho, u, v, c = 1.0, 1.0, 0.0, fp.c_inf
-    q2 = u * u + v * v
-    dwdV = np.array([[1, 0, 0, 0], [u, rho, 0, 0], [v, 0, rho, 0], [0.5 * q2, rho * u, rho * v, 1 / (g - 1)]], float)
-    dVdw = np.array(
-        [[1, 0, 0, 0], [-u / rho, 1 / rho, 0, 0], [-v / rho, 0, 1 / rho, 0],
-         [(g - 1) * 0.5 * q2, -(g - 1) * u, -(g - 1) * v, g - 1]],
-        float,
-    )
-    nf = nx.shape[0]
-    dtype = np.result_type(nx, ny, vgn, float)
-    z, o = np.zeros(nf, dtype), np.ones(nf, dtype)
-    L = np.stack(
-        [
-            np.stack([o, z, z, -o / c**2], -1),
-            np.stack([z, -ny, nx, z], -1),
-            np.stack([z, nx, ny, o / (rho * c)], -1),
-            np.stack([z, -nx, -ny, o / (rho * c)], -1),
-        ],
-        1,
-    )  # (nf, 4 waves, 4 prims)
-    Rp = np.stack(
-        [
-            np.stack([o, z, z, z], -1),
-            np.stack([z, -ny, nx, z], -1),
-            np.stack([o * rho / (2 * c), nx / 2, ny / 2, o * rho * c / 2], -1),
-            np.stack([o * rho / (2 * c), -nx / 2, -ny / 2, o * rho * c / 2], -1),
-        ],
-        2,
-    )  # (nf, 4 prims, 4 waves)
-    vn = u * nx + v * ny - vgn
-    lam = np.stack([vn, vn, vn + c, vn - c], -1)
-    eps = fp.far_eps * c
-    s = 0.5 * (1.0 + lam / np.sqrt(lam * lam + eps * eps))
-    Pp = np.einsum("fpk,fk,fkq->fpq", Rp, s, L)
-    return np.einsum("ap,fpq,qb->fab", dwdV, Pp, dVdw)
+    far_r: tuple  # (dx, dy), each (NI,): far-field face midpoints about the quarter chord
 
 
 class MeshMotion:
@@ -123,5 +79,8 @@ class MeshMotion:
         Sf = np.sqrt(Sjx[:, -1] ** 2 + Sjy[:, -1] ** 2)
         nfx, nfy = Sjx[:, -1] / Sf, Sjy[:, -1] / Sf
         vgn = vj[:, -1, 0] * nfx + vj[:, -1, 1] * nfy
-        far_P = farfield_projectors(nfx, nfy, vgn, self.flow)
-        return Geometry(Six, Siy, Sjx, Sjy, vSi, vSj, V, Vdot, wall_n, wall_v, wall_g, far_P)
+        far_P = farfield.projectors(nfx, nfy, vgn, self.flow)
+        xv = rigid_point(farfield.QUARTER_CHORD, self.motion, q)
+        xp = msh.periodic_i(x[:, -1, :])
+        far_r = (0.5 * (xp[1:, 0] + xp[:-1, 0]) - xv[0], 0.5 * (xp[1:, 1] + xp[:-1, 1]) - xv[1])
+        return Geometry(Six, Siy, Sjx, Sjy, vSi, vSj, V, Vdot, wall_n, wall_v, wall_g, Sjy[:, 0], far_P, far_r)

@@ -13,15 +13,21 @@ The motion columns use the mesh built from complex q or q' (geometry.py is analy
   R_q[:, k] = Im R(w, q + i h e_k, q') / h,   R_qd[:, k] = Im R(w, q, q' + i h e_k) / h,
 and likewise f_q for the loads.  f_w is exact by hand: the loads are linear in the wall pressure,
   df_k / dw_(i,0) = -g_k,i dp/dw,   dp/dw = (gamma - 1) (|u|^2/2, -u, -v, 1).
+
+With the point-vortex far field (farfield.py) the ghosts also depend on the circulation Gamma of
+the wall pressures, so R_w = (R_w at Gamma held, the coloured part) + b c^T with
+  b = dR/dGamma = Im R(w; Gamma + i h) / h   (nonzero on the two outer cell layers),
+  c = dGamma/dw_(i,0) = -S_y,i dp/dw          (nonzero on the wall layer).
 """
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
 
+from . import farfield
 from .geometry import Geometry
 from .params import FlowParams
-from .residual import residual
+from .residual import residual, wall_pressure
 
 H_CS = 1e-30
 N_COLOURS = 16
@@ -75,30 +81,52 @@ class ColouredJacobian:
         return self._indices.size
 
     def compressed(self, w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarray:
-        """Im R(w + i h E_s) / h for the 64 seeds, shape (64, n)."""
-        out = np.empty((self._seeds.shape[0], self.n))
+        """Im R(w + i h E_s; Gamma(w)) / h for the 64 seeds, shape (64, n), and then the far field's
+        b = dR/dGamma as row 64 (zero for the free-stream far field): shape (65, n)."""
+        out = np.empty((self._seeds.shape[0] + 1, self.n))
+        gamma_c = circulation(w, g, fp)
         for s in range(0, self._seeds.shape[0], self.batch):
             E = self._seeds[s : s + self.batch]
-            out[s : s + self.batch] = residual(w[None, :] + (1j * H_CS) * E, g, fp).imag / H_CS
+            out[s : s + self.batch] = residual(w[None, :] + (1j * H_CS) * E, g, fp, gamma_c).imag / H_CS
+        out[-1] = residual(w, g, fp, gamma_c + 1j * H_CS).imag / H_CS if fp.far_field == "vortex" else 0.0
         return out
 
-    def assemble(self, C: np.ndarray) -> sp.csr_matrix:
-        """R_w from the compressed columns C (64, n)."""
-        data = C.ravel()[self._gather]
-        return sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
+    def assemble(self, C: np.ndarray, c: sp.csr_matrix) -> sp.csr_matrix:
+        """R_w from the compressed columns and b, C (65, n), and c = dGamma/dw (1 x n)."""
+        data = C[:-1].ravel()[self._gather]
+        local = sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
+        b = sp.csr_matrix(C[-1][:, None])
+        return (local + b @ c).tocsr() if b.nnz else local
 
     def flow_jacobian(self, w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
-        return self.assemble(self.compressed(w, g, fp))
+        return self.assemble(self.compressed(w, g, fp), circulation_w(w, g, fp))
 
 
-def loads_w(w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
-    """df/dw of the virtual-work loads (3 x n; nonzero on the first cell layer only)."""
+def circulation(w: np.ndarray, g: Geometry, fp: FlowParams):
+    """Gamma of the far field's point vortex from the wall pressures of w (farfield.circulation)."""
+    ni, ncj = g.V.shape
+    return farfield.circulation(wall_pressure(w, ni, ncj, fp.gamma), g.wall_Sy, fp)
+
+
+def _wall_rows(w: np.ndarray, g: Geometry, fp: FlowParams, weights: np.ndarray) -> sp.csr_matrix:
+    """Rows k of d/dw of -sum_i weights[k, i] (p_i - p_inf) over the wall cells i (k x n sparse)."""
     ni, ncj = g.V.shape
     W = w.reshape(ni, ncj, 4)[:, 0, :]
     rho = W[:, 0]
     u, v = W[:, 1] / rho, W[:, 2] / rho
     dp = (fp.gamma - 1.0) * np.stack([0.5 * (u * u + v * v), -u, -v, np.ones_like(u)], axis=-1)  # (NI, 4)
-    vals = -g.wall_g[:, :, None] * dp[None]  # (3, NI, 4)
+    vals = -weights[:, :, None] * dp[None]  # (k, NI, 4)
+    k = weights.shape[0]
     cols = (4 * (np.arange(ni) * ncj)[:, None] + np.arange(4)[None]).ravel()
-    rows = np.repeat(np.arange(3), ni * 4)
-    return sp.csr_matrix((vals.ravel(), (rows, np.tile(cols, 3))), shape=(3, 4 * ni * ncj))
+    rows = np.repeat(np.arange(k), ni * 4)
+    return sp.csr_matrix((vals.ravel(), (rows, np.tile(cols, k))), shape=(k, 4 * ni * ncj))
+
+
+def circulation_w(w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
+    """c = dGamma/dw (1 x n; nonzero on the wall layer)."""
+    return _wall_rows(w, g, fp, g.wall_Sy[None, :])
+
+
+def loads_w(w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
+    """df/dw of the virtual-work loads (3 x n; nonzero on the first cell layer only)."""
+    return _wall_rows(w, g, fp, g.wall_g)

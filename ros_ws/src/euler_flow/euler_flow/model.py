@@ -25,7 +25,7 @@ from . import cache
 from .eigen_analysis import FlowEigenAnalysis
 from .factors import FactorLibrary
 from .geometry import Geometry, MeshMotion
-from .jacobian import H_CS, ColouredJacobian, loads_w
+from .jacobian import H_CS, ColouredJacobian, circulation_w, loads_w
 from .linsolve import TunedFactory, coupled_permutation, flow_permutation
 from .march import NEWTON_MAX_ITER, NEWTON_RTOL
 from .params import FlowParams, MeshParams, MotionParams
@@ -97,8 +97,8 @@ class EulerFlow(AeroModel):
                 cache.save(key, data)
         self.w_s = np.array(data["w"])
         self.steady_iterations = int(data["iterations"])
-        self._blocks0 = self._blocks(self.w_s, self.cj.assemble(data["C"]), data["R_q"], data["R_qd"], data["f_q"],
-                                     self.g0)
+        Rw0 = self.cj.assemble(data["C"], circulation_w(self.w_s, self.g0, self.flow))
+        self._blocks0 = self._blocks(self.w_s, Rw0, data["R_q"], data["R_qd"], data["f_q"], self.g0)
 
     # -- geometry -----------------------------------------------------------------------------
     def geometry(self, q, qd) -> Geometry:
@@ -148,13 +148,13 @@ class EulerFlow(AeroModel):
         Rq, Rqd, fq = self._motion_columns(w, q, qd)
         return self._blocks(w, Rw, Rq, Rqd, fq, g)
 
-    def steady_lift_slope(self) -> float:
-        """dC_L/dalpha at alpha = 0 (per rad) of the steady flow, by linearisation about w_s:
-        dw/dalpha = -R_w^-1 dR/dalpha,  dC_L/dalpha = dF_y/dw dw/dalpha + dF_y/dalpha,
-        with C_L = F_y / (rho U^2 b) the vertical force (= -f_vw[0], the lift at alpha = 0)."""
+    def steady_load_slopes(self) -> np.ndarray:
+        """d f_vw/dalpha at alpha = 0 of the steady flow (unnormalised loads, per rad), by linearisation
+        about w_s: R_w dw/dalpha = -dR/dalpha, d f_vw/dalpha = df_vw/dw dw/dalpha + df_vw/dalpha.  The lift
+        slope dC_L/dalpha is -[0] (C_L = F_y / (rho U^2 b), the vertical force, the lift at alpha = 0)."""
         b = self._blocks0
         dw = self.flow_factor(b["R_w"].tocsc()).solve(-b["R_q"][:, 1])
-        return float(-(b["f_w"][[0]] @ dw + b["f_q"][0, 1])[0] / self._scale[0])
+        return (b["f_w"] @ dw + b["f_q"][:, 1]) / self._scale
 
     def factor_library(self, capacity: int = 16) -> FactorLibrary:
         """Factorisations cost about 60 solves on 96x32 and a limit cycle revisits its states."""

@@ -50,6 +50,12 @@ def _drot(t, a, b):
     return -a * s + b * c, -a * c - b * s
 
 
+def rigid_point(point, mp: MotionParams, q) -> tuple:
+    """x(q) of a point that moves with the rigid section (no flap): x_ea + Rot(alpha) (x0 - x_ea) + (0, -xi)."""
+    rx, ry = _rot(q[1], point[0] - mp.a_h, point[1])
+    return mp.a_h + rx, ry - q[0]
+
+
 def node_motion(x0: np.ndarray, weight: np.ndarray, mp: MotionParams, q) -> tuple[np.ndarray, np.ndarray]:
     """Node positions x(q), shape (NI, NJ, 2), and dx/dq, shape (3, NI, NJ, 2)."""
     xi, alpha, delta = q[0], q[1], q[2]

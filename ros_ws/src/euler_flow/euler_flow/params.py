@@ -22,6 +22,8 @@ from aero_struct.checks import InputError, check_finite
 
 #: Lattice colouring (i + 3 j) mod 16 of the Jacobian needs NI to be a multiple of this.
 NI_MULTIPLE = 16
+#: The reference states of the far-field condition (farfield.py).
+FAR_FIELDS = ("vortex", "freestream")
 #: The paper's far-field radius: 20 chords.
 DEFAULT_RADIUS = 40.0
 #: The options of a mesh label ``NIxNJ:key=value...`` and the MeshParams field each sets.
@@ -86,7 +88,8 @@ class MeshParams:
         head, *opts = str(label).split(":")
         m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", head)
         if m is None:
-            raise InputError(f"mesh label must look like NIxNJ[:radius=R][:first=H][:far=H] (e.g. 96x32), got {label!r}")
+            raise InputError(f"mesh label must look like NIxNJ[:radius=R][:first=H][:far=H] (e.g. 96x32), "
+                             f"got {label!r}")
         kw = dict(kw)
         for opt in opts:
             key, eq, value = (part.strip() for part in opt.partition("="))
@@ -132,6 +135,8 @@ class FlowParams:
     smax_delta    delta of the smooth max of the two neighbouring pressure sensors
     lam_delta     delta of the smooth |V.S - v_g.S| in the face spectral radius (units of U)
     far_eps       epsilon of the smooth wave selector, as a fraction of c_inf
+    far_field     reference state of the far-field condition: "vortex" (the free stream plus the
+                  compressible point vortex of the instantaneous circulation) or "freestream"
     """
 
     mach: float = 0.10
@@ -141,10 +146,14 @@ class FlowParams:
     smax_delta: float = 1e-6
     lam_delta: float = 1e-2
     far_eps: float = 0.05
+    far_field: str = "freestream"
 
     def __post_init__(self) -> None:
         for name, v in asdict(self).items():
-            object.__setattr__(self, name, check_finite(name, v))
+            if name != "far_field":
+                object.__setattr__(self, name, check_finite(name, v))
+        if self.far_field not in FAR_FIELDS:
+            raise InputError(f"far field must be one of {', '.join(FAR_FIELDS)}, got {self.far_field!r}")
         if not 0.0 < self.mach < 1.0:
             raise InputError(f"Mach number must lie in (0, 1) (subsonic far field), got {self.mach:g}")
         if self.gamma <= 1.0:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import farfield
 from .geometry import Geometry
 from .params import FlowParams
 
@@ -100,17 +101,13 @@ def _mirror(Qc, g: Geometry, gamma):
     return np.stack([rho, rho * ug, rho * vg, E, ug, vg, p, c])
 
 
-def _fluxes(w: np.ndarray, g: Geometry, fp: FlowParams):
+def _fluxes(w: np.ndarray, g: Geometry, fp: FlowParams, circulation=None):
     """Conserved W (4, ..., NI, NJc) and the face fluxes Fi (4, ..., NI+1, NJc), Fj (4, ..., NI, NJc+1)."""
     ni, ncj = g.V.shape
     W = np.moveaxis(w.reshape(w.shape[:-1] + (ni, ncj, 4)), -1, 0)
     gam = fp.gamma
     Q = primitives(W, gam)
-    # far-field ghost from the last cell layer
-    winf = np.array(fp.w_inf).reshape((4,) + (1,) * (W.ndim - 2))
-    dW = W[..., -1] - winf
-    Wg = winf + np.einsum("iab,b...i->a...i", g.far_P, dW)
-    Qg = primitives(Wg, gam)[..., None]
+    Qg = primitives(farfield.ghost(W[..., -1], Q[6][..., 0], g, fp, circulation), gam)[..., None]
     Pj = np.concatenate([_mirror(Q[..., 1:2], g, gam), _mirror(Q[..., 0:1], g, gam), Q, Qg, Qg], axis=-1)
     Pi = np.concatenate([Q[..., -2:, :], Q, Q[..., :2, :]], axis=-2)
     Fi = _faces(Pi, ni + 1, -2, g.Six, g.Siy, g.vSi, fp)  # faces i = 0..NI
@@ -126,9 +123,10 @@ def _cells(X: np.ndarray, shape) -> np.ndarray:
     return np.moveaxis(X, 0, -1).reshape(shape)
 
 
-def residual(w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarray:
-    """R(w; geometry) (module docstring); w of shape (..., n), returns the same shape."""
-    W, Fi, Fj = _fluxes(w, g, fp)
+def residual(w: np.ndarray, g: Geometry, fp: FlowParams, circulation=None) -> np.ndarray:
+    """R(w; geometry) (module docstring); w of shape (..., n), returns the same shape.  The far
+    field's circulation is that of w's wall pressures unless given (shape w.shape[:-1])."""
+    W, Fi, Fj = _fluxes(w, g, fp, circulation)
     div = Fi[..., 1:, :] - Fi[..., :-1, :] + Fj[..., 1:] - Fj[..., :-1]
     return _cells(-(div + W * g.Vdot) / g.V, w.shape)
 
