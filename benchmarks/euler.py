@@ -14,7 +14,8 @@ refactorised for every U* (the unexploited full rebuild); with --march, the 3000
 march (U* = 7, plunge, chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle (and with --march-baseline
 the same march keeping only the factor in use, in the same process, with the ratio).
 
-  .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--repeat 5] [--march [--march-baseline]]
+  .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--far-field F] [--repeat 5]
+                                      [--march [--march-baseline]]
                                       [--no-eigen]
 """
 from __future__ import annotations
@@ -32,7 +33,7 @@ from aero_struct import CoupledSystem, SectionParams, Transducer
 from aero_struct.integrate import SparseFactor, march_bdf2
 from euler_flow import EulerFlow
 from euler_flow.linsolve import TUNED_OPTIONS
-from euler_flow.residual import residual
+from euler_flow.params import FAR_FIELDS, FlowParams
 
 
 def timeit(fn, repeat):
@@ -54,6 +55,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--mesh", default="96x32")
     ap.add_argument("--mach", type=float, default=0.10)
+    ap.add_argument("--far-field", choices=FAR_FIELDS, default=FlowParams().far_field,
+                    help="reference state of the far-field condition (euler_flow/farfield.py)")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--march", action="store_true", help="also the 3000-tau limit-cycle march (minutes)")
     ap.add_argument("--march-baseline", action="store_true",
@@ -63,7 +66,7 @@ def main():
     a = ap.parse_args()
     sec = SectionParams()
     t0 = time.perf_counter()
-    fl = EulerFlow(sec, mach=a.mach, mesh=a.mesh)
+    fl = EulerFlow(sec, mesh=a.mesh, flow=FlowParams(mach=a.mach, far_field=a.far_field))
     print(f"mesh {a.mesh} ({fl.mesh.n_cells} cells, coupled n = {fl.n + 7}), M = {a.mach}: "
           f"model ready in {time.perf_counter() - t0:.2f} s "
           f"({'cache' if fl.from_cache else f'steady state, {fl.steady_iterations} PTC iterations'})")
@@ -81,8 +84,9 @@ def kernels(fl, sec, a, rep):
     g = fl.mm.geometry(q, qd)
     w = fl.w_s
     wc = w + 1e-30j * np.random.default_rng(0).standard_normal(w.size)
-    show("residual, real", timeit(lambda: residual(w, g, fl.flow), 20 * rep))
-    show("residual, complex", timeit(lambda: residual(wc, g, fl.flow), 20 * rep))
+    fl.geometry(q, qd)  # memoised: the right-hand side below reuses it
+    show("rhs (residual, far field), real", timeit(lambda: fl.rhs(w, q, qd), 20 * rep))
+    show("rhs (residual, far field), complex", timeit(lambda: fl.rhs(wc, q, qd), 20 * rep))
     show("geometry of the moving mesh", timeit(lambda: fl.mm.geometry(q, qd), 10 * rep))
     show("flow Jacobian (64 complex-step seeds + CSR)", timeit(lambda: fl.cj.flow_jacobian(w, g, fl.flow), rep))
     show("motion columns R_q, R_qd, f_q (6 complex meshes)", timeit(lambda: fl._motion_columns(w, q, qd), rep))

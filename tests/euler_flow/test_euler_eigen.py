@@ -112,7 +112,7 @@ def test_flow_factorisation_reused_across_ustar(flow16):
 
 def test_transducer_shift_directions_small_mesh(flow16):
     """chi = 0.5, r = 10: plunge lowers the boundary and pitch raises it by tens of percent (the
-    strip-theory directions, tests/aero_struct).  On 16x6 the boundary itself is 17 % high (7.40: the
+    strip-theory directions, tests/aero_struct).  On 16x6 the boundary itself is 30 % high (8.21: the
     coarse mesh under-resolves the lift), but these two shifts act through the plunge and pitch of the
     flutter mode and hold already.  The flap shift is a weak effect of the hinge moment (0.3 % on 96x32)
     and 16x6 puts only three cells on each side of the flap, where it comes out +0.2 %: the flap

@@ -9,10 +9,10 @@ from euler_flow import EulerFlow
 from euler_flow.geometry import MeshMotion
 from euler_flow.jacobian import H_CS, ColouredJacobian, loads_w
 from euler_flow.linsolve import TunedLU, flow_permutation
-from euler_flow.params import FAR_FIELDS, FlowParams, MeshParams, MotionParams
+from euler_flow.params import FlowParams, MeshParams, MotionParams
 from euler_flow.residual import residual, virtual_work_loads
 
-FP = FlowParams(mach=0.10)
+FP = FlowParams(mach=0.10, far_field="vortex")  # the coloured part and the rank-one circulation term
 SEC = SectionParams()
 Q = np.array([0.02, 0.03, 0.05])
 QD = np.array([0.01, -0.02, 0.04])
@@ -29,7 +29,7 @@ def flow16():
     return EulerFlow(SEC, mach=0.10, mesh="16x6")
 
 
-@pytest.mark.parametrize("far_field", FAR_FIELDS)
+@pytest.mark.parametrize("far_field", ["freestream", "vortex"])
 def test_coloured_equals_dense_complex_step(far_field):
     """16 colours x 4 components recover every column of R_w (no missing or mixed couplings); with
     the point-vortex far field the rank-one circulation term adds the wall-to-far-field couplings."""
@@ -168,3 +168,22 @@ def test_tuned_lu_solves_and_transposes():
     rt = np.linalg.norm(Ac.T @ luc.solve(bc, trans="T") - bc) / np.linalg.norm(bc)
     assert rt <= 1e-6
 
+
+
+def test_wake_far_field_flow_block_and_motion_columns_exact():
+    """With the wake far field the flow block holds the cells, the wake's circulation values and
+    their couplings (the reference's dependence on the wake states, the wake's inflow Gamma(w)):
+    all of it, and dR/dq, against dense complex step of the model's right-hand side."""
+    flow = EulerFlow(SEC, mesh="16x6:radius=8", flow=FlowParams(mach=0.10, far_field="wake"), use_cache=False)
+    assert flow.n == flow.nc + flow.wake.n and flow.state_names[-1] == f"wake_gamma[{flow.wake.n - 1}]"
+    rng = np.random.default_rng(3)
+    w = flow.w_s * (1.0 + 1e-3 * rng.standard_normal(flow.n))
+    w[flow.nc:] = 0.05 * rng.standard_normal(flow.wake.n)
+    b = flow.jacobian_blocks(w, Q, QD)
+    eye = np.eye(flow.n)
+    dense = np.stack([flow.rhs(w + 1j * H_CS * eye[k], Q, QD).imag / H_CS for k in range(flow.n)], axis=1)
+    assert np.abs(b["R_w"].toarray() - dense).max() <= 1e-15 * np.abs(dense).max()
+    Rq = np.stack([flow.rhs(w, Q + 1j * H_CS * np.eye(3)[k], QD).imag / H_CS for k in range(3)], axis=1)
+    assert np.array_equal(b["R_q"], Rq)
+    # the loads see the cells only
+    assert b["f_w"].shape == (3, flow.n) and b["f_w"][:, flow.nc:].nnz == 0

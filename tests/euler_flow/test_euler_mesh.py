@@ -8,7 +8,7 @@ from euler_flow.geometry import MeshMotion
 from euler_flow.params import FlowParams, MeshParams, MotionParams
 from euler_flow.residual import residual
 
-FP = FlowParams(mach=0.10)
+FP = FlowParams(mach=0.10, far_field="freestream")  # the interior's tests: the free stream outside
 MOTIONS = {
     "fixed": (np.zeros(3), np.zeros(3)),
     "rigid": (np.array([0.3, 0.08, 0.0]), np.array([0.05, -0.02, 0.0])),

@@ -9,7 +9,7 @@ import pytest
 from aero_struct import SectionParams, StripTheory
 from aero_struct.section import normalisation
 from euler_flow import EulerFlow
-from euler_flow.params import FAR_FIELDS, FlowParams
+from euler_flow.params import FlowParams
 
 SEC = SectionParams()
 
@@ -85,7 +85,7 @@ def test_vortex_far_field_removes_the_radius_dependence_of_the_lift_slope():
     320 b: the free-stream far field's lift slope moves by 0.9 % (6.752, 6.794, 6.815), the point
     vortex's by 0.17 % (6.807, 6.811, 6.819), what is left being the mesh (the rings added outward)."""
     slopes = {}
-    for far_field in FAR_FIELDS:
+    for far_field in ("freestream", "vortex"):
         flow = FlowParams(mach=0.10, far_field=far_field)
         slopes[far_field] = [-EulerFlow(SEC, mesh=f"32x{nj}:radius={r}:first=0.01", flow=flow).steady_load_slopes()[0]
                              for r, nj in ((20, 16), (80, 20), (320, 24))]
@@ -155,3 +155,40 @@ def test_lift_slope_paper_mesh():
     cla = -fl.steady_load_slopes()[0]
     assert cla == pytest.approx(theory_lift_slope(0.10), rel=0.005)
     assert np.abs(fl.loads_vw(fl.w_s, np.zeros(3))).max() < 1e-11
+
+
+def test_wake_line_carries_the_circulation_history():
+    """The wake states follow Gamma(tau - (xi - x_TE)/U): at the flutter frequency 0.086 their
+    harmonic response is within 1 % in amplitude and 0.02 rad in phase of the exact delay out to
+    twice the radius (second-order upwind, 1 b cells; measured 0.4 % and 0.016 rad), the bound
+    vortex it gives within 0.5 % of Gamma itself (measured 0.25 %, 2.5e-4 rad), and the line is stable."""
+    from euler_flow.farfield import WakeLine
+
+    line = WakeLine(radius=40.0, far_height=2.62)
+    lam = 0.086j
+    g = np.linalg.solve(lam * np.eye(line.n) - line.D, line.e)
+    exact = np.exp(-lam * (line.xi - line.x_te))
+    near = np.flatnonzero(line.xi < 80.0)
+    assert np.abs(np.abs(g[near]) - 1.0).max() < 0.01
+    assert np.abs(np.angle(g[near] / exact[near])).max() < 0.02
+    assert abs((line.S @ g)[0] - 1.0) < 0.005
+    # the mean follows slowly: at the flutter frequency it moves by 1/|1 + i omega T| (8e-3)
+    assert abs(g[-1]) == pytest.approx(1.0 / abs(1.0 + lam * line.MEAN_TIME), rel=0.01)
+    lam_D = np.linalg.eigvals(line.D).real
+    assert lam_D.max() == pytest.approx(-1.0 / line.MEAN_TIME) and np.sort(lam_D)[-2] < -1.0  # one slow mode
+    # a steady circulation leaves every value at Gamma and no wake vortex
+    s = line.S @ np.ones(line.n)
+    assert np.allclose(line.D @ np.ones(line.n) + line.e, 0.0) and s[0] == 1.0 and np.abs(s[1:]).max() < 1e-15
+
+
+def test_wake_far_field_equilibrium_is_the_vortex_one():
+    """In steady flow the wake carries no vortex: the equilibrium is the point-vortex far field's."""
+    vortex = EulerFlow(SEC, mesh="32x10", flow=FlowParams(far_field="vortex"), use_cache=False)
+    wake = EulerFlow(SEC, mesh="32x10", flow=FlowParams(far_field="wake"), use_cache=False)
+    assert np.array_equal(wake.w_s[: wake.nc], vortex.w_s)
+    assert np.all(wake.w_s[wake.nc:] == wake.w_s[-1])
+    # and its lift slope too: a steady change of circulation moves every wake value and the mean alike
+    assert wake.steady_load_slopes() == pytest.approx(vortex.steady_load_slopes(), rel=1e-10)
+    R = wake.rhs(wake.w_s, np.zeros(3), np.zeros(3))
+    assert np.array_equal(R[: wake.nc], vortex.rhs(vortex.w_s, np.zeros(3), np.zeros(3)))
+    assert np.abs(R[wake.nc:]).max() < 1e-14

@@ -46,11 +46,13 @@ def richardson(rows: list[dict], key: str) -> float:
 def study(radii: list[float], mach: float, far_field: str, progress=print) -> dict:
     section = SectionParams()
     rows = []
-    for radius in radii:
-        label = mesh_label(radius)
+    labels = [mesh_label(radius) for radius in radii]  # every radius checked before the first runs
+    for radius, label in zip(radii, labels):
         t0 = time.perf_counter()
         aero = EulerFlow(section, mesh=label, flow=FlowParams(mach=mach, far_field=far_field))
         res = flutter(aero, section, Transducer("none", 0.0, 1.0))
+        if res.ustar_f is None:
+            raise InputError(f"no flutter boundary found on {label} in the scan {aero.eigen_analysis().scan[:2]}")
         row = {"radius": radius, "mesh": label, "lift_slope": -float(aero.steady_load_slopes()[0]),
                "ustar_f": res.ustar_f, "omega_f": res.omega_f, "wall_s": time.perf_counter() - t0}
         rows.append(row)

@@ -13,24 +13,28 @@ and R_p = L_p^-1.  The reference state is chosen by FlowParams.far_field:
 
 * ``freestream``: w_ref = w_inf.
 * ``vortex``: the free stream plus the compressible point vortex of the section's instantaneous
-  circulation (Thomas and Salas, AIAA J. 24, 1986; Usab and Murman 1983), centred on the quarter
-  chord x_v of the moving section, with r, theta the polar coordinates of the face midpoint about
-  x_v and beta = sqrt(1 - M^2):
+  circulation (Thomas and Salas, AIAA J. 24, 1986), centred on the quarter chord x_v of the moving
+  section.  With d = x_f - x_v and beta = sqrt(1 - M^2) a vortex of circulation Gamma (positive
+  clockwise, i.e. for lift) induces
 
-    u = 1 + Gamma beta sin(theta) / (2 pi r (1 - M^2 sin^2 theta)),
-    v =   - Gamma beta cos(theta) / (2 pi r (1 - M^2 sin^2 theta)),
-    rho = (c^2 / c_inf^2)^(1 / (gamma - 1)),  p = rho c^2 / gamma,
-    c^2 / c_inf^2 = 1 + (gamma - 1) M^2 (1 - u^2 - v^2) / 2   (isentropic, free-stream total enthalpy),
+    (u, v) = Gamma K(d),  K(d) = beta (d_y, -d_x) / (2 pi (d_x^2 + beta^2 d_y^2 + delta^2))   (delta = 0),
 
-  Gamma = F_y / (rho U b) the Kutta-Joukowski circulation of the instantaneous vertical force
-  F_y = -sum_wall (p_w - p_inf) S_y in units of rho U^2 b (= C_L, since 1/2 c = b), positive for
-  lift (clockwise).  The vortex removes the O(c/R) error of the lift of a truncated domain.
+  and the reference is rho = (c^2/c_inf^2)^(1/(gamma - 1)), p = rho c^2/gamma with
+  c^2/c_inf^2 = 1 + (gamma - 1) M^2 (1 - |u|^2)/2 (isentropic, free-stream total enthalpy).
+  Gamma = F_y / (rho U b), the Kutta-Joukowski circulation of the instantaneous vertical force
+  F_y = -sum_wall (p_w - p_inf) S_y in units of rho U^2 b (= C_L, since c/2 = b).
+* ``wake``: the bound vortex and the vortex wake it has shed (WakeLine): the velocity of the bound
+  vortex plus that of the wake, convected with the free stream along y = 0 from the trailing edge,
+  inside the domain and beyond it; the pressure and density those of the bound vortex alone (a free
+  vortex wake carries no load: in linear theory its (d/dtau + d/dx) phi vanishes).  The wake's
+  circulation values are states of the flow model, so the boundary keeps the memory of the
+  circulation's history that the instantaneous vortex lacks.
 
-Gamma couples every far-field ghost to the wall pressures: the residual's Jacobian is the local
-(9-cell cross) part with Gamma held, plus the rank-one term dR/dGamma dGamma/dw (jacobian.py).
 Everything here is analytic in (w, q, q') (complex-safe).
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -85,29 +89,109 @@ def circulation(p_wall: np.ndarray, wall_Sy: np.ndarray, fp: FlowParams) -> np.n
     return -(p_wall - fp.p_inf) @ wall_Sy
 
 
-def vortex_state(gamma_c: np.ndarray, far_r: tuple, fp: FlowParams) -> np.ndarray:
-    """Conserved reference state (4, ..., NI) of the free stream plus the compressible point vortex
-    of circulation gamma_c (shape (...)) at the far-field faces, far_r = (dx, dy) from the vortex."""
-    dx, dy = far_r
-    r2 = dx * dx + dy * dy
-    m2 = fp.mach**2
-    # sin(theta) = dy / r, cos(theta) = dx / r: k = Gamma beta / (2 pi r^2 (1 - M^2 sin^2 theta))
-    k = np.asarray(gamma_c)[..., None] * (fp.prandtl_glauert() / (2.0 * np.pi)) / (r2 - m2 * dy * dy)
-    u, v = 1.0 + k * dy, -k * dx
-    q2 = u * u + v * v
-    c2 = 1.0 + 0.5 * (fp.gamma - 1.0) * m2 * (1.0 - q2)  # (c / c_inf)^2
+def induced(strength, dx, dy, fp: FlowParams, delta: float = 0.0):
+    """(u, v) = strength K(d) of compressible line vortices (module docstring); broadcasting."""
+    k = strength * (fp.prandtl_glauert() / (2.0 * np.pi)) / (dx * dx + (1.0 - fp.mach**2) * dy * dy + delta * delta)
+    return k * dy, -k * dx
+
+
+def _state(u, v, ub, vb, fp: FlowParams) -> np.ndarray:
+    """Conserved (4, ...) with velocity (1 + u, v) and the isentropic rho, p of velocity (1 + ub, vb)."""
+    u, ub = 1.0 + u, 1.0 + ub
+    c2 = 1.0 + 0.5 * (fp.gamma - 1.0) * fp.mach**2 * (1.0 - ub * ub - vb * vb)  # (c / c_inf)^2
     rho = c2 ** (1.0 / (fp.gamma - 1.0))
     p = rho * c2 * fp.p_inf  # p = rho c^2 / gamma with c_inf^2 = 1 / M^2
-    return np.stack([rho, rho * u, rho * v, p / (fp.gamma - 1.0) + 0.5 * rho * q2])
+    return np.stack([rho, rho * u, rho * v, p / (fp.gamma - 1.0) + 0.5 * rho * (u * u + v * v)])
 
 
-def ghost(W_last: np.ndarray, p_wall: np.ndarray, g, fp: FlowParams, gamma_c=None) -> np.ndarray:
-    """w_g (4, ..., NI) from the last cell layer W_last (4, ..., NI); gamma_c, if given, replaces the
-    circulation of the wall pressures p_wall (..., NI) (the Jacobian's local part holds it)."""
+def vortex_reference(gamma_c, g, fp: FlowParams) -> np.ndarray:
+    """The ``vortex`` reference (4, ..., NI) for circulations gamma_c of shape (...)."""
+    dx, dy = g.far_x[0] - g.vortex_x[0], g.far_x[1] - g.vortex_x[1]
+    u, v = induced(np.asarray(gamma_c)[..., None], dx, dy, fp)
+    return _state(u, v, u, v, fp)
+
+
+def reference(p_wall: np.ndarray, g, fp: FlowParams, shape) -> np.ndarray:
+    """The ``freestream`` or ``vortex`` reference (4, *shape, NI) from the wall pressures (*shape, NI)."""
     if fp.far_field == "freestream":
-        ref = np.array(fp.w_inf).reshape((4,) + (1,) * (W_last.ndim - 1))
-    else:
-        if gamma_c is None:
-            gamma_c = circulation(p_wall, g.wall_Sy, fp)
-        ref = vortex_state(np.broadcast_to(gamma_c, W_last.shape[1:-1]), g.far_r, fp)
+        return np.array(fp.w_inf).reshape((4,) + (1,) * (len(shape) + 1))
+    if fp.far_field == "vortex":
+        return vortex_reference(circulation(p_wall, g.wall_Sy, fp), g, fp)
+    raise ValueError("the wake far field's reference comes from its wake states (WakeLine.reference)")
+
+
+def ghost(W_last: np.ndarray, ref: np.ndarray, g) -> np.ndarray:
+    """w_g (4, ..., NI) from the last cell layer W_last (4, ..., NI) about the reference ref
+    (4, ..., NI), whose batch axes may be fewer (a reference held for a batch of states)."""
+    if ref.ndim < W_last.ndim:
+        ref = ref.reshape(ref.shape[:1] + (1,) * (W_last.ndim - ref.ndim) + ref.shape[1:])
     return ref + np.einsum("iab,b...i->a...i", g.far_P, W_last - ref)
+
+
+class WakeLine:
+    """The shed vortex wake as circulation values g_k(tau) ~ Gamma(tau - (xi_k - x_TE)/U) at the
+    centres xi_k = x_TE + (k + 1/2) dxi of N cells of the line y = 0 behind the trailing edge,
+    convected by the free stream (U = 1) with second-order upwind finite volumes and the inflow Gamma:
+
+      g_k' = -(G_{k+1/2} - G_{k-1/2}) / dxi,   G_{-1/2} = Gamma,  G_{1/2} = 2 g_0 - Gamma,
+      G_{k+1/2} = 3/2 g_k - 1/2 g_{k-1}   (k >= 1: upwind linear extrapolation to the face).
+
+    The line runs LENGTH_WAVES flutter wavelengths beyond the far field (its eigenvalues, -2/dxi
+    and -1.5/dxi, stay clear of the flutter frequencies).  Vortices of the reference: the bound
+    vortex at x_v of strength s_B = 3/2 g_0 - 1/2 g_1 (Gamma at the trailing edge, second order);
+    at each xi_k the wake vortex of strength H_{k+1/2} - H_{k-1/2} (H_{-1/2} = s_B,
+    H_{k+1/2} = (g_k + g_{k+1})/2, H_{N-1/2} = g_{N-1}), desingularised by the far-field cell height
+    delta (the boundary's resolution of the sheet); and at the end of the line the rest of the wake
+    as one vortex of strength m - g_{N-1}, with m the circulation's mean over MEAN_TIME (a last state,
+    m' = (g_{N-1} - m) / MEAN_TIME): the rest's oscillations cancel in the induction, what is left is
+    the mean's departure from the last value (zero in steady flow, -g_{N-1} for an oscillation).  In
+    steady flow every value is Gamma, the wake vortices vanish and the reference is the ``vortex`` one.
+    """
+
+    DXI = 1.0  # b
+    LENGTH_WAVES = 3.0
+    WAVELENGTH = 73.0  # b, 2 pi U / omega_F at omega_F = 0.086
+    MEAN_TIME = 20.0 * WAVELENGTH  # tau: twenty flutter periods
+
+    def __init__(self, radius: float, far_height: float, x_te: float = 1.0):
+        self.x_te = x_te
+        self.delta = far_height
+        n = int(math.ceil((radius + self.LENGTH_WAVES * self.WAVELENGTH - x_te) / self.DXI))
+        self.n = n + 1  # the values g_0..g_{N-1} and the mean m
+        self.xi = x_te + (np.arange(n) + 0.5) * self.DXI
+        self.x_end = x_te + n * self.DXI
+        # (g, m)' = D (g, m) + e Gamma
+        k = np.arange(2, n)
+        D = np.zeros((n + 1, n + 1))
+        D[0, 0] = -2.0
+        D[1, 1], D[1, 0] = -1.5, 2.5
+        D[k, k], D[k, k - 1], D[k, k - 2] = -1.5, 2.0, -0.5
+        D /= self.DXI
+        D[n, n], D[n, n - 1] = -1.0 / self.MEAN_TIME, 1.0 / self.MEAN_TIME
+        self.D = D
+        self.e = np.zeros(n + 1)
+        self.e[0], self.e[1] = 2.0 / self.DXI, -1.0 / self.DXI
+        # strengths s = S (g, m): row 0 the bound vortex, 1 + k the wake vortex at xi_k, N + 1 the rest
+        H = np.zeros((n + 1, n + 1))  # H_{k-1/2}, k = 0..N
+        H[0, 0], H[0, 1] = 1.5, -0.5
+        k = np.arange(1, n)
+        H[k, k - 1], H[k, k] = 0.5, 0.5
+        H[n, n - 1] = 1.0
+        rest = np.zeros((1, n + 1))
+        rest[0, n - 1], rest[0, n] = -1.0, 1.0
+        self.S = np.vstack([H[:1], H[1:] - H[:-1], rest])
+
+    def rhs(self, gw: np.ndarray, gamma_c) -> np.ndarray:
+        """(g, m)' of the wake states gw (..., N + 1) for the circulation gamma_c (...)."""
+        return gw @ self.D.T + np.asarray(gamma_c)[..., None] * self.e
+
+    def reference(self, gw: np.ndarray, g, fp: FlowParams) -> np.ndarray:
+        """The ``wake`` reference (4, ..., NI) of the wake states gw (..., N + 1)."""
+        s = gw @ self.S.T  # (..., N + 2) vortex strengths
+        fx, fy = g.far_x
+        xs = np.append(self.xi, self.x_end)
+        ub, vb = induced(s[..., :1], fx - g.vortex_x[0], fy - g.vortex_x[1], fp)
+        uw, vw = induced(1.0, fx[:, None] - xs[None, :], fy[:, None], fp, self.delta)  # (NI, N + 1)
+        u = ub + s[..., 1:] @ uw.T
+        v = vb + s[..., 1:] @ vw.T
+        return _state(u, v, ub, vb, fp)

@@ -42,7 +42,8 @@ class Geometry:
     wall_g: np.ndarray  # (3, NI): S_f . dx_f/dq_k
     wall_Sy: np.ndarray  # (NI,) S_y of the wall faces (the vertical force, the circulation)
     far_P: np.ndarray  # (NI, 4, 4) far-field projectors
-    far_r: tuple  # (dx, dy), each (NI,): far-field face midpoints about the quarter chord
+    far_x: tuple  # (x, y), each (NI,): far-field face midpoints
+    vortex_x: tuple  # (x, y): the quarter chord of the moving section, where the bound vortex sits
 
 
 class MeshMotion:
@@ -82,5 +83,5 @@ class MeshMotion:
         far_P = farfield.projectors(nfx, nfy, vgn, self.flow)
         xv = rigid_point(farfield.QUARTER_CHORD, self.motion, q)
         xp = msh.periodic_i(x[:, -1, :])
-        far_r = (0.5 * (xp[1:, 0] + xp[:-1, 0]) - xv[0], 0.5 * (xp[1:, 1] + xp[:-1, 1]) - xv[1])
-        return Geometry(Six, Siy, Sjx, Sjy, vSi, vSj, V, Vdot, wall_n, wall_v, wall_g, Sjy[:, 0], far_P, far_r)
+        far_x = (0.5 * (xp[1:, 0] + xp[:-1, 0]), 0.5 * (xp[1:, 1] + xp[:-1, 1]))
+        return Geometry(Six, Siy, Sjx, Sjy, vSi, vSj, V, Vdot, wall_n, wall_v, wall_g, Sjy[:, 0], far_P, far_x, xv)

@@ -14,10 +14,13 @@ The motion columns use the mesh built from complex q or q' (geometry.py is analy
 and likewise f_q for the loads.  f_w is exact by hand: the loads are linear in the wall pressure,
   df_k / dw_(i,0) = -g_k,i dp/dw,   dp/dw = (gamma - 1) (|u|^2/2, -u, -v, 1).
 
-With the point-vortex far field (farfield.py) the ghosts also depend on the circulation Gamma of
-the wall pressures, so R_w = (R_w at Gamma held, the coloured part) + b c^T with
-  b = dR/dGamma = Im R(w; Gamma + i h) / h   (nonzero on the two outer cell layers),
-  c = dGamma/dw_(i,0) = -S_y,i dp/dw          (nonzero on the wall layer).
+The far-field ghosts (farfield.py) depend on a reference state w_ref per face; the seeds hold it,
+and 4 more seeds, one per component of w_ref at every face at once (face i's ghost enters only the
+two outer cells of column i), give dR/dw_ref.  With the point-vortex far field the reference is
+that of the circulation Gamma of the wall pressures, so R_w = (the coloured part) + b c^T with
+  b = dR/dw_ref dw_ref/dGamma   (nonzero on the two outer cell layers),
+  c = dGamma/dw_(i,0) = -S_y,i dp/dw   (nonzero on the wall layer);
+with the wake far field the reference is that of the wake states (EulerFlow assembles the blocks).
 """
 from __future__ import annotations
 
@@ -80,26 +83,46 @@ class ColouredJacobian:
     def nnz(self) -> int:
         return self._indices.size
 
-    def compressed(self, w: np.ndarray, g: Geometry, fp: FlowParams) -> np.ndarray:
-        """Im R(w + i h E_s; Gamma(w)) / h for the 64 seeds, shape (64, n), and then the far field's
-        b = dR/dGamma as row 64 (zero for the free-stream far field): shape (65, n)."""
-        out = np.empty((self._seeds.shape[0] + 1, self.n))
-        gamma_c = circulation(w, g, fp)
+    def compressed(self, w: np.ndarray, g: Geometry, fp: FlowParams, reference=None) -> np.ndarray:
+        """Im R(w + i h E_s; ref) / h for the 64 seeds with the far-field reference held (that of w
+        unless given), then dR/dref_m for its 4 components m as rows 64..67: shape (68, n)."""
+        if reference is None:
+            ni, ncj = g.V.shape
+            reference = farfield.reference(wall_pressure(w, ni, ncj, fp.gamma), g, fp, ())
+        out = np.empty((self._seeds.shape[0] + 4, self.n))
         for s in range(0, self._seeds.shape[0], self.batch):
             E = self._seeds[s : s + self.batch]
-            out[s : s + self.batch] = residual(w[None, :] + (1j * H_CS) * E, g, fp, gamma_c).imag / H_CS
-        out[-1] = residual(w, g, fp, gamma_c + 1j * H_CS).imag / H_CS if fp.far_field == "vortex" else 0.0
+            out[s : s + self.batch] = residual(w[None, :] + (1j * H_CS) * E, g, fp, reference).imag / H_CS
+        ref4 = np.broadcast_to(reference.reshape(4, 1, -1), (4, 4, self.ni)) + (1j * H_CS) * np.eye(4)[:, :, None]
+        out[-4:] = residual(np.broadcast_to(w, (4, self.n)), g, fp, ref4).imag / H_CS
         return out
 
-    def assemble(self, C: np.ndarray, c: sp.csr_matrix) -> sp.csr_matrix:
-        """R_w from the compressed columns and b, C (65, n), and c = dGamma/dw (1 x n)."""
-        data = C[:-1].ravel()[self._gather]
-        local = sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
-        b = sp.csr_matrix(C[-1][:, None])
-        return (local + b @ c).tocsr() if b.nnz else local
+    def local(self, C: np.ndarray) -> sp.csr_matrix:
+        """R_w with the far-field reference held, from the compressed columns C (68, n)."""
+        data = C[: self._seeds.shape[0]].ravel()[self._gather]
+        return sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
+
+    def reference_columns(self, C: np.ndarray, dref: np.ndarray) -> sp.csr_matrix:
+        """dR/dp (n x K) for parameters p of the reference, from C's reference rows and dref = dref/dp
+        (NI, 4, K): face i's ghost enters the residuals of the two outer cells of column i only."""
+        j = np.arange(max(self.ncj - 2, 0), self.ncj)
+        rows = 4 * (np.arange(self.ni)[:, None] * self.ncj + j[None, :])[..., None] + np.arange(4)  # (NI, 2, 4)
+        B = np.einsum("mija,imk->ijak", C[-4:][:, rows], dref).reshape(rows.size, -1)
+        return sp.csr_matrix((B.ravel(), (np.repeat(rows.ravel(), B.shape[1]), np.tile(np.arange(B.shape[1]),
+                             rows.size))), shape=(self.n, B.shape[1]))
+
+    def assemble(self, C: np.ndarray, w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
+        """R_w of the ``freestream`` or ``vortex`` far field from the compressed columns C (68, n):
+        the local part, plus for the vortex the rank-one circulation term b c^T."""
+        local = self.local(C)
+        if fp.far_field != "vortex":
+            return local
+        gamma_c = circulation(w, g, fp)
+        dref = farfield.vortex_reference(gamma_c + 1j * H_CS, g, fp).imag.T[:, :, None] / H_CS  # (NI, 4, 1)
+        return (local + self.reference_columns(C, dref) @ circulation_w(w, g, fp)).tocsr()
 
     def flow_jacobian(self, w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
-        return self.assemble(self.compressed(w, g, fp), circulation_w(w, g, fp))
+        return self.assemble(self.compressed(w, g, fp), w, g, fp)
 
 
 def circulation(w: np.ndarray, g: Geometry, fp: FlowParams):

@@ -24,8 +24,9 @@ from aero_struct.section import SectionParams, normalisation
 from . import cache
 from .eigen_analysis import FlowEigenAnalysis
 from .factors import FactorLibrary
+from .farfield import WakeLine
 from .geometry import Geometry, MeshMotion
-from .jacobian import H_CS, ColouredJacobian, circulation_w, loads_w
+from .jacobian import H_CS, ColouredJacobian, circulation, circulation_w, loads_w
 from .linsolve import TunedFactory, coupled_permutation, flow_permutation
 from .march import NEWTON_MAX_ITER, NEWTON_RTOL
 from .params import FlowParams, MeshParams, MotionParams
@@ -72,9 +73,11 @@ class EulerFlow(AeroModel):
         self.motion = MotionParams(a_h=section.a_h, c_hinge=section.c, blend_x=blend_x, blend_r=blend_r)
         self.mm = MeshMotion(self.mesh, self.motion, self.flow)
         self.ni, self.ncj = self.mesh.ni, self.mesh.ncj
-        self.n = 4 * self.mesh.n_cells
+        self.nc = 4 * self.mesh.n_cells  # the cells' unknowns; the wake far field's states follow them
+        self.wake = WakeLine(self.mesh.radius, self.mesh.far_height) if self.flow.far_field == "wake" else None
+        self.n = self.nc + (self.wake.n if self.wake else 0)
         self.cj = ColouredJacobian(self.ni, self.ncj)
-        self.flow_perm = flow_permutation(self.ni, self.ncj)
+        self.flow_perm = np.concatenate([flow_permutation(self.ni, self.ncj), np.arange(self.nc, self.n)])
         coupled_perm = coupled_permutation(self.flow_perm)
         self.coupled_factor = TunedFactory(coupled_perm)
         self.flow_factor = TunedFactory(self.flow_perm)
@@ -88,16 +91,18 @@ class EulerFlow(AeroModel):
         data = cache.load(key) if use_cache else None
         self.from_cache = data is not None
         if data is None:
-            res = steady_state(self.g0, self.flow, self.cj, self.flow_perm, opts=steady, progress=progress)
+            res = steady_state(self.g0, self.flow, self.cj, self.flow_perm[: self.nc], opts=steady, progress=progress)
             w_s = res.w
-            C = self.cj.compressed(w_s, self.g0, self.flow)
+            if self.wake:  # every wake value and the mean at the steady circulation
+                w_s = np.concatenate([w_s, np.full(self.wake.n, float(circulation(w_s, self.g0, self.flow)))])
+            C = self.cj.compressed(w_s[: self.nc], self.g0, self.flow, self._reference(w_s, self.g0))
             Rq, Rqd, fq = self._motion_columns(w_s, np.zeros(3), np.zeros(3))
             data = {"w": w_s, "C": C, "R_q": Rq, "R_qd": Rqd, "f_q": fq, "iterations": np.array(res.iterations)}
             if use_cache:
                 cache.save(key, data)
         self.w_s = np.array(data["w"])
         self.steady_iterations = int(data["iterations"])
-        Rw0 = self.cj.assemble(data["C"], circulation_w(self.w_s, self.g0, self.flow))
+        Rw0 = self._flow_block(data["C"], self.w_s, self.g0)
         self._blocks0 = self._blocks(self.w_s, Rw0, data["R_q"], data["R_qd"], data["f_q"], self.g0)
 
     # -- geometry -----------------------------------------------------------------------------
@@ -114,7 +119,8 @@ class EulerFlow(AeroModel):
 
     @property
     def state_names(self) -> tuple[str, ...]:
-        return tuple(f"{v}[{i},{j}]" for i in range(self.ni) for j in range(self.ncj) for v in VARIABLES)
+        cells = tuple(f"{v}[{i},{j}]" for i in range(self.ni) for j in range(self.ncj) for v in VARIABLES)
+        return cells + tuple(f"wake_gamma[{k}]" for k in range(self.n - self.nc))
 
     # -- contract ------------------------------------------------------------------------------
     def structural_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -129,11 +135,17 @@ class EulerFlow(AeroModel):
         return self.w_s.copy()
 
     def rhs(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray, tau: float = 0.0) -> np.ndarray:
-        return residual(w, self.geometry(q, qd), self.flow)
+        g = self.geometry(q, qd)
+        if self.wake is None:
+            return residual(w, g, self.flow)
+        wc = w[..., : self.nc]
+        Rc = residual(wc, g, self.flow, self._reference(w, g))
+        return np.concatenate([Rc, self.wake.rhs(w[..., self.nc :], circulation(wc, g, self.flow))], axis=-1)
 
     def loads_vw(self, w: np.ndarray, q: np.ndarray, qd=None) -> np.ndarray:
         """Virtual-work loads (-F_y, M_ea, M_hinge) in rho U^2 b, rho U^2 b^2 (unnormalised)."""
-        return virtual_work_loads(w, self.geometry(q, np.zeros(3) if qd is None else qd), self.flow)
+        g = self.geometry(q, np.zeros(3) if qd is None else qd)
+        return virtual_work_loads(w[..., : self.nc], g, self.flow)
 
     def loads(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return self._scale * self.loads_vw(w, q, qd)
@@ -144,7 +156,7 @@ class EulerFlow(AeroModel):
         if not q.any() and not qd.any() and np.array_equal(w, self.w_s):
             return dict(self._blocks0)
         g = self.geometry(q, qd)
-        Rw = self.cj.flow_jacobian(w, g, self.flow)
+        Rw = self._flow_block(self.cj.compressed(w[: self.nc], g, self.flow, self._reference(w, g)), w, g)
         Rq, Rqd, fq = self._motion_columns(w, q, qd)
         return self._blocks(w, Rw, Rq, Rqd, fq, g)
 
@@ -168,16 +180,33 @@ class EulerFlow(AeroModel):
         return FlowEigenAnalysis(self)
 
     # -- helpers -------------------------------------------------------------------------------
+    def _reference(self, w, g):
+        """The wake far field's reference state of w's wake states; None (w's own) otherwise."""
+        return None if self.wake is None else self.wake.reference(w[..., self.nc :], g, self.flow)
+
+    def _flow_block(self, C, w, g) -> sp.csr_matrix:
+        """R_w from the compressed columns C of the cells (jacobian.py) at (w, g).  With the wake far
+        field: [[R_cc, dR_c/dg], [e dGamma/dw, D]], R_cc with the reference held, dR_c/dg through the
+        reference (its derivative in each wake state by complex step), the wake's inflow Gamma(w)."""
+        wc = w[: self.nc]
+        if self.wake is None:
+            return self.cj.assemble(C, wc, g, self.flow)
+        nw = self.wake.n
+        gw = w[self.nc :] + (1j * H_CS) * np.eye(nw)
+        dref = (self.wake.reference(gw, g, self.flow).imag / H_CS).transpose(2, 0, 1)  # (NI, 4, N)
+        inflow = sp.csr_matrix(self.wake.e[:, None]) @ circulation_w(wc, g, self.flow)
+        return sp.bmat([[self.cj.local(C), self.cj.reference_columns(C, dref)],
+                        [inflow, sp.csr_matrix(self.wake.D)]], format="csr")
+
     def _motion_columns(self, w, q, qd):
         """dR/dq, dR/dq' (n x 3) and the unnormalised df_vw/dq (3 x 3) by complex step."""
         Rq, Rqd, fq = np.empty((self.n, 3)), np.empty((self.n, 3)), np.empty((3, 3))
         for k in range(3):
             e = np.zeros(3)
             e[k] = H_CS
-            g = self.mm.geometry(q + 1j * e, qd)
-            Rq[:, k] = residual(w, g, self.flow).imag / H_CS
-            fq[:, k] = virtual_work_loads(w, g, self.flow).imag / H_CS
-            Rqd[:, k] = residual(w, self.mm.geometry(q, qd + 1j * e), self.flow).imag / H_CS
+            Rq[:, k] = self.rhs(w, q + 1j * e, qd).imag / H_CS
+            fq[:, k] = self.loads_vw(w, q + 1j * e, qd).imag / H_CS
+            Rqd[:, k] = self.rhs(w, q, qd + 1j * e).imag / H_CS
         return Rq, Rqd, fq
 
     def _blocks(self, w, Rw, Rq, Rqd, fq, g):
@@ -186,7 +215,8 @@ class EulerFlow(AeroModel):
             "R_w": Rw,
             "R_q": Rq,
             "R_qd": Rqd,
-            "f_w": (S @ loads_w(w, g, self.flow)).tocsr(),
+            "f_w": sp.hstack([S @ loads_w(w[: self.nc], g, self.flow), sp.csr_matrix((3, self.n - self.nc))],
+                             format="csr"),
             "f_q": self._scale[:, None] * fq,
             "f_qd": np.zeros((3, 3)),
         }

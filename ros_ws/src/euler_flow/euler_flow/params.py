@@ -23,7 +23,7 @@ from aero_struct.checks import InputError, check_finite
 #: Lattice colouring (i + 3 j) mod 16 of the Jacobian needs NI to be a multiple of this.
 NI_MULTIPLE = 16
 #: The reference states of the far-field condition (farfield.py).
-FAR_FIELDS = ("vortex", "freestream")
+FAR_FIELDS = ("freestream", "vortex", "wake")
 #: The paper's far-field radius: 20 chords.
 DEFAULT_RADIUS = 40.0
 #: The options of a mesh label ``NIxNJ:key=value...`` and the MeshParams field each sets.
@@ -135,8 +135,9 @@ class FlowParams:
     smax_delta    delta of the smooth max of the two neighbouring pressure sensors
     lam_delta     delta of the smooth |V.S - v_g.S| in the face spectral radius (units of U)
     far_eps       epsilon of the smooth wave selector, as a fraction of c_inf
-    far_field     reference state of the far-field condition: "vortex" (the free stream plus the
-                  compressible point vortex of the instantaneous circulation) or "freestream"
+    far_field     reference state of the far-field condition (farfield.py): "freestream", "vortex"
+                  (plus the compressible point vortex of the instantaneous circulation) or "wake"
+                  (plus the bound vortex and the wake it has shed, whose circulation is a state)
     """
 
     mach: float = 0.10

@@ -101,13 +101,15 @@ def _mirror(Qc, g: Geometry, gamma):
     return np.stack([rho, rho * ug, rho * vg, E, ug, vg, p, c])
 
 
-def _fluxes(w: np.ndarray, g: Geometry, fp: FlowParams, circulation=None):
+def _fluxes(w: np.ndarray, g: Geometry, fp: FlowParams, reference=None):
     """Conserved W (4, ..., NI, NJc) and the face fluxes Fi (4, ..., NI+1, NJc), Fj (4, ..., NI, NJc+1)."""
     ni, ncj = g.V.shape
     W = np.moveaxis(w.reshape(w.shape[:-1] + (ni, ncj, 4)), -1, 0)
     gam = fp.gamma
     Q = primitives(W, gam)
-    Qg = primitives(farfield.ghost(W[..., -1], Q[6][..., 0], g, fp, circulation), gam)[..., None]
+    if reference is None:
+        reference = farfield.reference(Q[6][..., 0], g, fp, W.shape[1:-2])
+    Qg = primitives(farfield.ghost(W[..., -1], reference, g), gam)[..., None]
     Pj = np.concatenate([_mirror(Q[..., 1:2], g, gam), _mirror(Q[..., 0:1], g, gam), Q, Qg, Qg], axis=-1)
     Pi = np.concatenate([Q[..., -2:, :], Q, Q[..., :2, :]], axis=-2)
     Fi = _faces(Pi, ni + 1, -2, g.Six, g.Siy, g.vSi, fp)  # faces i = 0..NI
@@ -123,10 +125,11 @@ def _cells(X: np.ndarray, shape) -> np.ndarray:
     return np.moveaxis(X, 0, -1).reshape(shape)
 
 
-def residual(w: np.ndarray, g: Geometry, fp: FlowParams, circulation=None) -> np.ndarray:
+def residual(w: np.ndarray, g: Geometry, fp: FlowParams, reference=None) -> np.ndarray:
     """R(w; geometry) (module docstring); w of shape (..., n), returns the same shape.  The far
-    field's circulation is that of w's wall pressures unless given (shape w.shape[:-1])."""
-    W, Fi, Fj = _fluxes(w, g, fp, circulation)
+    field's reference state (4, ..., NI) is that of w's wall pressures (farfield.reference) unless
+    given; the wake far field's must be given (farfield.WakeLine.reference)."""
+    W, Fi, Fj = _fluxes(w, g, fp, reference)
     div = Fi[..., 1:, :] - Fi[..., :-1, :] + Fj[..., 1:] - Fj[..., :-1]
     return _cells(-(div + W * g.Vdot) / g.V, w.shape)
 

@@ -16,7 +16,7 @@ outer cells of a far field at 320 b stop near 2e-12 ||V R_inf|| however many ite
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -79,7 +79,10 @@ def steady_state(
     opts: SteadyOptions = SteadyOptions(),
     progress=None,
 ) -> SteadyResult:
-    """Converge R(w; g) = 0 from w0 (default: the freestream)."""
+    """Converge R(w; g) = 0 from w0 (default: the freestream).  The wake far field's steady flow is
+    the vortex far field's (every wake value then equals the circulation: no wake vortex)."""
+    if fp.far_field == "wake":
+        fp = replace(fp, far_field="vortex")
     ni, ncj = g.V.shape
     w = np.tile(np.array(fp.w_inf), ni * ncj) if w0 is None else np.array(w0, dtype=float)
     Vc = np.repeat(g.V.ravel(), 4)
