@@ -91,6 +91,8 @@ BAD = [
     (["flutter", "--aero", "euler", "--mesh", "96x32:far=600"], "far_height"),
     (["flutter", "--aero", "euler", "--mesh", "96x32:radius=-5"], "radius"),
     (["lco", "--aero", "euler", "--mesh", "96x32:first=nan"], "first_height must be finite"),
+    (["flutter", "--far-field", "wake"], "takes no options"),
+    (["flutter", "--aero", "euler", "--far-field", "sponge"], "invalid choice"),
     (["flutter", "--aero", "euler", "--mach", "1.5"], "Mach number"),
     (["flutter", "--u-range", "5", "4"], "U* range"),
     (["cosim", "--bag", "/tmp/x", "--tol", "-1"], "tol must be > 0"),
@@ -153,3 +155,15 @@ def test_a_node_refuses_a_model_it_cannot_build_before_it_starts(cls_path, kw, w
     module, name = cls_path.split(":")
     with pytest.raises(InputError, match=words):
         getattr(importlib.import_module(module), name)(**kw)
+
+
+def test_far_field_reaches_the_flow_model_and_its_record(capsys, tmp_path, monkeypatch):
+    """--far-field picks the flow model's far field and the JSON names it; on 32x10 the point vortex
+    moves the boundary (6.766 free stream, 6.799 vortex: the 40 b radius' missing circulation)."""
+    monkeypatch.setenv("AEROHARVEST_CACHE", str(tmp_path))
+    out = {}
+    for far_field in ("freestream", "vortex"):
+        assert main(["flutter", "--aero", "euler", "--mesh", "32x10", "--far-field", far_field, "--json"]) == 0
+        out[far_field] = json.loads(capsys.readouterr().out)
+        assert out[far_field]["far_field"] == far_field and out[far_field]["mesh"] == "32x10"
+    assert out["vortex"]["ustar_f"] - out["freestream"]["ustar_f"] == pytest.approx(0.0328, abs=0.002)

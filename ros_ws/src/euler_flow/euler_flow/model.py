@@ -40,9 +40,11 @@ VARIABLES = ("rho", "rho_u", "rho_v", "E")
 class EulerFlow(AeroModel):
     """Compressible Euler aerodynamics of the section (NACA 0012 O-mesh) at one Mach number.
 
-    ``EulerFlow(section, mach=0.10, mesh='96x32')``; ``mesh`` is a label NIxNJ (NI cells around,
-    NJ node rings) or a MeshParams.  Of the contract's capabilities: ``coupled_factor`` is the tuned
-    sparse LU factory for matrices of the coupled system x = (q, q', w, v) (to pass to
+    ``EulerFlow(section, mach=0.10, mesh='96x32', far_field='freestream')``; ``mesh`` is a label
+    NIxNJ[:radius=R][:first=H][:far=H] or a MeshParams, ``far_field`` one of params.FAR_FIELDS
+    (farfield.py; with ``wake`` the flow state w holds the cells' unknowns, then the wake's), mach
+    and far_field taken from ``flow`` where a FlowParams is given.  Of the contract's capabilities:
+    ``coupled_factor`` is the tuned sparse LU factory for matrices of the coupled system x = (q, q', w, v) (to pass to
     march_bdf2(..., factor=flow.coupled_factor)) and ``flow_factor`` the same for the flow block
     alone; Newton runs with the march's tolerance (march.NEWTON_RTOL, NEWTON_MAX_ITER) and keeps its
     factorisations in a FactorLibrary; the shifted solves and the eigen-analysis are bordered
@@ -59,6 +61,7 @@ class EulerFlow(AeroModel):
         section: SectionParams,
         mach: float = 0.10,
         mesh: str | MeshParams = "96x32",
+        far_field: str = FlowParams.far_field,
         *,
         flow: FlowParams | None = None,
         blend_x: float = 0.1,
@@ -68,7 +71,7 @@ class EulerFlow(AeroModel):
         progress=None,
     ):
         self.section = section
-        self.flow = FlowParams(mach=mach) if flow is None else flow
+        self.flow = FlowParams(mach=mach, far_field=far_field) if flow is None else flow
         self.mesh = mesh if isinstance(mesh, MeshParams) else MeshParams.from_label(mesh)
         self.motion = MotionParams(a_h=section.a_h, c_hinge=section.c, blend_x=blend_x, blend_r=blend_r)
         self.mm = MeshMotion(self.mesh, self.motion, self.flow)

@@ -2,9 +2,9 @@
 where a name becomes a model.
 
   make_aero("strip", section)                                   strip theory (no options)
-  make_aero("euler", section, mach=0.10, mesh="96x32", ...)     the Euler flow model
+  make_aero("euler", section, mach=0.10, mesh="96x32", far_field="freestream", ...)   the Euler flow model
 
-Options of "euler" are those of EulerFlow (mach, mesh, flow, blend_x, blend_r, steady,
+Options of "euler" are those of EulerFlow (mach, mesh, far_field, flow, blend_x, blend_r, steady,
 use_cache); its steady state and Jacobian per (mesh, Mach) come from the on-disk cache (cache.py)
 when present and are written to it otherwise.  `progress` (iteration, residual, CFL) -> None
 receives the steady-state iterations of a model that computes one (strip theory has none).
@@ -18,8 +18,8 @@ from aero_struct.aero_model import AeroModel
 AERO_MODELS = ("strip", "euler")
 #: The options that define a case of each model, with their defaults (the paper's comparison Mach
 #: number and mesh for the flow model); what a result records beside its figures.
-CASE_OPTIONS = {"strip": {}, "euler": {"mach": 0.10, "mesh": "96x32"}}
-EULER_OPTIONS = ("mach", "mesh", "flow", "blend_x", "blend_r", "steady", "use_cache")
+CASE_OPTIONS = {"strip": {}, "euler": {"mach": 0.10, "mesh": "96x32", "far_field": "freestream"}}
+EULER_OPTIONS = ("mach", "mesh", "far_field", "flow", "blend_x", "blend_r", "steady", "use_cache")
 
 
 def case_options(name: str, **given) -> dict:

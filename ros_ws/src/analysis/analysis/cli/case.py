@@ -45,7 +45,7 @@ class Case:
 
     @classmethod
     def from_args(cls, args) -> "Case":
-        options = case_options(args.aero, mach=args.mach, mesh=args.mesh)
+        options = case_options(args.aero, mach=args.mach, mesh=args.mesh, far_field=args.far_field)
         return cls(args, section_of(args), Transducer(args.mount, args.chi, args.r), args.aero, options)
 
     @cached_property

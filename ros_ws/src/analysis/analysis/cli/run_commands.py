@@ -30,12 +30,13 @@ def cmd_cosim(args) -> int:
                            coupling=args.coupling, accel=args.accel, tol=args.tol,
                            max_iterations=args.max_iterations, peer_timeout=args.peer_timeout, wait_ready=("recorder",))
     fcfg = FlowConfig(aero=args.aero, section=section, dt=args.dt, peer_timeout=args.peer_timeout,
-                      mach=args.mach, mesh=args.mesh)
+                      mach=args.mach, mesh=args.mesh, far_field=args.far_field)
     twin = None
     if args.twin != "off":
         from harvester_rom.nodes.rom_node import RomConfig
 
-        twin = RomConfig(aero=args.aero, mach=args.mach, mesh=args.mesh, ustar=args.ustar, mount=transducer.mount,
+        twin = RomConfig(aero=args.aero, mach=args.mach, mesh=args.mesh, far_field=args.far_field,
+                         ustar=args.ustar, mount=transducer.mount,
                          chi=transducer.chi, r=transducer.r, section=section, dt=args.dt, t_end=args.t_end,
                          alpha0=args.alpha0, basis=args.basis, basis_at=args.basis_at, mode=args.twin,
                          every=args.twin_every, peer_timeout=args.peer_timeout)

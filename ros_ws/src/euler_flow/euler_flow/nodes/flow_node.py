@@ -37,11 +37,12 @@ class FlowConfig(NodeConfig):
     dt: float = 0.2
     mach: float | None = None  # euler: Mach number (default 0.10)
     mesh: str | None = None  # euler: mesh label NIxNJ (default 96x32)
+    far_field: str | None = None  # euler: far-field reference state (default freestream)
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0
 
     def __post_init__(self) -> None:
-        case_options(self.aero, mach=self.mach, mesh=self.mesh)  # the model's name and options
+        case_options(self.aero, mach=self.mach, mesh=self.mesh, far_field=self.far_field)  # name and options
         SectionParams().with_values(**self.section)
         self.check_positive("dt", "peer_timeout", "startup_timeout")
 
@@ -51,7 +52,8 @@ class FlowNode:
         from aeroharvest_msgs.msg import FlowInfo, Loads, Motion, RunInfo
 
         self.cfg = cfg
-        self.aero = make_aero(cfg.aero, SectionParams().with_values(**cfg.section), mach=cfg.mach, mesh=cfg.mesh)
+        self.aero = make_aero(cfg.aero, SectionParams().with_values(**cfg.section), mach=cfg.mach, mesh=cfg.mesh,
+                              far_field=cfg.far_field)
         # the model's own Newton: on the flow model its tuned LU of the flow block, the march's tolerance
         # (at the default 1e-10 and 8 iterations Newton fails at tau 0.4 on 96x32) and its factor library
         self.part = FlowPartition(self.aero, cfg.dt)

@@ -36,6 +36,7 @@ class RomConfig(CaseConfig):
     aero: str = "strip"
     mach: float | None = None  # euler: Mach number (default 0.10)
     mesh: str | None = None  # euler: mesh label NIxNJ (default 96x32)
+    far_field: str | None = None  # euler: far-field reference state (default freestream)
     basis: str = "paper"
     basis_at: float | None = None
     mode: str = "free"
@@ -44,7 +45,7 @@ class RomConfig(CaseConfig):
     startup_timeout: float = 60.0
 
     def __post_init__(self) -> None:
-        case_options(self.aero, mach=self.mach, mesh=self.mesh)  # the model's name and options
+        case_options(self.aero, mach=self.mach, mesh=self.mesh, far_field=self.far_field)  # name and options
         self.check_case()
         if self.basis_at is not None:
             check_ustar(self.basis_at)
@@ -63,7 +64,7 @@ class RomNode:
         self.cfg = cfg
         section = SectionParams().with_values(**cfg.section)
         transducer = Transducer(cfg.mount, cfg.chi, cfg.r)
-        aero = make_aero(cfg.aero, section, mach=cfg.mach, mesh=cfg.mesh)
+        aero = make_aero(cfg.aero, section, mach=cfg.mach, mesh=cfg.mesh, far_field=cfg.far_field)
         self.rom = build_rom(lambda u: CoupledSystem(section, transducer, aero, u), cfg.ustar, cfg.basis,
                              cfg.basis_at)
         self.twin = Twin(self.rom, cfg.dt, cfg.alpha0, cfg.mode, cfg.every)
