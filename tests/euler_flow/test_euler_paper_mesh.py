@@ -126,3 +126,23 @@ def test_limit_cycle_at_the_construction_point(flow96):
     c = upward_crossings(t, y[:, 1])
     peaks = [np.abs(y[(t >= a) & (t < b), 1]).max() for a, b in zip(c[:-1], c[1:])]
     assert max(peaks[:10]) > m.alpha  # the response overshoots on its way up to the cycle
+
+
+def test_wake_far_field_removes_most_of_the_radius_dependence():
+    """The wall spacing held (first 0.0032 b, square outer cells), 96x32 at the paper's 40 b against
+    96x40 at 160 b, where every far field has settled (python -m analysis.farfield_study): the free
+    stream's boundary moves by 0.70 % and its frequency by 4.4 % (6.33336 / 0.08256 against
+    6.28983 / 0.08637), the wake far field's by 0.18 % and 0.48 % (6.30052 / 0.08678 against
+    6.28907 / 0.08636), and at 160 b the two agree to 0.02 %."""
+    from euler_flow.params import FlowParams
+
+    out = {}
+    for far_field in ("freestream", "wake"):
+        for label in ("96x32:radius=40:first=0.0032", "96x40:radius=160:first=0.0032"):
+            flow = EulerFlow(SEC, mesh=label, flow=FlowParams(mach=0.10, far_field=far_field))
+            res = flutter_boundary(flow, SEC, Transducer(), 5.5, 10.0, 0.5, 1e-6)
+            out[far_field, label[:5]] = np.array([res.ustar_f, res.omega_f])
+    moved = {f: np.abs(out[f, "96x32"] / out[f, "96x40"] - 1.0) for f in ("freestream", "wake")}
+    assert moved["freestream"][0] > 0.005 and moved["freestream"][1] > 0.03
+    assert moved["wake"][0] < 0.0025 and moved["wake"][1] < 0.006
+    assert np.abs(out["wake", "96x40"] / out["freestream", "96x40"] - 1.0).max() < 0.001
