@@ -1,7 +1,7 @@
 """Benchmark of the Euler flow model hot paths on one mesh (default the paper mesh 96x32, M = 0.1).
 
-Prints medians (min-max) over repeats of: one residual (real, complex), the geometry of a moving
-mesh, the coloured complex-step flow Jacobian, the motion columns, the factorisation and one solve
+Prints medians (min-max) over repeats of: the right-hand side (real, complex), the geometry of a
+moving mesh, the coloured complex-step flow Jacobian with its far-field terms, the motion columns, the factorisation and one solve
 of the BDF2 matrix I - (2/3) dt J of the coupled system with the tuned sparse LU and with scipy's
 default splu (ratio printed), the complex shifted factorisation, and one BDF2 step of the coupled
 model at dt = 0.2 (march_bdf2 with factor=flow.coupled_factor, continuing from rest).
@@ -88,7 +88,8 @@ def kernels(fl, sec, a, rep):
     show("rhs (residual, far field), real", timeit(lambda: fl.rhs(w, q, qd), 20 * rep))
     show("rhs (residual, far field), complex", timeit(lambda: fl.rhs(wc, q, qd), 20 * rep))
     show("geometry of the moving mesh", timeit(lambda: fl.mm.geometry(q, qd), 10 * rep))
-    show("flow Jacobian (64 complex-step seeds + CSR)", timeit(lambda: fl.cj.flow_jacobian(w, g, fl.flow), rep))
+    show("flow Jacobian (68 complex-step seeds, far field)", timeit(lambda: fl._flow_block(
+        fl.cj.compressed(w[: fl.nc], g, fl.flow, fl._reference(w, g)), w, g), rep))
     show("motion columns R_q, R_qd, f_q (6 complex meshes)", timeit(lambda: fl._motion_columns(w, q, qd), rep))
     S = CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), fl, 7.0)
     x0 = S.equilibrium()
