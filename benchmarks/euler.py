@@ -1,8 +1,9 @@
 """Benchmark of the Euler flow model hot paths on one mesh (default the paper mesh 96x32, M = 0.1).
 
 Prints medians (min-max) over repeats of: the right-hand side (real, complex), the geometry of a
-moving mesh, the coloured complex-step flow Jacobian with its far-field terms, the motion columns, the factorisation and one solve
-of the BDF2 matrix I - (2/3) dt J of the coupled system with the tuned sparse LU and with scipy's
+moving mesh, the coloured complex-step flow Jacobian with its far-field terms, the motion columns,
+the factorisation and one solve of the BDF2 matrix I - (2/3) dt J of the coupled system with the
+tuned sparse LU and with scipy's
 default splu (ratio printed), the complex shifted factorisation, and one BDF2 step of the coupled
 model at dt = 0.2 (march_bdf2 with factor=flow.coupled_factor, continuing from rest).
 
