@@ -196,13 +196,15 @@ def test_killing_the_flow_node_mid_run(tmp_path):
     assert not res["complete"] and res["gaps"] == 0 and res["windows"] >= 500
 
 
-def test_the_euler_backend_of_flow_node_reproduces_the_monolithic_march(tmp_path):
+@pytest.mark.parametrize("far_field, offset", [("freestream", 5), ("wake", 7)])
+def test_the_euler_backend_of_flow_node_reproduces_the_monolithic_march(tmp_path, far_field, offset):
+    """Also with the wake far field, whose flow state holds the wake's circulation values."""
     s, _ = configs(t_end=40.0)
-    f = FlowConfig(aero="euler", mesh="16x6", section=SEC.as_dict())
-    record = launch(tmp_path / "run", s, f, domain_id=domain(5), quiet=True)
+    f = FlowConfig(aero="euler", mesh="16x6", far_field=far_field, section=SEC.as_dict())
+    record = launch(tmp_path / "run", s, f, domain_id=domain(offset), quiet=True)
     assert record["status"] == "ok", record
     st = recording.committed_states(tmp_path / "run" / "bag")
-    mono = run_lco(system_factory("euler", SEC, TR, mesh="16x6")(7.0), "bdf2", 0.2, 40.0, 20.0)
+    mono = run_lco(system_factory("euler", SEC, TR, mesh="16x6", far_field=far_field)(7.0), "bdf2", 0.2, 40.0, 20.0)
     # both solve the same BDF2 equations; the flow march's Newton tolerance is 1e-8 relative (measured 7e-8
     # on plunge displacements of 0.01 after 200 windows)
     np.testing.assert_allclose(st.q, mono.q, rtol=0, atol=1e-6)
