@@ -147,3 +147,17 @@ def test_registry(tmp_path, monkeypatch):
         make_aero("euler", SEC, mesh="16x6", machh=0.1)
     with pytest.raises(InputError):
         make_aero("panel", SEC)
+
+
+def test_flutter_search_with_the_wake_far_field_sees_past_its_loop_modes():
+    """The wake far field's loop modes (damping -0.03, spaced 2 pi / line length) can be the four
+    eigenvalues nearest the search's shift: on 32x10 from U* 4 a 4-eigenvalue search finds no
+    flutter; the analysis' 12 find the boundary, the same as from the default scan's start."""
+    from euler_flow.params import FlowParams
+
+    flow = EulerFlow(SEC, mesh="32x10", flow=FlowParams(mach=0.10, far_field="wake"), use_cache=False)
+    narrow = flutter_boundary(flow, SEC, Transducer(), 4.0, 14.0, 0.5, 1e-6)
+    assert narrow.ustar_f is None
+    wide = flow.eigen_analysis().flutter_boundary(SEC, Transducer(), 4.0, 14.0, 0.5)
+    default = flow.eigen_analysis().flutter_boundary(SEC, Transducer(), 5.5, 10.0, 0.5)
+    assert wide.message == "" and wide.ustar_f == pytest.approx(default.ustar_f, rel=1e-8)

@@ -22,8 +22,14 @@ class FlowEigenAnalysis:
     def __init__(self, flow):
         self.flow = flow
 
+    #: the flutter search's eigenvalues about its shift (k, ncv): with the wake far field 12, since its
+    #: loop modes (docs/euler_model.md, Far field) can be the 4 nearest to the shift (16x6 and 32x10
+    #: from U* 4: no flutter found with 4)
+    search_k = {"wake": (12, 40)}
+
     def flutter_boundary(self, section, transducer, u_lo: float, u_hi: float, du: float):
-        return flutter_boundary(self.flow, section, transducer, u_lo, u_hi, du, tol=self.tol)
+        k, ncv = self.search_k.get(self.flow.flow.far_field, (4, 20))
+        return flutter_boundary(self.flow, section, transducer, u_lo, u_hi, du, tol=self.tol, k=k, ncv=ncv)
 
     def mode_table(self, system):
         return mode_table(system)
