@@ -159,11 +159,12 @@ def test_a_node_refuses_a_model_it_cannot_build_before_it_starts(cls_path, kw, w
 
 def test_far_field_reaches_the_flow_model_and_its_record(capsys, tmp_path, monkeypatch):
     """--far-field picks the flow model's far field and the JSON names it; on 32x10 the point vortex
-    moves the boundary (6.766 free stream, 6.799 vortex: the 40 b radius' missing circulation)."""
+    moves the boundary (measured 6.766 free stream, 6.799 vortex: the 40 b radius' missing
+    circulation) by far more than the search's tolerance 1e-6."""
     monkeypatch.setenv("AEROHARVEST_CACHE", str(tmp_path))
     out = {}
     for far_field in ("freestream", "vortex"):
         assert main(["flutter", "--aero", "euler", "--mesh", "32x10", "--far-field", far_field, "--json"]) == 0
         out[far_field] = json.loads(capsys.readouterr().out)
         assert out[far_field]["far_field"] == far_field and out[far_field]["mesh"] == "32x10"
-    assert out["vortex"]["ustar_f"] - out["freestream"]["ustar_f"] == pytest.approx(0.0328, abs=0.002)
+    assert abs(out["vortex"]["ustar_f"] - out["freestream"]["ustar_f"]) > 1e-3

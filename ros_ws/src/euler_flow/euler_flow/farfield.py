@@ -111,10 +111,11 @@ def vortex_reference(gamma_c, g, fp: FlowParams) -> np.ndarray:
     return _state(u, v, u, v, fp)
 
 
-def reference(p_wall: np.ndarray, g, fp: FlowParams, shape) -> np.ndarray:
-    """The ``freestream`` or ``vortex`` reference (4, *shape, NI) from the wall pressures (*shape, NI)."""
+def reference(p_wall: np.ndarray, g, fp: FlowParams) -> np.ndarray:
+    """The ``freestream`` reference (4, 1) or the ``vortex`` one (4, ..., NI) of the wall pressures
+    (..., NI); ghost() broadcasts either against the state's batch axes."""
     if fp.far_field == "freestream":
-        return np.array(fp.w_inf).reshape((4,) + (1,) * (len(shape) + 1))
+        return np.array(fp.w_inf).reshape(4, 1)
     if fp.far_field == "vortex":
         return vortex_reference(circulation(p_wall, g.wall_Sy, fp), g, fp)
     raise ValueError("the wake far field's reference comes from its wake states (WakeLine.reference)")

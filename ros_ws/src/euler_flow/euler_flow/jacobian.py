@@ -85,20 +85,23 @@ class ColouredJacobian:
 
     def compressed(self, w: np.ndarray, g: Geometry, fp: FlowParams, reference=None) -> np.ndarray:
         """Im R(w + i h E_s; ref) / h for the 64 seeds with the far-field reference held (that of w
-        unless given), then dR/dref_m for its 4 components m as rows 64..67: shape (68, n)."""
+        unless given), shape (64, n); where the reference depends on the state (the vortex and wake
+        far fields) dR/dref_m for its 4 components m follow as rows 64..67: shape (68, n)."""
+        ns = self._seeds.shape[0]
         if reference is None:
-            ni, ncj = g.V.shape
-            reference = farfield.reference(wall_pressure(w, ni, ncj, fp.gamma), g, fp, ())
-        out = np.empty((self._seeds.shape[0] + 4, self.n))
-        for s in range(0, self._seeds.shape[0], self.batch):
+            reference = farfield.reference(wall_pressure(w, self.ni, self.ncj, fp.gamma), g, fp)
+        coupled = fp.far_field != "freestream"
+        out = np.empty((ns + 4 * coupled, self.n))
+        for s in range(0, ns, self.batch):
             E = self._seeds[s : s + self.batch]
             out[s : s + self.batch] = residual(w[None, :] + (1j * H_CS) * E, g, fp, reference).imag / H_CS
-        ref4 = np.broadcast_to(reference.reshape(4, 1, -1), (4, 4, self.ni)) + (1j * H_CS) * np.eye(4)[:, :, None]
-        out[-4:] = residual(np.broadcast_to(w, (4, self.n)), g, fp, ref4).imag / H_CS
+        if coupled:
+            ref4 = reference.reshape(4, 1, -1) + (1j * H_CS) * np.eye(4)[:, :, None]  # (4 seeds, 4, NI)
+            out[ns:] = residual(np.broadcast_to(w, (4, self.n)), g, fp, ref4).imag / H_CS
         return out
 
     def local(self, C: np.ndarray) -> sp.csr_matrix:
-        """R_w with the far-field reference held, from the compressed columns C (68, n)."""
+        """R_w with the far-field reference held, from the compressed columns C."""
         data = C[: self._seeds.shape[0]].ravel()[self._gather]
         return sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, self.n))
 
@@ -112,8 +115,8 @@ class ColouredJacobian:
                              rows.size))), shape=(self.n, B.shape[1]))
 
     def assemble(self, C: np.ndarray, w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
-        """R_w of the ``freestream`` or ``vortex`` far field from the compressed columns C (68, n):
-        the local part, plus for the vortex the rank-one circulation term b c^T."""
+        """R_w of the ``freestream`` or ``vortex`` far field from the compressed columns C: the local
+        part, plus for the vortex the rank-one circulation term b c^T."""
         local = self.local(C)
         if fp.far_field != "vortex":
             return local

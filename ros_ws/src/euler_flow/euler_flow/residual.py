@@ -108,7 +108,7 @@ def _fluxes(w: np.ndarray, g: Geometry, fp: FlowParams, reference=None):
     gam = fp.gamma
     Q = primitives(W, gam)
     if reference is None:
-        reference = farfield.reference(Q[6][..., 0], g, fp, W.shape[1:-2])
+        reference = farfield.reference(Q[6][..., 0], g, fp)
     Qg = primitives(farfield.ghost(W[..., -1], reference, g), gam)[..., None]
     Pj = np.concatenate([_mirror(Q[..., 1:2], g, gam), _mirror(Q[..., 0:1], g, gam), Q, Qg, Qg], axis=-1)
     Pi = np.concatenate([Q[..., -2:, :], Q, Q[..., :2, :]], axis=-2)
