@@ -70,18 +70,27 @@ def _recording(path: str) -> Path:
         raise InputError(str(err)) from None
 
 
-def cmd_report(args) -> int:
-    from ..report import RunRecording, analyse, plot
+def _measured(args, measure, draw, png_name: str):
+    """(bag dir, PNG, result) of measure(recording, window), drawn by draw(recording, png, result)
+    to --plot or DIR/png_name."""
+    from ..report import RunRecording
 
     bdir = _recording(args.dir)
     run = RunRecording(bdir)
     try:
-        res = analyse(run, args.window)
+        res = measure(run, args.window)
     except ValueError as err:  # an InputError (a recording that cannot be read) passes as it is
         raise InputError(str(err)) from None
-    png = Path(args.plot) if args.plot else bdir.parent / "report.png"
-    plot(run, png, res)
+    png = Path(args.plot) if args.plot else bdir.parent / png_name
+    draw(run, png, res)
     res["plot"] = str(png)
+    return bdir, png, res
+
+
+def cmd_report(args) -> int:
+    from ..report import analyse, plot
+
+    bdir, png, res = _measured(args, analyse, plot, "report.png")
     if args.json:
         return output.emit_json(res)
     print(f"recording {bdir}:")
@@ -91,17 +100,9 @@ def cmd_report(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from ..report import RunRecording, compare, plot_compare
+    from ..report import compare, plot_compare
 
-    bdir = _recording(args.dir)
-    run = RunRecording(bdir)
-    try:
-        res = compare(run, args.window)
-    except ValueError as err:
-        raise InputError(str(err)) from None
-    png = Path(args.plot) if args.plot else bdir.parent / "compare.png"
-    plot_compare(run, png, res)
-    res["plot"] = str(png)
+    _, png, res = _measured(args, compare, plot_compare, "compare.png")
     if args.json:
         return output.emit_json(res)
     output.compare_table(res)
