@@ -16,6 +16,7 @@ from aero_struct.nodes.window import (
     LoadsGate,
     MotionGate,
     PeerTimeout,
+    Stopped,
     Waiter,
 )
 
@@ -259,3 +260,21 @@ def test_serve_uses_the_limit_of_the_moment_and_ends_when_done():
     fake = FakeExecutor(due=[(0.25, "a")])  # an infinite limit never ends the wait (silent test peers)
     assert _serve(fake, limits=(math.inf, math.inf), done=lambda handled: fake.now >= 100.0) == [(0.25, "a")]
     assert fake.now == 100.0
+
+
+def test_a_guard_ends_any_wait_before_the_next_spin():
+    """The owner watch (runfolder.RunSession.guard) ends a wait that would never end otherwise."""
+    fake = FakeExecutor()
+
+    def guard():
+        if fake.now >= 1.0:
+            raise Stopped("the launcher (pid 1) is gone")
+
+    w = Waiter(fake.spin_once, fake.clock, tick=0.25, guard=guard)
+    with pytest.raises(Stopped, match="is gone"):
+        w.until(lambda: False, math.inf, "nothing")
+    assert fake.now == 1.0 and fake.spins == [0.25] * 4
+    with pytest.raises(Stopped):
+        w.serve([], lambda m: None, lambda: False, lambda: math.inf, str)
+    with pytest.raises(Stopped):
+        w.spin_for(10.0)

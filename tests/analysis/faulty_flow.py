@@ -1,15 +1,17 @@
 """flow_node with one corrupted answer, for the co-simulation's fault tests (test_cosim.py starts
 it through launch(commands={"flow_node": ...}) in place of aeroharvest-flow).
 
-    python tests/analysis/faulty_flow.py --fault KIND --at N --params FILE.yaml [--domain-id N]
+    python tests/analysis/faulty_flow.py --fault KIND --at N [--seconds S] --params FILE.yaml [--domain-id N]
 
 The answer to Motion(N, iteration 0) is corrupted: wrong-step (its Loads carry step N + 1),
-wrong-iteration (iteration 1), duplicate (sent twice), nan (a NaN load) or silent (no answer from
-then on, and no silence limit of its own: the structure is the node that times out).
+wrong-iteration (iteration 1), duplicate (sent twice), nan (a NaN load), silent (no answer from
+then on, and no silence limit of its own: the structure is the node that times out) or delay
+(sent S seconds late, default 1; the run goes on unchanged while S is below the peer timeout).
 """
 import copy
 import math
 import sys
+import time
 from functools import partial
 
 import numpy as np
@@ -17,13 +19,14 @@ import numpy as np
 from aero_struct.nodes.runtime import ArgumentParser, node_main
 from euler_flow.nodes.flow_node import NAME, FlowConfig, FlowNode
 
-FAULTS = ("wrong-step", "wrong-iteration", "duplicate", "nan", "silent")
+FAULTS = ("wrong-step", "wrong-iteration", "duplicate", "nan", "silent", "delay")
 
 
 class FaultyFlow(FlowNode):
-    def __init__(self, fault: str, at: int, cfg: FlowConfig, domain_id: int | None = None):
-        super().__init__(cfg, domain_id)
-        self.fault, self.at = fault, at
+    def __init__(self, fault: str, at: int, seconds: float, cfg: FlowConfig, domain_id: int | None = None,
+                 session=None):
+        super().__init__(cfg, domain_id, session)
+        self.fault, self.at, self.seconds = fault, at, seconds
         self.silent = False
 
     def reply(self, motion, f, iterations: int, residual: float) -> None:
@@ -41,6 +44,8 @@ class FaultyFlow(FlowNode):
                 f[0] = math.nan
             elif self.fault == "duplicate":
                 super().reply(motion, f, iterations, residual)
+            elif self.fault == "delay":
+                time.sleep(self.seconds)
         if not self.silent:
             super().reply(motion, f, iterations, residual)
 
@@ -52,10 +57,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = ArgumentParser(prog="faulty_flow", add_help=False)
     ap.add_argument("--fault", choices=FAULTS, required=True)
     ap.add_argument("--at", type=int, required=True)
+    ap.add_argument("--seconds", type=float, default=1.0)
     a, rest = ap.parse_known_args(argv)
     if a.at < 1:
         ap.error(f"--at must be a window >= 1, got {a.at}")
-    return node_main("faulty_flow", NAME, __doc__, FlowConfig, partial(FaultyFlow, a.fault, a.at), rest)
+    return node_main("faulty_flow", NAME, __doc__, FlowConfig, partial(FaultyFlow, a.fault, a.at, a.seconds), rest)
 
 
 if __name__ == "__main__":

@@ -32,13 +32,13 @@ BATCH = 50         # windows (a clock and a state each) between waits
 K = 20             # messages per chunk: BATCH + K - 1 in flight at most, below the protocol's queue depths
 START_TIMEOUT = 30.0
 PARAMS = {"ustar": 7.0, "mount": "plunge", "chi": 0.2, "r": 1.0, "dt": 0.2, "note": "recorder test"}
-SHM = Path("/dev/shm")
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 from aero_struct.nodes import protocol as P  # noqa: E402
+from aero_struct.nodes.runfolder import clean_shared_memory, shm_names  # noqa: E402
 
 
 def domain(offset: int) -> int:
@@ -174,43 +174,6 @@ def git_head() -> str:
     return out.stdout.strip() if out.returncode == 0 else "unknown"
 
 
-def shm_names() -> set[str]:
-    try:
-        return {p.name for p in SHM.iterdir() if p.name.startswith(("fastdds_", "sem.fastdds_"))}
-    except OSError:
-        return set()
-
-
-def clean_shm_of_killed(before: set[str]) -> list[str]:
-    """Remove the Fast DDS segments and ports created since `before` whose lock is no longer held.
-
-    Fast DDS keeps an flock on each segment's (port's) `_el` file while its process lives
-    (as in `fastdds shm clean`); files that existed before the killed process started, or whose
-    owner still runs, are left alone.
-    """
-    import fcntl
-
-    removed = []
-    for name in sorted(shm_names() - before):
-        if not name.endswith("_el"):
-            continue
-        lock = SHM / name
-        try:
-            with open(lock, "ab") as fd:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            continue  # held: a live process owns it
-        base = name[:-3]
-        victims = [lock, SHM / base] + ([SHM / f"sem.{base}_mutex"] if base.startswith("fastdds_port") else [])
-        for v in victims:
-            try:
-                v.unlink()
-                removed.append(v.name)
-            except OSError:
-                pass
-    return removed
-
-
 # ------------------------------------------------------------------------------------------------
 
 
@@ -322,7 +285,7 @@ def test_a_signal_finalises_the_recording(tmp_path, sig):
     finally:
         pub.close()
         rec.kill()
-    assert rc == 0, rec.lines
+    assert rc == 130, rec.lines  # stopped by a signal, as every node: the launcher sees a recording cut short
     info = recording.info(bag_dir)
     assert info["finalised"] and info["end"]["reason"] == "signal" and info["status"] == "closed"
     check_states(recording.committed_states(bag_dir))
@@ -355,7 +318,7 @@ def test_a_sigkill_loses_at_most_the_open_chunk_and_repair_keeps_the_rest(tmp_pa
     finally:
         pub.close()
         rec.kill()
-        clean_shm_of_killed(before)
+        clean_shared_memory(before, settle_s=0.0)  # what the killed recorder left
     info = recording.info(bag_dir)
     assert info["chunks"] == on_disk["chunks"] == total // K == 40
     assert info["message_count"] == K * (total // K) and total - info["message_count"] == total % K == 18
@@ -472,9 +435,65 @@ def test_recorder_rejects_bad_arguments_with_one_line(tmp_path):
                        (["--bag", str(tmp_path / "b"), "--topics", "/nope"], "not a protocol topic"),
                        (["--bag", str(tmp_path / "b"), "--domain-id", "300"], "0..232"),
                        (["--bag", str(tmp_path / "b"), "--chunk-messages", "0"], "--chunk-messages must be >= 1"),
-                       (["--bag", str(tmp_path / "b"), "--chunk-sim-time", "0"], "--chunk-sim-time > 0")):
+                       (["--bag", str(tmp_path / "b"), "--chunk-sim-time", "0"], "--chunk-sim-time > 0"),
+                       (["--bag", str(tmp_path / "b"), "--idle-timeout", "0"], "--idle-timeout must be > 0")):
         out = subprocess.run([str(BIN / "aeroharvest-recorder"), *args], capture_output=True, text=True, timeout=60)
         assert out.returncode == 2, (args, out.stderr)
         lines = out.stderr.strip().splitlines()
         assert len(lines) == 1 and text in lines[0], (args, out.stderr)
     assert not (tmp_path / "b").exists()
+
+
+def _end_record(bag_dir: Path) -> dict:
+    return recording.info(bag_dir)["end"]
+
+
+def test_a_run_that_never_starts_ends_the_recording_after_its_startup_timeout(tmp_path):
+    t0 = time.monotonic()
+    rec = Recorder(tmp_path / "bag", domain(20), "--startup-timeout", "2", "--run-dir", str(tmp_path))
+    assert rec.wait(30) == 3
+    assert 2.0 <= time.monotonic() - t0 < 20.0
+    assert rec.lines[-1] == "recorder: stopped: no committed window within 2 s"
+    assert recording.info(tmp_path / "bag")["finalised"]
+    assert _end_record(tmp_path / "bag")["reason"] == "stopped: no committed window within 2 s"
+    end = json.loads((tmp_path / "status" / "recorder.json").read_text())
+    assert (end["outcome"], end["exit_code"], end["last_window"]) == ("stopped", 3, None)
+
+
+def test_a_run_gone_silent_ends_the_recording_after_its_idle_timeout(tmp_path):
+    bag_dir = tmp_path / "bag"
+    rec = Recorder(bag_dir, domain(21), "--idle-timeout", "1.5", "--run-dir", str(tmp_path))
+    pub = Publisher(domain(21))
+    try:
+        pub.wait_matched()
+        pub.publish_states(1, 30, bag_dir)
+        pub.wait_acked()
+        assert rec.wait(30) == 3  # nothing after window 30
+    finally:
+        pub.close()
+        rec.kill()
+    assert rec.lines[-1] == "recorder: stopped: no message for 1.5 s (after window 30)"
+    check_states(recording.committed_states(bag_dir), 30)
+    assert json.loads((tmp_path / "status" / "recorder.json").read_text())["last_window"] == 30
+
+
+def test_the_recording_ends_when_its_owner_is_gone_after_what_was_sent(tmp_path):
+    """--owner: the launcher's pid; once it is gone the recorder records what still arrives, then closes."""
+    bag_dir = tmp_path / "bag"
+    owner = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+    rec = Recorder(bag_dir, domain(22), "--owner", str(owner.pid), "--run-dir", str(tmp_path))
+    pub = Publisher(domain(22))
+    try:
+        pub.wait_matched()
+        pub.publish_states(1, 40, bag_dir)
+        owner.kill()
+        owner.wait()
+        pub.publish_states(41, 60, bag_dir)  # sent as the nodes stop: still recorded
+        assert rec.wait(30) == 3
+    finally:
+        pub.close()
+        rec.kill()
+        owner.kill()
+    assert rec.lines[-1] == f"recorder: stopped: the launcher (pid {owner.pid}) is gone"
+    check_states(recording.committed_states(bag_dir), 60)
+    assert _end_record(bag_dir)["reason"] == f"stopped: the launcher (pid {owner.pid}) is gone"

@@ -21,6 +21,9 @@ EVENTS = f"{NAMESPACE}/events"
 CLOCK = "/clock"
 TWIN_STATE = f"{NAMESPACE}/twin/state"
 TWIN_METRICS = f"{NAMESPACE}/twin/metrics"
+#: The recorder's progress (Event kind 'recorded', step: the last committed window written, 0
+#: before the first), ten times a second; structure_node watches it.  Not recorded.
+RECORDER_PROGRESS = f"{NAMESPACE}/recorder/progress"
 
 #: topic -> message type name; what the recorder records and replay republishes.
 TOPIC_TYPES = {
@@ -41,6 +44,9 @@ DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=R
 #: Run information, flow information and events: latched for late joiners.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The recorder's progress: only the latest report matters.
+PROGRESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
 #: /clock: reliable publisher (compatible with rclpy's best-effort TimeSource subscription), as deep
 #: as the data topics: a reliable keep-last writer drops its oldest samples once its history is full,
 #: acknowledged or not, so a recorder that falls 100 windows behind (seen on a machine at load 5-6:

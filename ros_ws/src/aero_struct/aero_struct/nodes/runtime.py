@@ -9,6 +9,7 @@ import argparse
 import importlib
 import json
 import math
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass, field
@@ -22,14 +23,11 @@ from rclpy.signals import SignalHandlerOptions
 from ..checks import InputError, check_finite, check_ustar
 from ..section import SectionParams, Transducer
 from . import protocol
-from .window import Fault, Waiter
+from .runfolder import RunSession
+from .window import Fault, Stopped, Waiter
 
 #: Exit codes of the nodes.
 EXIT_OK, EXIT_INPUT, EXIT_FAULT, EXIT_SIGNAL = 0, 2, 3, 130
-
-
-class Stopped(RuntimeError):
-    """Another node ended the run (its fault or end event), or a signal arrived."""
 
 
 def _git(*args: str) -> str | None:
@@ -147,10 +145,11 @@ class NodeRuntime:
 
     signals: rclpy's SIGINT/SIGTERM handlers end the spin (ExternalShutdownException or
     KeyboardInterrupt) instead of Python's defaults; peers: keep the other nodes' events in
-    peer_events (the recorder, which records them raw, does without)."""
+    peer_events (the recorder, which records them raw, does without); session: every wait ends
+    with Stopped once the session's owner (the launcher) is gone."""
 
     def __init__(self, name: str, domain_id: int | None = None, executor: str = "events", signals: bool = False,
-                 peers: bool = True):
+                 peers: bool = True, session: RunSession | None = None):
         from aeroharvest_msgs.msg import Event
 
         self.name = name
@@ -162,7 +161,8 @@ class NodeRuntime:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=self.context)
         self.executor.add_node(self.node)
-        self.wait = Waiter(lambda timeout: self.executor.spin_once(timeout_sec=timeout))
+        self.wait = Waiter(lambda timeout: self.executor.spin_once(timeout_sec=timeout),
+                           guard=None if session is None else session.guard)
         self._Event = Event
         self.events_pub = self.node.create_publisher(Event, protocol.EVENTS, protocol.LATCHED_QOS)
         self.peer_events: list = []
@@ -199,37 +199,56 @@ class NodeRuntime:
             self.node.destroy_node()
 
 
-def run_node(name: str, body) -> int:
-    """Run body(), turning every outcome into an exit code and, on failure, one line on stderr."""
+def run_node(name: str, body, session: RunSession | None = None, last=lambda: None) -> int:
+    """Run body(), turning every outcome into an exit code and, on failure, one line on stderr;
+    the end (outcome, cause, exit code, last()'s window) goes to the session's run folder."""
+    outcome, cause, code, printed = "error", "", 1, False
     try:
-        return body()
+        code = body()
+        outcome = "ok"
     except InputError as err:
-        print(f"{name}: error: {err}", file=sys.stderr, flush=True)
-        return EXIT_INPUT
-    except Fault as err:
-        if not err.reported:
-            print(f"{name}: fault: {err}", file=sys.stderr, flush=True)
-        return EXIT_FAULT
+        outcome, cause, code = "error", f"error: {err}", EXIT_INPUT
+    except Fault as err:  # NodeRuntime.fault has printed the line already
+        outcome, cause, code, printed = "fault", f"fault: {err}", EXIT_FAULT, err.reported
     except Stopped as err:
-        print(f"{name}: stopped: {err}", file=sys.stderr, flush=True)
-        return EXIT_FAULT
+        outcome, cause, code = "stopped", f"stopped: {err}", EXIT_FAULT
     except (KeyboardInterrupt, ExternalShutdownException):
-        print(f"{name}: stopped by a signal", file=sys.stderr, flush=True)
-        return EXIT_SIGNAL
+        outcome, cause, code = "signal", "stopped by a signal", EXIT_SIGNAL
+    except BaseException as err:  # a defect: the traceback follows
+        cause, printed = f"error: {type(err).__name__}: {err}", True
+        raise
+    finally:
+        if cause and not printed:
+            print(f"{name}: {cause}", file=sys.stderr, flush=True)
+        if session is not None:
+            session.end(outcome, cause, code, last())
+    return code
+
+
+def _terminate_as_interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[str] | None = None) -> int:
-    """The console script of a node: --params FILE.yaml (its `name:` mapping) and --domain-id N."""
+    """The console script of a node: --params FILE.yaml (its `name:` mapping) and --domain-id N;
+    --run-dir DIR and --owner PID as the launcher gives them (runfolder.RunSession).  SIGTERM
+    ends the node as SIGINT does (its end written, its DDS participant closed)."""
     ap = ArgumentParser(prog=prog, description=doc.split("\n")[0])
     ap.add_argument("--params", required=True, help=f"YAML file with a {name} mapping")
     ap.add_argument("--domain-id", default=None)
+    ap.add_argument("--run-dir", default=None, help="the run folder: the node's end goes to DIR/status/")
+    ap.add_argument("--owner", type=int, default=None, help="the launcher's PID: the node stops when it is gone")
+    args = ap.parse_args(argv)
+    session = RunSession(name, args.run_dir, args.owner)
+    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    node = []
 
     def body():
-        args = ap.parse_args(argv)
         cfg = config_cls.from_dict(load_params(args.params, name))
-        return node_cls(cfg, domain_from_env(args.domain_id)).run()
+        node.append(node_cls(cfg, domain_from_env(args.domain_id), session))
+        return node[0].run()
 
-    return run_node(name, body)
+    return run_node(name, body, session, lambda: node[0].last_window if node else None)
 
 
 def json_line(obj) -> str:

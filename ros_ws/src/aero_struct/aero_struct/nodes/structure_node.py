@@ -3,15 +3,18 @@
 Per window (one BDF2 step) it sends Motion(step, iteration) to flow_node and waits for the
 Loads of the same step and iteration, iterating (implicit coupling) until the interface
 residual is below `tol`, then commits, publishes CommittedState and /clock (sim time tau).
-Anything unexpected (a silent peer, a wrong step or iteration, a duplicate, a NaN) stops the
-run: a fault event, one line on stderr, exit code 3.
+Anything unexpected (a silent peer, the recorder included, a wrong step or iteration, a
+duplicate, a NaN) stops the run: a fault event, one line on stderr, exit code 3.  With the
+launcher's --run-dir it writes DIR/progress.json once a second and its end to DIR/status/.
 
     aeroharvest-structure --params FILE.yaml [--domain-id N]
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
+from collections import deque
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -23,10 +26,14 @@ from ..cosim import ACCELERATIONS, COUPLINGS, CouplingError, StructurePartition,
 from ..integrate import MarchError
 from ..section import SectionParams, Transducer
 from . import protocol
+from .runfolder import RunSession
 from .runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from .window import LoadsGate
 
 NAME = "structure_node"
+#: How far (windows) the recorder may fall behind before the next window waits for it: a fifth of
+#: the publishers' history (keep last 5000), so at up to 5 exchanges a window nothing unread is dropped.
+RECORDER_LAG = 1000
 
 
 @dataclass(frozen=True)
@@ -58,15 +65,17 @@ class StructureConfig(CaseConfig):
 
 
 class StructureNode:
-    def __init__(self, cfg: StructureConfig, domain_id: int | None = None):
+    def __init__(self, cfg: StructureConfig, domain_id: int | None = None, session: RunSession | None = None):
         from rosgraph_msgs.msg import Clock
 
-        from aeroharvest_msgs.msg import CommittedState, FlowInfo, Loads, Motion, RunInfo
+        from aeroharvest_msgs.msg import CommittedState, Event, FlowInfo, Loads, Motion, RunInfo
 
         self.cfg = cfg
         self.section = SectionParams().with_values(**cfg.section)
         self.transducer = Transducer(cfg.mount, cfg.chi, cfg.r)
-        self.rt = NodeRuntime(NAME, domain_id)
+        self.session = session or RunSession(NAME)
+        self.rt = NodeRuntime(NAME, domain_id, session=session)
+        self.last_window = None  # the last committed window
         node = self.rt.node
         self._Motion, self._State, self._Clock = Motion, CommittedState, Clock
         self.motion_pub = node.create_publisher(Motion, protocol.MOTION, protocol.DATA_QOS)
@@ -78,6 +87,9 @@ class StructureNode:
         node.create_subscription(Loads, protocol.LOADS, self.inbox.append, protocol.DATA_QOS)
         node.create_subscription(FlowInfo, protocol.FLOW_INFO, self._on_flow_info, protocol.LATCHED_QOS)
         self.gate = LoadsGate()
+        self.recorded = 0  # the last window the recorder has reported written
+        self.unrecorded: deque = deque()  # (window, when it was published) of the windows not yet reported
+        node.create_subscription(Event, protocol.RECORDER_PROGRESS, self._on_recorded, protocol.PROGRESS_QOS)
         self.round_trips: list[float] = []
         info = RunInfo(node=NAME, role="structure", parameters_json=json_line(asdict(cfg)), version=__version__,
                        git_commit=git_commit())
@@ -154,6 +166,7 @@ class StructureNode:
                   f"{cfg.coupling} coupling, acceleration {cfg.accel}, tol {cfg.tol:g}", file=sys.stderr, flush=True)
             acc = make_accelerator(cfg.accel)
             self._publish_state(part, part.f_n, 0, 0.0)
+            self.last_window = 0
             wall0 = time.perf_counter()
             iterations = []
             for n in range(1, cfg.n_windows + 1):
@@ -168,19 +181,26 @@ class StructureNode:
 
                 res = coupled_window(part, exchange, cfg.coupling, acc, cfg.tol, cfg.max_iterations)
                 part.commit(res.s, res.f_flow)
+                self.last_window = n
                 iterations.append(res.iterations)
                 self._publish_state(part, res.f, res.iterations, res.residual)
+                self._watch_recorder(n)
                 line = f"window {n} tau {part.tau:.6g} iterations {res.iterations} residual {res.residual:.3e}"
                 if cfg.progress_every and n % cfg.progress_every == 0:
                     print(f"{NAME}: {line}", file=sys.stderr, flush=True)
+                self.session.progress(window=n, windows=cfg.n_windows, tau=part.tau, wall_s=time.perf_counter() - wall0)
             wall = time.perf_counter() - wall0
             if cfg.wait_done:
                 self.rt.wait.until(lambda: self._check_peers() or self._reported("done", cfg.wait_done),
                                    cfg.peer_timeout, f"{', '.join(cfg.wait_done)} did not report done")
+            if "recorder" in cfg.wait_ready:  # every window recorded before the end
+                self.rt.wait.until(lambda: self._recorder_keeping_up() and self.recorded >= cfg.n_windows, math.inf,
+                                   "the recorder")
             rt = np.array(self.round_trips)
             summary = {"windows": cfg.n_windows, "wall_s": wall, "wall_per_window_s": wall / cfg.n_windows,
                        "iterations_mean": float(np.mean(iterations)), "iterations_max": int(np.max(iterations)),
                        "round_trip_median_s": float(np.median(rt)), "round_trip_p99_s": float(np.percentile(rt, 99))}
+            self.session.progress(window=cfg.n_windows, windows=cfg.n_windows, tau=part.tau, wall_s=wall, final=True)
             self.rt.event("end", cfg.n_windows, json_line(summary), part.tau)
             print(f"{NAME}: end: {json_line(summary)}", file=sys.stderr, flush=True)
             self.rt.wait.spin_for(0.5)  # let the recorder and the flow take the end event
@@ -194,6 +214,31 @@ class StructureNode:
             raise
         finally:
             self.rt.close()
+
+    def _on_recorded(self, msg) -> None:
+        self.recorded = max(self.recorded, int(msg.step))
+
+    def _recorder_keeping_up(self) -> bool:
+        """True; a fault when the oldest window the recorder has not reported written was published
+        more than the peer timeout ago (a stopped recorder, or one gone without a word)."""
+        while self.unrecorded and self.unrecorded[0][0] <= self.recorded:
+            self.unrecorded.popleft()
+        if self.unrecorded and time.monotonic() - self.unrecorded[0][1] > self.cfg.peer_timeout:
+            raise Fault(f"the recorder has not recorded window {self.unrecorded[0][0]} within "
+                        f"{self.cfg.peer_timeout:g} s (it is at window {self.recorded})")
+        return True
+
+    def _watch_recorder(self, n: int) -> None:
+        """The recorder is a peer too (its progress ten times a second): a fault when it falls silent,
+        and a wait while it is more than RECORDER_LAG windows behind (the publishers' history, keep
+        last 5000, must still hold what it has not read: beyond it the recording would have a gap)."""
+        if "recorder" not in self.cfg.wait_ready:
+            return
+        self.unrecorded.append((n, time.monotonic()))
+        self._recorder_keeping_up()
+        if n - self.recorded > RECORDER_LAG:
+            self.rt.wait.until(lambda: self._recorder_keeping_up() and n - self.recorded <= RECORDER_LAG // 2,
+                               math.inf, "the recorder")
 
     def _publish_state(self, part: StructurePartition, f, iterations: int, residual: float) -> None:
         s = part.s

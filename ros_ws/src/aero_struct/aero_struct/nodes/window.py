@@ -20,6 +20,10 @@ class Fault(RuntimeError):
     reported = False
 
 
+class Stopped(RuntimeError):
+    """Another node ended the run (its fault or end event), the launcher is gone, or a signal arrived."""
+
+
 class PeerTimeout(Fault):
     """Nothing arrived within the time allowed."""
 
@@ -113,11 +117,21 @@ class Waiter:
     """Spin until something happens, under a time limit.
 
     spin_once(timeout): wait up to timeout seconds for work and do it (an executor's spin_once);
-    clock(): seconds; tick: the longest single wait, so the conditions are looked at that often.
+    clock(): seconds; tick: the longest single wait, so the conditions are looked at that often;
+    guard(): called before every wait, it raises (Stopped) to end any wait at once, e.g. when the
+    node's owner is gone.
     """
 
-    def __init__(self, spin_once, clock=time.monotonic, tick: float = 0.05):
-        self.spin_once, self.clock, self.tick = spin_once, clock, tick
+    def __init__(self, spin_once, clock=time.monotonic, tick: float = 0.05, guard=None):
+        self.clock, self.tick = clock, tick
+        if guard is None:
+            self.spin_once = spin_once
+        else:
+            def guarded(timeout):
+                guard()
+                spin_once(timeout)
+
+            self.spin_once = guarded
 
     def until(self, predicate, timeout: float, what: str) -> None:
         """Spin until predicate() is true; PeerTimeout('{what} within {timeout} s') after timeout seconds."""

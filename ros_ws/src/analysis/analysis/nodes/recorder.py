@@ -2,7 +2,8 @@
 
   aeroharvest-recorder --bag DIR [--topics TOPIC|TOPIC=pkg/msg/Type ...] [--metadata-json FILE_OR_JSON]
                        [--domain-id N] [--linger S] [--chunk-messages N] [--chunk-sim-time T]
-                       [--executor {events,single}]
+                       [--executor {events,single}] [--startup-timeout S] [--idle-timeout S]
+                       [--run-dir DIR] [--owner PID]
 
 Subscribes raw (serialized bytes, never deserialised except the events it acts on) to every topic
 of ``protocol.TOPIC_TYPES`` (or ``--topics``) with the protocol's QoS (DATA_QOS: reliable,
@@ -14,7 +15,14 @@ into the MCAP metadata record ``aeroharvest`` and metadata.yaml custom_data.
 When all subscriptions exist it publishes Event(node='recorder', kind='ready') and RunInfo (latched)
 and prints one ``recorder: ready ...`` line on stderr.  It closes the bag (summary, footer, final
 metadata.yaml) and exits 0 ``--linger`` seconds after an Event of kind 'end' or 'fault' from
-structure_node, or at once on SIGINT/SIGTERM.  If it is SIGKILLed, the file stays readable up to
+structure_node, or at once on SIGINT/SIGTERM (exit code 130); on its own when no committed window came within
+``--startup-timeout`` seconds of its start (a run that never started) or no message for
+``--idle-timeout`` seconds after one (a run gone silent), and when its ``--owner`` (the launcher)
+is gone (once nothing has arrived for the linger, at least 0.5 s, so that what the nodes sent
+before they stopped is recorded): each ends the recording with its cause in the metadata and
+exit code 3.  With
+``--run-dir`` it writes its end (the last committed window recorded) to DIR/status/recorder.json
+(aero_struct.nodes.runfolder).  If it is SIGKILLed, the file stays readable up to
 its last complete chunk: a chunk is flushed every ``--chunk-messages`` messages (default 2500) or
 ``--chunk-sim-time`` tau (default 50), whichever comes first (see analysis.recording).
 Bad arguments (including an existing --bag) exit 2 with one line; a failure while recording exits 1.
@@ -24,6 +32,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import socket
 import sys
 import time
@@ -35,8 +44,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 
 from aero_struct.nodes import protocol as P
-from aero_struct.nodes.runtime import ArgumentParser, NodeRuntime, git_revision, message_class
-from aeroharvest_msgs.msg import Event, RunInfo
+from aero_struct.nodes.runfolder import RunSession
+from aero_struct.nodes.runtime import EXIT_FAULT, EXIT_SIGNAL, ArgumentParser, NodeRuntime, git_revision, message_class
+from aero_struct.nodes.window import Stopped
+from aeroharvest_msgs.msg import CommittedState, Event, RunInfo
 
 from .. import __version__
 from ..recording import BagWriter, qos_dict
@@ -45,6 +56,8 @@ from ..recording.conventions import CHUNK_MESSAGES, CHUNK_SIM_TIME
 PROG = "aeroharvest-recorder"
 #: nodes whose Event(kind in END_KINDS) ends the recording
 STOP_NODES = ("structure_node",)
+#: How often (wall seconds) the recorder reports the last committed window it has written.
+PROGRESS_S = 0.1
 END_KINDS = ("end", "fault")
 
 
@@ -80,6 +93,12 @@ def _parse(argv: list[str] | None):
     p.add_argument("--executor", choices=("events", "single"), default="events",
                    help="rclpy executor: experimental EventsExecutor (default; about 45 us of CPU per "
                         "message) or SingleThreadedExecutor (measured about 700 us per message)")
+    p.add_argument("--startup-timeout", type=float, default=300.0, metavar="S",
+                   help="stop when no committed window came within S s of the start; default 300")
+    p.add_argument("--idle-timeout", type=float, default=60.0, metavar="S",
+                   help="stop when no message came for S s once the run started; default 60")
+    p.add_argument("--run-dir", default=None, help="the run folder: the recorder's end goes to DIR/status/")
+    p.add_argument("--owner", type=int, default=None, help="the launcher's PID: the recording ends when it is gone")
     a = p.parse_args(argv)
     if os.path.lexists(a.bag):
         p.error(f"--bag {a.bag} already exists")
@@ -87,6 +106,8 @@ def _parse(argv: list[str] | None):
         p.error(f"--domain-id must be in 0..232, got {a.domain_id}")
     if not a.linger >= 0:
         p.error(f"--linger must be >= 0, got {a.linger}")
+    if not (a.startup_timeout > 0 and a.idle_timeout > 0):
+        p.error(f"--startup-timeout and --idle-timeout must be > 0, got {a.startup_timeout}, {a.idle_timeout}")
     if a.chunk_messages < 1 or not a.chunk_sim_time > 0:
         p.error(f"--chunk-messages must be >= 1 and --chunk-sim-time > 0, got {a.chunk_messages}, {a.chunk_sim_time}")
     try:
@@ -144,6 +165,11 @@ class Recorder:
                                 info=info, chunk_messages=a.chunk_messages, chunk_sim_time=a.chunk_sim_time,
                                 library=f"{PROG} {__version__}")
         self.deadline = self.end = self.error = None
+        self.last_window = None  # the last committed window recorded
+        self.started = self.last_message = time.monotonic()
+        self.session = RunSession("recorder", a.run_dir, a.owner)
+        self.progress_pub = None
+        self.reported = -math.inf
 
     def on_message(self, topic: str, data: bytes) -> None:
         try:
@@ -151,23 +177,45 @@ class Recorder:
         except Exception as exc:  # disk full, closed writer ...
             self.error = f"writing {topic}: {exc}"
             return
-        if topic == P.EVENTS and self.deadline is None:
+        self.last_message = time.monotonic()
+        if topic == P.STATE:
+            self.last_window = deserialize_message(data, CommittedState).step
+        elif topic == P.EVENTS and self.deadline is None:
             ev = deserialize_message(data, Event)
             if ev.node in STOP_NODES and ev.kind in END_KINDS:
                 self.end = f"{ev.kind} from {ev.node} at step {ev.step}" + (f": {ev.detail}" if ev.detail else "")
                 self.deadline = time.monotonic() + self.a.linger
 
     def _finished(self) -> bool:
-        return self.error is not None or (self.deadline is not None and time.monotonic() >= self.deadline)
+        """The end of the recording: an error, or the linger after the end event passed; Stopped
+        for a run that did not start or went silent; KeyboardInterrupt (raised here, between two
+        messages) after SIGINT or SIGTERM."""
+        if SIGNALS:
+            raise KeyboardInterrupt
+        now = time.monotonic()
+        if self.last_window is None and now - self.started > self.a.startup_timeout:
+            raise Stopped(f"no committed window within {self.a.startup_timeout:g} s")
+        if self.last_window is not None and self.deadline is None and now - self.last_message > self.a.idle_timeout:
+            raise Stopped(f"no message for {self.a.idle_timeout:g} s (after window {self.last_window})")
+        if now - self.reported >= PROGRESS_S:
+            self.reported = now
+            self.progress_pub.publish(Event(node="recorder", kind="recorded", step=int(self.last_window or 0),
+                                            detail="" if self.last_window is not None else "nothing yet"))
+        if now - self.last_message > max(self.a.linger, 0.5) and self.session.owner_gone():
+            # the nodes stop too: what they sent before they stopped is recorded first
+            raise Stopped(f"the launcher (pid {self.session.owner.pid}) is gone")
+        return self.error is not None or (self.deadline is not None and now >= self.deadline)
 
     def run(self) -> int:
         a, writer = self.a, self.writer
-        rt = NodeRuntime("recorder", a.domain_id, executor=a.executor, signals=True, peers=False)
+        session = self.session
+        rt = NodeRuntime("recorder", a.domain_id, executor=a.executor, peers=False)
         subs = [rt.node.create_subscription(cls, t, partial(self.on_message, t), subscription_qos(t), raw=True)
                 for t, cls in a.classes.items()]
         rt.node.create_publisher(RunInfo, P.RUN_INFO, P.LATCHED_QOS).publish(
             RunInfo(node="recorder", role="recorder", parameters_json=self.params_json, version=__version__,
                     git_commit=self.commit))
+        self.progress_pub = rt.node.create_publisher(Event, P.RECORDER_PROGRESS, P.PROGRESS_QOS)
         rt.event("ready", 0, str(a.bag))
         sys.stderr.write(f"recorder: ready: recording {len(subs)} topics to {a.bag} (pid {os.getpid()})\n")
         sys.stderr.flush()
@@ -176,7 +224,9 @@ class Recorder:
             rt.wait.until(self._finished, math.inf, "the end of the run")
             reason, rc = (f"error: {self.error}", 1) if self.error is not None else (self.end, 0)
         except (ExternalShutdownException, KeyboardInterrupt):
-            reason = "signal"
+            reason, rc = "signal", EXIT_SIGNAL
+        except Stopped as exc:
+            reason, rc = f"stopped: {exc}", EXIT_FAULT
         except Exception as exc:  # noqa: BLE001 - close the bag whatever happened
             reason, rc = f"error: {exc!r}", 1
         finally:
@@ -188,12 +238,30 @@ class Recorder:
             rt.close()
         counts = ", ".join(f"{t} {w['count']}" for t, w in writer.topics.items() if w["count"])
         sys.stderr.write(f"recorder: closed {a.bag}: {writer.count} messages ({counts}); {reason}\n")
-        if rc:
+        if rc == EXIT_FAULT:
+            sys.stderr.write(f"recorder: {reason}\n")
+        elif rc == EXIT_SIGNAL:
+            sys.stderr.write("recorder: stopped by a signal\n")
+        elif rc:
             sys.stderr.write(f"{PROG}: error: {reason}\n")
+        outcome = {0: "ok", EXIT_FAULT: "stopped", EXIT_SIGNAL: "signal"}.get(rc, "error")
+        cause = {"ok": "", "signal": "stopped by a signal"}.get(outcome, reason)
+        session.end(outcome, cause, rc, self.last_window)
         return rc
 
 
+#: SIGINT and SIGTERM only note themselves here: the recording loop ends at its next look, so a
+#: signal never cuts a message's write (or the record of its window) in two.
+SIGNALS: list[str] = []
+
+
+def _note_signal(signum, frame) -> None:
+    SIGNALS.append(signal.Signals(signum).name)
+
+
 def main(argv: list[str] | None = None) -> int:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _note_signal)
     a = _parse(argv)
     try:
         recorder = Recorder(a)

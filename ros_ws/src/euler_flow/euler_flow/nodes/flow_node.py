@@ -20,6 +20,7 @@ from aero_struct import SectionParams, __version__
 from aero_struct.cosim import FlowPartition
 from aero_struct.integrate import MarchError
 from aero_struct.nodes import protocol
+from aero_struct.nodes.runfolder import RunSession
 from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 from aero_struct.nodes.window import LATE, NEXT, REPEAT, START, MotionGate
 
@@ -48,7 +49,7 @@ class FlowConfig(NodeConfig):
 
 
 class FlowNode:
-    def __init__(self, cfg: FlowConfig, domain_id: int | None = None):
+    def __init__(self, cfg: FlowConfig, domain_id: int | None = None, session: RunSession | None = None):
         from aeroharvest_msgs.msg import FlowInfo, Loads, Motion, RunInfo
 
         self.cfg = cfg
@@ -57,7 +58,7 @@ class FlowNode:
         # the model's own Newton: on the flow model its tuned LU of the flow block, the march's tolerance
         # (at the default 1e-10 and 8 iterations Newton fails at tau 0.4 on 96x32) and its factor library
         self.part = FlowPartition(self.aero, cfg.dt)
-        self.rt = NodeRuntime(NAME, domain_id)
+        self.rt = NodeRuntime(NAME, domain_id, session=session)
         node = self.rt.node
         self._Loads = Loads
         self.loads_pub = node.create_publisher(Loads, protocol.LOADS, protocol.DATA_QOS)
@@ -74,6 +75,11 @@ class FlowNode:
         self.gate = MotionGate(cfg.dt)  # the window being iterated: gate.step
         self.f0 = None  # the loads answering the handshake
         self.pending = None  # (w_new, q, qd) of the last trial of the current window
+
+    @property
+    def last_window(self) -> int:
+        """The last window answered."""
+        return self.gate.step
 
     # -- one motion --------------------------------------------------------------------------
     def handle(self, msg) -> None:

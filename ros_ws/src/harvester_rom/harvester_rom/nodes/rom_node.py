@@ -20,6 +20,7 @@ from rclpy.executors import ExternalShutdownException
 from aero_struct import CoupledSystem, InputError, SectionParams, Transducer, __version__
 from aero_struct.checks import check_ustar
 from aero_struct.nodes import protocol
+from aero_struct.nodes.runfolder import RunSession
 from aero_struct.nodes.runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from euler_flow.registry import case_options, make_aero
 
@@ -58,7 +59,7 @@ class RomConfig(CaseConfig):
 
 
 class RomNode:
-    def __init__(self, cfg: RomConfig, domain_id: int | None = None):
+    def __init__(self, cfg: RomConfig, domain_id: int | None = None, session: RunSession | None = None):
         from aeroharvest_msgs.msg import CommittedState, RunInfo, TwinMetrics
 
         self.cfg = cfg
@@ -68,7 +69,7 @@ class RomNode:
         self.rom = build_rom(lambda u: CoupledSystem(section, transducer, aero, u), cfg.ustar, cfg.basis,
                              cfg.basis_at)
         self.twin = Twin(self.rom, cfg.dt, cfg.alpha0, cfg.mode, cfg.every)
-        self.rt = NodeRuntime(NAME, domain_id)
+        self.rt = NodeRuntime(NAME, domain_id, session=session)
         node = self.rt.node
         self._State, self._Metrics = CommittedState, TwinMetrics
         self.state_pub = node.create_publisher(CommittedState, protocol.TWIN_STATE, protocol.DATA_QOS)
@@ -80,6 +81,11 @@ class RomNode:
                     git_commit=git_commit()))
         self.max_lag = 0
         self.started = False
+
+    @property
+    def last_window(self) -> int:
+        """The last window the twin advanced."""
+        return self.twin.step
 
     def _publish(self, ts, lag: int) -> None:
         s = ts.s
