@@ -256,6 +256,28 @@ def test_repair_of_a_cut_file_keeps_every_complete_chunk(tmp_path):
     assert list(recording.read_raw(tmp_path / "fixed")) == list(recording.read_raw(src))
 
 
+def test_finalise_replaces_an_unclosed_recording_by_its_repaired_copy_in_place(tmp_path):
+    """What the launcher does with the recording of a killed recorder (analysis.launch)."""
+    bag = tmp_path / "bag"
+    w = recording.BagWriter(bag, {P.CLOCK: P.TOPIC_TYPES[P.CLOCK], P.STATE: P.TOPIC_TYPES[P.STATE]},
+                            info={"parameters": json.dumps(PARAMS)}, chunk_messages=20)
+    for i in range(1, 51):  # 100 messages: 5 complete chunks, then the recorder 'dies' (never closed)
+        w.write(P.CLOCK, clock(i), 1000 + 2 * i)
+        w.write(P.STATE, state(i), 1001 + 2 * i)
+    w.write(P.CLOCK, clock(51), 1102)  # in the open chunk, lost with it
+    assert recording.recording_status(bag) == "recording" and not recording.info(bag)["finalised"]
+    info = recording.finalise(bag)
+    assert info["finalised"] and info["status"] == "closed" and info["message_count"] == 100
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]  # nothing beside it
+    check_states(recording.committed_states(bag), 50)
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as r:
+        assert {c.topic: c.msgcount for c in r.connections} == {P.STATE: 50, P.CLOCK: 50}
+    assert recording.finalise(bag) is None  # closed: left as it is
+    w._f.close()
+
+
 def test_aeroharvest_repair_writes_the_finalised_copy(tmp_path, capsys):
     from analysis.cli import main
 

@@ -2,10 +2,15 @@
 wait for the end, and write DIR/run.json.  Every parameter is checked before anything starts.
 
 The run folder DIR holds params/ (each node's YAML parameter file, so a node can be started
-alone on another host with the same file), logs/ (each node's stderr), bag/ (the rosbag2
-recording, MCAP storage) and run.json (command, domain id, each node's PID, exit status and
-timings).  A node that fails stops the run: the others are interrupted (the recorder then
-finalises its bag) and the launcher prints one line naming the node and the cause.
+alone on another host with the same file; launch.json, the launch itself), logs/ (each node's
+stderr, written by the node), bag/ (the rosbag2 recording, MCAP storage), status/ (each node's
+own end), progress.json and run.json (aero_struct.nodes.runfolder: status, cause, last committed
+window, each process).  A node that fails stops the run: the others are interrupted (SIGINT, then
+SIGCONT for a stopped one; SIGKILL after GRACE_S) and the recorder closes its bag; a recording
+whose recorder was killed is finalised from its complete chunks; what killed processes left in
+/dev/shm is removed.  SIGINT, SIGTERM or SIGHUP of the launcher ends the run the same way.  When
+the launcher itself is killed, the nodes notice (their --owner) and stop, and the last of them
+writes run.json.  `--detach` runs the launcher in a session of its own (start_detached).
 """
 from __future__ import annotations
 
@@ -25,18 +30,31 @@ import yaml
 
 from aero_struct.checks import InputError
 from aero_struct.nodes import protocol
+from aero_struct.nodes.runfolder import (
+    RUN_JSON,
+    ProcessId,
+    clean_shared_memory,
+    last_window,
+    node_ends,
+    read_json,
+    shm_names,
+    write_json,
+)
 from aero_struct.nodes.runtime import domain_from_env
 from aero_struct.nodes.structure_node import StructureConfig
 from euler_flow.nodes.flow_node import FlowConfig
 from harvester_rom.nodes.rom_node import RomConfig
 
-from . import __version__
+from . import __version__, recording
+from .recording import RecordingError
 
 NODES = ("recorder", "rom_node", "flow_node", "structure_node")
 #: Fast DDS profile with quick participant announcements (late joiners are found in ~0.3 s, not ~2.7 s).
 FAST_DISCOVERY = Path(protocol.__file__).with_name("fastdds_fastdisc.xml")
 EXECUTABLES = {"recorder": "aeroharvest-recorder", "rom_node": "aeroharvest-rom", "flow_node": "aeroharvest-flow",
                "structure_node": "aeroharvest-structure"}
+#: The launch specification in the run folder (what `python -m analysis.launch DIR` starts).
+LAUNCH_JSON = "params/launch.json"
 #: How long the other nodes get to finish after structure_node ended, or to stop after a failure.
 GRACE_S = 20.0
 
@@ -52,7 +70,9 @@ def executable(name: str) -> str:
 
 
 class NodeProcess:
-    """One node's process with its stderr copied to a log file; the last line kept for the report."""
+    """One node's process.  Its stderr goes straight to its log file (so the node keeps its log
+    when the launcher is gone); a thread follows the file for the echo and the node's own fault
+    line."""
 
     def __init__(self, name: str, cmd: list[str], env: dict, log: Path, echo=None):
         self.name, self.cmd, self.log = name, cmd, log
@@ -61,24 +81,36 @@ class NodeProcess:
         self.signalled = False
         self.last_line = ""
         self.fault_line = ""  # the node's own one-line cause ('name: fault: ...' or 'name: error: ...')
-        self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                                     start_new_session=True)
+        with open(log, "w") as err:
+            self.proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                         stderr=err, start_new_session=True)
+        self.id = ProcessId.of(self.proc.pid)
         self._echo = echo
-        self._thread = threading.Thread(target=self._pump, daemon=True)
+        self._thread = threading.Thread(target=self._follow, daemon=True)
         self._thread.start()
 
-    def _pump(self) -> None:
-        with open(self.log, "w") as out:
-            for line in self.proc.stderr:
-                out.write(line)
-                out.flush()
-                if line.strip():
-                    self.last_line = line.strip()
-                    if not self.fault_line and any(self.last_line.startswith(f"{self.name}{m}")
-                                                   for m in (": fault: ", ": error: ")):
-                        self.fault_line = self.last_line
-                if self._echo is not None:
-                    self._echo(self.name, line)
+    def _follow(self) -> None:
+        with open(self.log) as f:
+            while True:
+                line = f.readline()
+                if not line:
+                    if self.proc.poll() is not None:
+                        rest = f.read()
+                        for tail in rest.splitlines(keepends=True):
+                            self._line(tail)
+                        return
+                    time.sleep(0.05)
+                    continue
+                self._line(line)
+
+    def _line(self, line: str) -> None:
+        if line.strip():
+            self.last_line = line.strip()
+            if not self.fault_line and any(self.last_line.startswith(f"{self.name}{m}")
+                                           for m in (": fault: ", ": error: ")):
+                self.fault_line = self.last_line
+        if self._echo is not None:
+            self._echo(self.name, line)
 
     def poll(self):
         code = self.proc.poll()
@@ -87,11 +119,14 @@ class NodeProcess:
         return code
 
     def signal(self, sig=signal.SIGINT) -> None:
-        """Send sig once (a second SIGINT could interrupt the node's own clean shutdown); SIGKILL always."""
+        """Send sig once (a second SIGINT could interrupt the node's own clean shutdown), and SIGCONT
+        after it, so a stopped node wakes to handle it; SIGKILL always."""
         if self.poll() is None and (not self.signalled or sig == signal.SIGKILL):
             self.signalled = True
             try:
                 self.proc.send_signal(sig)
+                if sig != signal.SIGKILL:
+                    self.proc.send_signal(signal.SIGCONT)
             except ProcessLookupError:
                 pass
 
@@ -110,8 +145,8 @@ class NodeProcess:
         return f"exited with code {code}" + (f" ({self.last_line})" if self.last_line else "")
 
     def record(self) -> dict:
-        return {"pid": self.proc.pid, "exit_code": self.proc.returncode, "command": self.cmd,
-                "log": str(self.log), "started": self.t_start, "ended": self.t_end,
+        return {**self.id.as_dict(), "exit_code": self.proc.returncode, "command": self.cmd, "log": str(self.log),
+                "started": self.t_start, "ended": self.t_end,
                 "wall_s": None if self.t_end is None else self.t_end - self.t_start, "signalled": self.signalled}
 
 
@@ -145,13 +180,16 @@ def prepare(run_dir: Path, configs: dict, run_params: dict) -> dict[str, Path]:
 
 def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_id: int | None = None,
            quiet: bool = False, command: list[str] | None = None, twin: RomConfig | None = None,
-           commands: dict[str, list[str]] | None = None) -> dict:
+           commands: dict[str, list[str]] | None = None, detach: bool = False) -> dict:
     """Run the co-simulation (and the twin, if given); return the run record (also run_dir/run.json).
     structure_node is made to wait for the recorder (and the twin) before its first window.
 
     commands: node name -> the command (argv list) that starts that node instead of its console
     script of EXECUTABLES, e.g. {"flow_node": [sys.executable, "my_flow.py"]}; the launcher appends
-    the node's own arguments (--params FILE; the recorder's --bag DIR --metadata-json FILE)."""
+    the node's own arguments (--params FILE; the recorder's --bag DIR --metadata-json FILE; and
+    --run-dir DIR --owner PID).  detach: start the launcher in a session of its own (no terminal,
+    its output in DIR/logs/launcher.log) and return once it has started the nodes, with
+    run.json's first record (status 'running')."""
     commands = dict(commands or {})
     unknown = sorted(set(commands) - set(NODES))
     if unknown:
@@ -164,62 +202,182 @@ def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_i
     configs = {"structure_node": structure, "flow_node": flow, **({"rom_node": twin} if twin is not None else {})}
     run_params = {**{k: _plain(v) for k, v in configs.items()}, "version": __version__, "domain_id": domain}
     files = prepare(run_dir, configs, run_params)
+
+    def start(name: str) -> list[str]:
+        return list(commands[name]) if name in commands else [executable(EXECUTABLES[name])]
+
+    # the recorder stops on its own only after the nodes' own timeouts would have fired
+    cmds = {"recorder": start("recorder") + [
+        "--bag", str(run_dir / "bag"), "--metadata-json", str(files["run"]),
+        "--startup-timeout", f"{2 * structure.startup_timeout + 30:g}",
+        "--idle-timeout", f"{2 * structure.peer_timeout + 5:g}"]}
+    for name in configs:
+        cmds[name] = start(name) + ["--params", str(files[name])]
+    spec = {"command": command or [], "domain_id": domain, "quiet": quiet or detach,
+            "nodes": {n: cmds[n] for n in NODES if n in cmds}}
+    write_json(run_dir / LAUNCH_JSON, spec)
+    if detach:
+        return start_detached(run_dir)
+    return supervise(run_dir)
+
+
+def node_env(domain: int) -> dict:
+    """The nodes' environment: this one, on the run's domain, discovery on this host unless set,
+    the fast-discovery profile unless another is set, no stray RMW_IMPLEMENTATION."""
     env = dict(os.environ)
     env.pop("RMW_IMPLEMENTATION", None)
     env["ROS_DOMAIN_ID"] = str(domain)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(FAST_DISCOVERY))
+    return env
+
+
+class _Interrupts:
+    """While armed, the first SIGINT, SIGTERM or SIGHUP raises KeyboardInterrupt; every one is noted
+    in names.  Outside the main thread the handlers stay as they are."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+    def __init__(self):
+        self.names: list[str] = []
+        self.armed = True
+        self._old = {}
+
+    def _handler(self, signum, frame):
+        self.names.append(signal.Signals(signum).name)
+        if self.armed and len(self.names) == 1:
+            raise KeyboardInterrupt
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self._old = {sig: signal.signal(sig, self._handler) for sig in self.SIGNALS}
+        return self
+
+    def __exit__(self, *exc):
+        for sig, h in self._old.items():
+            signal.signal(sig, h)
+
+
+def supervise(run_dir: Path) -> dict:
+    """Start the nodes of a prepared run folder, wait for the end, finish the recording if its
+    recorder could not, remove what killed processes left in /dev/shm, and write run.json."""
+    run_dir = Path(run_dir)
+    spec = read_json(run_dir / LAUNCH_JSON)
+    quiet = spec["quiet"]
+    env = node_env(spec["domain_id"])
+    shm_before = shm_names()
+    me = str(os.getpid())
 
     def echo(name, line):
         if not quiet and name == "structure_node":
             sys.stderr.write(line)
 
-    def start(name: str) -> list[str]:
-        return list(commands[name]) if name in commands else [executable(EXECUTABLES[name])]
-
-    cmds = {"recorder": start("recorder") + ["--bag", str(run_dir / "bag"), "--metadata-json", str(files["run"])]}
-    for name in configs:
-        cmds[name] = start(name) + ["--params", str(files[name])]
     t0 = time.time()
+    record = {"command": spec["command"], "domain_id": spec["domain_id"], "run_dir": str(run_dir), "started": t0,
+              "status": "running", "launcher": ProcessId.of(os.getpid()).as_dict()}
     nodes: list[NodeProcess] = []
-    interrupted = False
-    try:
-        for name in (n for n in NODES if n in cmds):
-            nodes.append(NodeProcess(name, cmds[name], env, run_dir / "logs" / f"{name}.log", echo))
-        structure_proc = nodes[-1]
-        deadline = None
-        while any(n.poll() is None for n in nodes):
-            failed = [n for n in nodes if n.poll() not in (0, None)]
-            if failed:
-                for n in nodes:
-                    n.signal()
-                deadline = deadline or time.time() + GRACE_S
-            elif structure_proc.poll() == 0 and deadline is None:
-                deadline = time.time() + GRACE_S
-            if deadline is not None and time.time() > deadline:
-                for n in nodes:
-                    n.signal(signal.SIGKILL)
-            time.sleep(0.05)
-    except KeyboardInterrupt:
-        interrupted = True
+    with _Interrupts() as interrupts:
+        try:
+            for name, cmd in spec["nodes"].items():
+                nodes.append(NodeProcess(name, cmd + ["--run-dir", str(run_dir), "--owner", me], env,
+                                         run_dir / "logs" / f"{name}.log", echo))
+            write_json(run_dir / RUN_JSON, {**record, "nodes": {n.name: n.record() for n in nodes}})
+            structure_proc = nodes[-1]
+            deadline = None
+            while any(n.poll() is None for n in nodes):
+                failed = [n for n in nodes if n.poll() not in (0, None)]
+                if failed:
+                    for n in nodes:
+                        n.signal()
+                    deadline = deadline or time.time() + GRACE_S
+                elif structure_proc.poll() == 0 and deadline is None:
+                    deadline = time.time() + GRACE_S
+                if deadline is not None and time.time() > deadline:
+                    for n in nodes:
+                        n.signal(signal.SIGKILL)
+                time.sleep(0.05)
+        except KeyboardInterrupt:
+            for n in nodes:
+                n.signal()
+            for n in nodes:
+                try:
+                    n.proc.wait(timeout=GRACE_S)
+                except subprocess.TimeoutExpired:
+                    n.proc.kill()
+        interrupts.armed = False  # from here on a signal is only noted: the run's end is written
         for n in nodes:
-            n.signal()
-        for n in nodes:
-            try:
-                n.proc.wait(timeout=GRACE_S)
-            except subprocess.TimeoutExpired:
-                n.proc.kill()
-    for n in nodes:
-        n.proc.wait()
-        n.poll()
-        n.finish()
+            n.proc.wait()
+            n.poll()
+            n.finish()
+        repaired, recorded = _finish_recording(run_dir / "bag")
+        removed = clean_shared_memory(shm_before)
+    signals = interrupts.names
     culprit = primary_failure(nodes)
-    ok = culprit is None and not interrupted and all(n.proc.returncode == 0 for n in nodes)
-    record = {
-        "command": command or [], "domain_id": domain, "run_dir": str(run_dir), "started": t0,
-        "wall_s": time.time() - t0, "status": "ok" if ok else ("interrupted" if interrupted else "failed"),
-        "failure": None if culprit is None else {"node": culprit.name, "cause": culprit.cause()},
-        "nodes": {n.name: n.record() for n in nodes},
-    }
-    (run_dir / "run.json").write_text(json.dumps(record, indent=2))
+    ok = culprit is None and not signals and all(n.proc.returncode == 0 for n in nodes)
+    ends = node_ends(run_dir)
+    if ok:
+        cause = "completed"
+    elif signals:
+        cause = f"the launcher received {signals[0]}"
+    else:
+        cause = f"{culprit.name}: {culprit.cause()}" if culprit else "a node failed"
+    record.update(wall_s=time.time() - t0, status="ok" if ok else ("interrupted" if signals else "failed"),
+                  failure=None if culprit is None else {"node": culprit.name, "cause": culprit.cause()},
+                  nodes={n.name: {**n.record(), **{k: ends.get(n.name, {}).get(k) for k in ("outcome", "last_window")}}
+                         for n in nodes},
+                  end={"cause": cause, "last_window": last_window(ends) if recorded is None else recorded,
+                       "written_by": "launcher", "time": time.time(), "recording": repaired,
+                       "shm_files_removed": len(removed)})
+    write_json(run_dir / RUN_JSON, record)
     return record
+
+
+def _finish_recording(bag: Path) -> tuple[str, int | None]:
+    """('closed by the recorder', None), ('finalised by the launcher', the last committed window it
+    holds) when its recorder was killed (the repaired copy replaces it: the open chunk is lost),
+    or ('none' | why it could not be finalised, None)."""
+    if not bag.exists():
+        return "none", None
+    try:
+        if recording.finalise(bag) is None:
+            return "closed by the recorder", None
+        steps = recording.committed_states(bag).step
+        return "finalised by the launcher", int(steps[-1]) if len(steps) else None
+    except RecordingError as err:
+        return f"not finalised: {err}", None
+
+
+def start_detached(run_dir: Path, timeout: float = 60.0) -> dict:
+    """`python -m analysis.launch DIR` in a session of its own; its record once run.json says running."""
+    log = run_dir / "logs" / "launcher.log"
+    with open(log, "w") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "analysis.launch", str(run_dir)], stdin=subprocess.DEVNULL,
+                                stdout=out, stderr=out, start_new_session=True)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        rec = read_json(run_dir / RUN_JSON)
+        if rec is not None:
+            return rec
+        if proc.poll() is not None:
+            lines = log.read_text().strip().splitlines()
+            raise InputError(f"the detached launcher exited with code {proc.returncode}"
+                             + (f": {lines[-1]}" if lines else ""))
+        time.sleep(0.05)
+    proc.kill()
+    raise InputError(f"the detached launcher did not start the nodes within {timeout:g} s")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """python -m analysis.launch DIR: supervise a prepared run folder (what --detach starts)."""
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1 or not (Path(args[0]) / LAUNCH_JSON).is_file() or (Path(args[0]) / RUN_JSON).exists():
+        sys.stderr.write("usage: python -m analysis.launch RUN_DIR (a folder prepared by aeroharvest cosim, "
+                         "not yet started)\n")
+        return 2
+    record = supervise(Path(args[0]))
+    sys.stderr.write(f"aeroharvest: run {record['status']}: {record['end']['cause']}\n")
+    return 0 if record["status"] == "ok" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -386,6 +386,12 @@ def _yaml_custom(bag_dir: str | os.PathLike) -> dict[str, str]:
         return {}
 
 
+def recording_status(bag_dir: str | os.PathLike) -> str | None:
+    """What metadata.yaml says of the recording: 'recording' (its recorder has not closed it),
+    'closed', or None (no metadata.yaml)."""
+    return _yaml_custom(bag_dir).get(CUSTOM_PREFIX + "status")
+
+
 def run_metadata(bag_dir: str | os.PathLike) -> dict[str, Any]:
     """The run's information as stored by the recorder.
 
@@ -418,4 +424,4 @@ def info(bag_dir: str | os.PathLike) -> dict[str, Any]:
             "topics": {ch.topic: counts.get(ch.topic, 0) for ch in scan.channels.values()},
             "types": {ch.topic: scan.schemas[ch.schema_id].name for ch in scan.channels.values()
                       if ch.schema_id in scan.schemas},
-            "end": scan.metadata.get(END_RECORD), "status": _yaml_custom(bag_dir).get(CUSTOM_PREFIX + "status")}
+            "end": scan.metadata.get(END_RECORD), "status": recording_status(bag_dir)}

@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import os
+import shutil
+from pathlib import Path
 from typing import Any
 
 import yaml
 
 from .conventions import METADATA_RECORD, RecordingError
-from .reader import Scan, info, mcap_path, scan_messages
+from .reader import Scan, info, mcap_path, recording_status, scan_messages
 from .writer import BagWriter
 
 
@@ -37,3 +39,20 @@ def repair(bag_dir: str | os.PathLike, out_dir: str | os.PathLike) -> dict[str, 
         w.write(by_id[cid], data, log, pub, seq)
     w.close(reason="repaired", source=str(path), source_truncated=str(not scan.finalised))
     return info(out_dir)
+
+
+def finalise(bag_dir: str | os.PathLike) -> dict[str, Any] | None:
+    """Replace a recording its recorder did not close (metadata.yaml still says 'recording') by its
+    repaired copy (:func:`repair`); None where it was closed.  The original goes only once the
+    copy is complete; a corrupt file raises :class:`RecordingError` and stays as it is."""
+    bag = Path(bag_dir)
+    if recording_status(bag) != "recording":
+        return None
+    work = bag.with_name(f".{bag.name}.repairing")  # the copy is made under the recording's own name
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir()
+    repair(bag, work / bag.name)
+    os.replace(bag, work / "unclosed")
+    os.replace(work / bag.name, bag)
+    shutil.rmtree(work)
+    return info(bag)
