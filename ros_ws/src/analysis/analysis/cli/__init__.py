@@ -6,6 +6,8 @@
   aeroharvest rom      build the reduced model: its modes, tensors and first-harmonic cycle
   aeroharvest project  project the full model's cycle onto a basis (what it can represent)
   aeroharvest cosim    the distributed co-simulation over ROS 2, recorded (with the live twin)
+  aeroharvest status   where a co-simulation stands (progress, expected end, processes)
+  aeroharvest stop     end a running co-simulation cleanly
   aeroharvest report   the limit cycle, power and coupling statistics from a recording
   aeroharvest compare  the twin against the full model from a recording
   aeroharvest replay   republish a recording with /clock in sim time
@@ -26,11 +28,11 @@ from aero_struct.integrate import MarchError
 
 from .model_commands import cmd_flutter, cmd_lco, cmd_modes, cmd_project, cmd_rom, cmd_study
 from .parser import build_parser
-from .run_commands import cmd_compare, cmd_cosim, cmd_repair, cmd_replay, cmd_report
+from .run_commands import cmd_compare, cmd_cosim, cmd_repair, cmd_replay, cmd_report, cmd_status, cmd_stop
 
 COMMANDS = {"flutter": cmd_flutter, "lco": cmd_lco, "modes": cmd_modes, "rom": cmd_rom, "project": cmd_project,
             "cosim": cmd_cosim, "compare": cmd_compare, "report": cmd_report, "replay": cmd_replay,
-            "repair": cmd_repair, "study": cmd_study}
+            "repair": cmd_repair, "study": cmd_study, "status": cmd_status, "stop": cmd_stop}
 
 
 def main(argv: list[str] | None = None) -> int:

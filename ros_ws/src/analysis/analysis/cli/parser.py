@@ -146,7 +146,18 @@ def build_parser() -> Parser:
     p.add_argument("--twin", choices=("off", "free", "assimilate"), default="off",
                    help="run rom_node, the reduced model, live beside the full model")
     p.add_argument("--twin-every", type=int, default=10, help="assimilate: re-project every N windows (default 10)")
+    p.add_argument("--detach", action="store_true",
+                   help="start the run in a session of its own and return at once (see status, stop)")
     _basis_options(p)
+
+    p = sub.add_parser("status", help="where a co-simulation stands: progress, expected end, each process")
+    p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("stop", help="end a running co-simulation cleanly (the recording closed)")
+    p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim")
+    p.add_argument("--timeout", type=finite, default=60.0, help="seconds to wait for the end (default 60)")
+    p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("compare", help="the twin against the full model, from a recording")
     p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim --twin, or its bag/ directory")

@@ -1,4 +1,5 @@
-"""The commands of the distributed run and its recordings: cosim, report, compare, replay, repair."""
+"""The commands of the distributed run and its recordings: cosim, status, stop, report, compare,
+replay, repair."""
 from __future__ import annotations
 
 import sys
@@ -44,7 +45,14 @@ def cmd_cosim(args) -> int:
     if not args.json:
         print(f"co-simulation ({case.label()}, {args.coupling} coupling"
               f"{', twin ' + args.twin if twin is not None else ''}) in {run_dir}", file=sys.stderr, flush=True)
-    record = launch(run_dir, scfg, fcfg, args.domain_id, quiet=args.json, command=sys.argv, twin=twin)
+    record = launch(run_dir, scfg, fcfg, args.domain_id, quiet=args.json, command=sys.argv, twin=twin,
+                    detach=args.detach)
+    if args.detach:
+        if args.json:
+            return output.emit_json(record)
+        print(f"co-simulation started in {run_dir} (launcher pid {record['launcher']['pid']}, detached); "
+              f"follow it with: aeroharvest status {run_dir}; end it with: aeroharvest stop {run_dir}")
+        return 0
     if record["status"] != "ok":
         fail = record["failure"]
         why = f"{fail['node']}: {fail['cause']}" if fail else record["status"]
@@ -57,6 +65,30 @@ def cmd_cosim(args) -> int:
         return output.emit_json(res)
     print(f"co-simulation finished in {record['wall_s']:.1f} s; from the recording {run_dir / 'bag'}:")
     output.report_table(res)
+    return 0
+
+
+def cmd_status(args) -> int:
+    from ..runstate import run_state
+
+    st = run_state(Path(args.dir))
+    if args.json:
+        return output.emit_json(st)
+    output.status_lines(st)
+    return 0
+
+
+def cmd_stop(args) -> int:
+    from ..runstate import stop_run
+
+    st = stop_run(Path(args.dir), args.timeout)
+    if args.json:
+        output.emit_json(st)
+    else:
+        output.status_lines(st)
+    if st["status"] == "running":
+        print(f"aeroharvest: stop: the run in {args.dir} did not end within {args.timeout:g} s", file=sys.stderr)
+        return 1
     return 0
 
 
