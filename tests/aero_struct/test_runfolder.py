@@ -126,21 +126,13 @@ def test_a_node_whose_launcher_lives_writes_only_its_own_end(tmp_path):
     assert node_ends(tmp_path)["flow_node"]["outcome"] == "ok"
 
 
-def _hold_lock(path):
-    """A process that holds an exclusive flock on path (as a live Fast DDS participant does)."""
-    code = (f"import fcntl, sys, time; f = open({str(path)!r}, 'ab'); fcntl.flock(f, fcntl.LOCK_EX); "
-            "print('locked', flush=True); time.sleep(60)")
-    p = _child(code)
-    assert p.stdout.readline().strip() == "locked"
-    return p
-
-
-def _map(path):
-    """A process that has path mapped (as a participant has its segment) and holds no lock."""
-    code = (f"import mmap, time; f = open({str(path)!r}, 'r+b'); m = mmap.mmap(f.fileno(), 4096); "
-            "print('mapped', flush=True); time.sleep(60)")
-    p = _child(code)
-    assert p.stdout.readline().strip() == "mapped"
+def _holding(path, how: str) -> subprocess.Popen:
+    """A process that holds path as a live Fast DDS participant does: 'lock' (an exclusive flock,
+    as on a lock file) or 'map' (mapped, as a segment, no lock)."""
+    hold = {"lock": "import fcntl; fcntl.flock(f, fcntl.LOCK_EX)",
+            "map": "import mmap; m = mmap.mmap(f.fileno(), 4096)"}[how]
+    p = _child(f"import time; f = open({str(path)!r}, 'r+b'); {hold}; print('held', flush=True); time.sleep(60)")
+    assert p.stdout.readline().strip() == "held"
     return p
 
 
@@ -154,7 +146,7 @@ def test_only_the_unused_shared_memory_files_new_since_the_start_are_removed(tmp
     other = ["lttng-ust-wait-6"]
     for name in [*old, *dead, *live, *port, *port_no_lock, *mapped, *other]:
         (tmp_path / name).write_bytes(b"\0" * 4096)
-    holder, mapper = _hold_lock(tmp_path / live[1]), _map(tmp_path / mapped[0])
+    holder, mapper = _holding(tmp_path / live[1], "lock"), _holding(tmp_path / mapped[0], "map")
     try:
         # a group whose lock file is younger than settle_s is looked at once more after settle_s
         # (a group without one has no such grace)

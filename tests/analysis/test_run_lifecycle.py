@@ -60,6 +60,8 @@ def test_a_killed_launcher_stops_every_node_and_the_run_folder_says_how_it_ended
     assert rep.returncode == 0, rep.stderr
     res = json.loads(rep.stdout)
     assert not res["complete"] and res["gaps"] == 0 and res["windows"] == run["end"]["last_window"]
+    assert res["run_end"] == {"status": "failed", "cause": run["failure"]["cause"],
+                              "last_window": run["end"]["last_window"]}
     print(f"launcher SIGKILL: every node gone {took:.2f} s after; last committed window {run['end']['last_window']}")
 
 

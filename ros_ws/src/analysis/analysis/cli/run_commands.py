@@ -120,12 +120,21 @@ def _measured(args, measure, draw, png_name: str):
 
 
 def cmd_report(args) -> int:
+    from aero_struct.nodes.runfolder import RUN_JSON, read_json
+
     from ..report import analyse, plot
 
     bdir, png, res = _measured(args, analyse, plot, "report.png")
+    run = read_json(bdir.parent / RUN_JSON) or {}
+    if run.get("end"):  # the run folder says how the run ended
+        res["run_end"] = {"status": run["status"], "cause": run["end"]["cause"],
+                          "last_window": run["end"]["last_window"]}
     if args.json:
         return output.emit_json(res)
     print(f"recording {bdir}:")
+    if "run_end" in res:
+        end = res["run_end"]
+        print(f"  run {end['status']} ({end['cause']}), last committed window {end['last_window']}")
     output.report_table(res)
     print(f"  response plot {png}")
     return 0
