@@ -40,7 +40,7 @@ from aero_struct.nodes.runfolder import (
     shm_names,
     write_json,
 )
-from aero_struct.nodes.runtime import domain_from_env
+from aero_struct.nodes.runtime import EXIT_SIGNAL, domain_from_env
 from aero_struct.nodes.structure_node import StructureConfig
 from euler_flow.nodes.flow_node import FlowConfig
 from harvester_rom.nodes.rom_node import RomConfig
@@ -142,6 +142,8 @@ class NodeProcess:
         code = self.proc.returncode
         if code is not None and code < 0:
             return f"killed by signal {signal.Signals(-code).name}"
+        if code == EXIT_SIGNAL:
+            return "stopped by a signal the launcher did not send (exit code 130)"
         return f"exited with code {code}" + (f" ({self.last_line})" if self.last_line else "")
 
     def record(self) -> dict:
