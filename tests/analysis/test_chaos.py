@@ -22,7 +22,7 @@ from aero_struct.nodes.runfolder import shm_names
 from analysis import recording
 
 pytestmark = pytest.mark.ros
-PEER = 2.0  # the peer timeout of these runs (s)
+PEER = 3.0  # the peer timeout of these runs (s): detection takes it, stopping about 1 s more
 T_END = 1000.0  # 5000 windows, about 8 s
 NODES = ("recorder", "flow_node", "structure_node")
 KINDS = ("launcher:SIGKILL", "launcher:SIGTERM", "launcher:SIGINT", "node:SIGKILL", "node:SIGTERM", "node:SIGINT",
@@ -83,7 +83,7 @@ def one_run(run_dir, dom: int, kind: str, node: str, when: float, reference) -> 
     if kind == "node:SIGSTOP":  # the peer that waited for it names the silence
         peer = {"structure_node": "flow_node"}.get(node, "structure_node")
         fail = run["failure"]
-        assert fail["node"] == peer and re.search(r"(for|within) 2 s", fail["cause"]), fail
+        assert fail["node"] == peer and re.search(r"(for|within) 3 s", fail["cause"]), fail
     if kind == "delay":
         st = recording.committed_states(run_dir / "bag")
         assert len(st) == len(reference)
