@@ -59,6 +59,10 @@ LAUNCH_JSON = "params/launch.json"
 GRACE_S = 20.0
 
 
+class LaunchError(RuntimeError):
+    """The launcher could not start the run (not a user's mistake: exit code 1)."""
+
+
 def executable(name: str) -> str:
     path = Path(sys.executable).parent / name
     if path.exists():
@@ -362,11 +366,11 @@ def start_detached(run_dir: Path, timeout: float = 60.0) -> dict:
             return rec
         if proc.poll() is not None:
             lines = log.read_text().strip().splitlines()
-            raise InputError(f"the detached launcher exited with code {proc.returncode}"
-                             + (f": {lines[-1]}" if lines else ""))
+            raise LaunchError(f"the detached launcher exited with code {proc.returncode}"
+                              + (f": {lines[-1]}" if lines else ""))
         time.sleep(0.05)
     proc.kill()
-    raise InputError(f"the detached launcher did not start the nodes within {timeout:g} s")
+    raise LaunchError(f"the detached launcher did not start the nodes within {timeout:g} s")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -221,7 +221,10 @@ def run_node(name: str, body, session: RunSession | None = None, last=lambda: No
         if cause and not printed:
             print(f"{name}: {cause}", file=sys.stderr, flush=True)
         if session is not None:
-            session.end(outcome, cause, code, last())
+            try:
+                session.end(outcome, cause, code, last())
+            except OSError as err:  # the run folder gone or full: the exit code still says it
+                print(f"{name}: error: cannot write its end to the run folder: {err}", file=sys.stderr, flush=True)
     return code
 
 

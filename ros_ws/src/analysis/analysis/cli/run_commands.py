@@ -18,7 +18,7 @@ def cmd_cosim(args) -> int:
     from aero_struct.nodes.structure_node import StructureConfig
     from euler_flow.nodes.flow_node import FlowConfig
 
-    from ..launch import launch
+    from ..launch import LaunchError, launch
     from ..report import analyse
 
     case = Case.from_args(args)  # checks the model's options before anything starts
@@ -45,8 +45,12 @@ def cmd_cosim(args) -> int:
     if not args.json:
         print(f"co-simulation ({case.label()}, {args.coupling} coupling"
               f"{', twin ' + args.twin if twin is not None else ''}) in {run_dir}", file=sys.stderr, flush=True)
-    record = launch(run_dir, scfg, fcfg, args.domain_id, quiet=args.json, command=sys.argv, twin=twin,
-                    detach=args.detach)
+    try:
+        record = launch(run_dir, scfg, fcfg, args.domain_id, quiet=args.json, command=sys.argv, twin=twin,
+                        detach=args.detach)
+    except LaunchError as err:
+        print(f"aeroharvest: cosim failed: {err} (logs in {run_dir / 'logs'})", file=sys.stderr)
+        return 1
     if args.detach:
         if args.json:
             return output.emit_json(record)
