@@ -1,6 +1,7 @@
 """The commands that compute on a model: flutter, modes, lco, rom, project and study."""
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -112,3 +113,20 @@ def cmd_study(args) -> int:
     from ..study import strip_study
 
     return strip_study(args.ustar, args.chi, args.r, Path(args.out))
+
+
+def cmd_sweep(args) -> int:
+    from ..campaign import sweep
+
+    res = sweep(args.spec, args.out, args.jobs, args.retry_failed, args.scheduler)
+    counts = {k: res[k] for k in ("total", "ran", "skipped", "ok", "failed", "code")}
+    if args.json:
+        output.emit_json(counts)
+    else:
+        print(f"sweep {args.spec}: {res['total']} cases ({res['ran']} run, {res['skipped']} done before), "
+              f"{res['ok']} ok, {res['failed']} failed; {Path(args.out) / 'results.csv'}")
+    if res["failed"]:
+        print(f"aeroharvest: sweep: {res['failed']} of {res['total']} cases failed (their error lines in "
+              f"{Path(args.out) / 'results.csv'})", file=sys.stderr)
+        return 1
+    return 0

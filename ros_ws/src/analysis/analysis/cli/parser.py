@@ -184,6 +184,15 @@ def build_parser() -> Parser:
     p.add_argument("out", metavar="OUT", help="the new recording directory (must not exist)")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("sweep", help="a campaign: every case of a SPEC (YAML), cached, on a process pool")
+    p.add_argument("spec", metavar="SPEC", help="YAML: command, fixed options, axes (analysis/campaign.py)")
+    p.add_argument("--out", required=True, metavar="DIR", help="cases/, results.csv, results.jsonl")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default the number of cores)")
+    p.add_argument("--retry-failed", action="store_true", help="run the failed cases again")
+    p.add_argument("--scheduler", metavar="ADDR", default=None,
+                   help="a running Dask scheduler, e.g. tcp://HOST:8786 (instead of the local pool)")
+    p.add_argument("--json", action="store_true", help="the counts as JSON on stdout")
+
     p = sub.add_parser("study", help="the strip-theory study at the construction point")
     p.add_argument("--ustar", type=finite, default=PAPER["ustar"])
     p.add_argument("--chi", type=finite, default=PAPER["chi"])
