@@ -50,6 +50,35 @@ def test_two_runtimes_exchange_latched_events_and_close_every_context():
     assert not rclpy.ok()  # the runtime never touched the default context
 
 
+class _Dropping:
+    """An executor whose spin_once fails as rclpy's EventsExecutor sometimes does when a peer goes away."""
+
+    def __init__(self, error: str):
+        self.error, self.calls = error, 0
+
+    def spin_once(self, timeout_sec: float) -> None:
+        self.calls += 1
+        if self.calls <= 2:
+            raise RuntimeError(self.error)
+
+
+def test_a_callback_the_executor_drops_is_counted_and_said_once_other_errors_propagate(capfd):
+    rt = NodeRuntime("runtime_drop", domain(1))
+    real = rt.executor
+    try:
+        rt.executor = _Dropping("Unable to convert call argument '0' to Python object (#define ...)")
+        rt.wait.spin_for(0.2)
+        assert rt.dropped == 2 and rt.executor.calls > 2  # the spin went on
+        assert capfd.readouterr().err == ("runtime_drop: warning: the executor dropped a callback (Unable to "
+                                           "convert call argument '0' to Python object)\n")
+        rt.executor = _Dropping("something else")
+        with pytest.raises(RuntimeError, match="^something else$"):
+            rt.wait.spin_for(0.2)
+    finally:
+        rt.executor = real
+        rt.close()
+
+
 def test_a_fault_of_the_window_protocol_exits_with_one_line(capsys):
     rc = run_node("structure_node", lambda: LoadsGate().accept(40, 0, 41, 0, [0.0, 0.0, 0.0]))
     assert rc == EXIT_FAULT

@@ -158,10 +158,12 @@ class NodeProcess:
 
 def primary_failure(nodes: list[NodeProcess]) -> NodeProcess | None:
     """The node that caused a failed run: the earliest to exit among those that reported a fault or
-    error of their own (a line 'name: fault: ...') or died by a signal the launcher did not send;
-    failing that, the earliest that failed unasked (e.g. stopped by a peer it could not name)."""
+    error of their own (a line 'name: fault: ...') or died by (or were stopped by) a signal the
+    launcher did not send; failing that, the earliest that failed unasked (e.g. stopped by a peer it
+    could not name)."""
     failed = [n for n in nodes if n.proc.returncode not in (0, None)]
-    own = [n for n in failed if n.own_fault() or (n.proc.returncode < 0 and not n.signalled)]
+    unasked = [n for n in failed if not n.signalled and (n.proc.returncode < 0 or n.proc.returncode == EXIT_SIGNAL)]
+    own = [n for n in failed if n.own_fault() or n in unasked]
     pool = own or [n for n in failed if not n.signalled]
     return min(pool, key=lambda n: n.t_end or float("inf")) if pool else None
 

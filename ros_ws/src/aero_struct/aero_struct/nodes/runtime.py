@@ -161,13 +161,31 @@ class NodeRuntime:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=self.context)
         self.executor.add_node(self.node)
-        self.wait = Waiter(lambda timeout: self.executor.spin_once(timeout_sec=timeout),
-                           guard=None if session is None else session.guard)
+        self.wait = Waiter(self._spin_once, guard=None if session is None else session.guard)
+        self.dropped = 0  # callbacks the EventsExecutor could not make (see _spin_once)
         self._Event = Event
         self.events_pub = self.node.create_publisher(Event, protocol.EVENTS, protocol.LATCHED_QOS)
         self.peer_events: list = []
         if peers:
             self.node.create_subscription(Event, protocol.EVENTS, self._on_event, protocol.LATCHED_QOS)
+
+    def _spin_once(self, timeout: float) -> None:
+        """One spin.  rclpy's experimental EventsExecutor sometimes raises RuntimeError 'Unable to
+        convert call argument ...' from spin_once when a peer's process goes away (seen on
+        structure_node, about 1 in 10 runs whose recorder was stopped by SIGTERM on a loaded
+        machine; also with the default QoS-event handlers off and without any subscription to the
+        recorder): that callback is lost, the executor goes on.  Whatever it lost, the protocol's
+        own checks see (a missing answer times out, a missing window is a gap), so it is counted,
+        said once, and the spin goes on."""
+        try:
+            self.executor.spin_once(timeout_sec=timeout)
+        except RuntimeError as err:
+            if not str(err).startswith("Unable to convert call argument"):
+                raise
+            self.dropped += 1
+            if self.dropped == 1:
+                print(f"{self.name}: warning: the executor dropped a callback ({str(err).split(' (')[0]})",
+                      file=sys.stderr, flush=True)
 
     def _on_event(self, msg) -> None:
         if msg.node != self.name:
