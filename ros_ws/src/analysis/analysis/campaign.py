@@ -250,10 +250,11 @@ class Progress:
     """done/total, failures and the time left: a tqdm bar on a terminal, else a line per case."""
 
     def __init__(self, total: int, done: int, stream=sys.stderr):
+        """stream None: count, print nothing."""
         self.total, self.done, self.failed, self.stream = total, done, 0, stream
         self.t0, self.start_done = time.monotonic(), done
         self.bar = None
-        if stream.isatty():
+        if stream is not None and stream.isatty():
             from tqdm import tqdm
 
             self.bar = tqdm(total=total, initial=done, file=stream, unit="case", dynamic_ncols=True)
@@ -264,6 +265,8 @@ class Progress:
         if self.bar is not None:
             self.bar.set_postfix(failed=self.failed)
             self.bar.update(1)
+            return
+        if self.stream is None:
             return
         ran = self.done - self.start_done
         left = (time.monotonic() - self.t0) / ran * (self.total - self.done)
@@ -289,10 +292,17 @@ def sweep(spec_path: str | Path, out: str | Path, jobs: int | None = None, retry
     the SPEC's cluster; then write results.csv and results.jsonl.  Returns the counts (total, ran,
     skipped, ok, failed), the code version and the rows."""
     spec = load_spec(spec_path)
-    cases, axes = spec.cases, spec.axes
-    n_jobs = _jobs(jobs)
     if scheduler is not None and spec.cluster is not None:
         raise InputError("--scheduler and the SPEC's cluster: section exclude each other")
+    return run_cases(spec.cases, spec.axes, out, jobs, retry_failed, scheduler, spec.cluster)
+
+
+def run_cases(cases: list[Case], axes: list[str], out: str | Path, jobs: int | None = None,
+              retry_failed: bool = False, scheduler: str | None = None, cluster: dict | None = None,
+              progress: bool = True) -> dict:
+    """sweep() on cases made by a program (a power map) rather than read from a SPEC; progress:
+    False for no progress lines."""
+    n_jobs = _jobs(jobs)
     out = Path(out)
     (out / "cases").mkdir(parents=True, exist_ok=True)
     code = code_version()
@@ -307,21 +317,21 @@ def sweep(spec_path: str | Path, out: str | Path, jobs: int | None = None, retry
         if k not in done:
             todo.setdefault(k, c)  # a case listed twice runs once
     todo = list(todo.items())
-    progress = Progress(len(set(keys)), len(set(keys)) - len(todo))
-    runner = _run_dask(todo, scheduler, spec.cluster) if scheduler or spec.cluster else _run(todo, n_jobs)
+    bar = Progress(len(set(keys)), len(set(keys)) - len(todo), sys.stderr if progress else None)
+    runner = _run_dask(todo, scheduler, cluster) if scheduler or cluster else _run(todo, n_jobs)
     try:
         for k, c, res in runner:
             rec = {"key": k, "command": c.command, "params": c.params, "code": code, **res}
             write_json(out / "cases" / f"{k}.json", rec)
             done[k] = rec
-            progress.step(res["status"] != "ok")
+            bar.step(res["status"] != "ok")
     finally:
-        progress.close()
+        bar.close()
     rows = [_row(done[k], axes) for k in keys]
     _write_results(out, rows)
     failed = sum(r["status"] != "ok" for r in rows)
     return {"total": len(rows), "ran": len(todo), "skipped": len(set(keys)) - len(todo), "ok": len(rows) - failed,
-            "failed": failed, "code": code, "rows": rows}
+            "failed": failed, "code": code, "rows": rows, "records": [done[k] for k in keys]}
 
 
 def _run(todo: list, n_jobs: int):

@@ -130,3 +130,29 @@ def cmd_sweep(args) -> int:
               f"{Path(args.out) / 'results.csv'})", file=sys.stderr)
         return 1
     return 0
+
+
+def cmd_powermap(args) -> int:
+    from .. import powermap as pm
+
+    options = {k: v for k, v in (("mach", args.mach), ("mesh", args.mesh), ("far_field", args.far_field),
+                                 ("basis", args.basis)) if v is not None}
+    if args.basis is not None and args.model != "rom":
+        raise InputError("--basis is for the reduced model (--model rom)")
+    if args.set:
+        options["set"] = dict(args.set)
+    say = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
+    wall = time.perf_counter()
+    res = pm.power_map(args.aero, args.mount, args.model, args.chi, args.r, args.ustar, args.out, args.jobs,
+                       args.scheduler, options, args.refine, say)
+    contours = None
+    if args.aero != "strip":  # strip theory's map on the same grid, as white contours
+        strip = {k: v for k, v in options.items() if k == "set"}
+        contours = pm.power_map("strip", args.mount, "fom", res["chi"], res["r"], args.ustar,
+                                Path(args.out) / "strip", args.jobs, args.scheduler, strip, 0, say)
+    png = pm.plot(res, Path(args.out) / "powermap.png", contours)
+    res.update(wall_s=time.perf_counter() - wall, csv=str(Path(args.out) / "powermap.csv"), plot=str(png))
+    if args.json:
+        return output.emit_json(res)
+    output.powermap_lines(res)
+    return 0

@@ -126,3 +126,14 @@ def status_lines(st: dict) -> None:
     procs = [("launcher", st["launcher"])] + list(st["nodes"].items())
     print("  " + "; ".join(f"{name} pid {p['pid']} {'alive' if p['alive'] else 'ended'}"
                            + (f" ({p['outcome']})" if p.get("outcome") else "") for name, p in procs))
+
+
+def powermap_lines(res: dict) -> None:
+    c = res["counts"]
+    print(f"power map ({res['aero']} {res['model']}, {res['mount']}, U* = {res['ustar']:g}): "
+          f"{len(res['chi'])} x {len(res['r'])} cells, {c['stable']} stable, {c['settled']} settled, "
+          f"{c['growing']} growing, {c['decayed']} decayed, {c['failed']} failed; {res['wall_s']:.1f} s")
+    for name, o in (("optimum cell", res["optimum"]), ("refined optimum", res["refined"])):
+        if o:
+            print(f"  {name:<16s} chi {o['chi']:.4g}, r {o['r']:.4g}: power_common {o['power_common']:.6g}")
+    print(f"  {res['csv']}, {res['plot']}")

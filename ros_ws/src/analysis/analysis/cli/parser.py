@@ -193,6 +193,27 @@ def build_parser() -> Parser:
                    help="a running Dask scheduler, e.g. tcp://HOST:8786 (instead of the local pool)")
     p.add_argument("--json", action="store_true", help="the counts as JSON on stdout")
 
+    p = sub.add_parser("powermap", help="the mean power over (chi, r): stability, limit cycles, optimum, PNG")
+    p.add_argument("--aero", choices=AERO_MODELS, default="strip", help="aerodynamic model (default strip)")
+    p.add_argument("--mach", type=finite, default=None, help="euler: Mach number (default 0.10)")
+    p.add_argument("--mesh", default=None, metavar="NIxNJ", help="euler: the mesh label (default 96x32)")
+    p.add_argument("--far-field", choices=FAR_FIELDS, default=None, help="euler: far-field reference state")
+    p.add_argument("--mount", choices=("plunge", "pitch", "flap"), default="plunge")
+    p.add_argument("--model", choices=("fom", "rom"), default="fom", help="full or reduced model (rebuilt per cell)")
+    p.add_argument("--basis", default=None, help="--model rom: the basis (default paper)")
+    p.add_argument("--ustar", type=finite, default=PAPER["ustar"], help="reduced velocity U* (default 7.0)")
+    p.add_argument("--chi", type=finite, nargs="+", default=None,
+                   help="couplings (default 0.05 0.1 0.2 0.3 0.4 0.5 0.75 1.0; flap 0.1 0.3 0.5 1.0)")
+    p.add_argument("--r", type=finite, nargs="+", default=None,
+                   help="load resistances (default 10^(k/4), k = -4..8; flap 10^(k/2), k = -2..4)")
+    p.add_argument("--set", type=assignment, action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--refine", type=int, default=40, metavar="N",
+                   help="evaluations of the continuous maximisation from the best cell (default 40; 0: none)")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default the number of cores)")
+    p.add_argument("--scheduler", metavar="ADDR", default=None, help="a running Dask scheduler")
+    p.add_argument("--out", required=True, metavar="DIR", help="powermap.csv, powermap.png and the campaigns")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("study", help="the strip-theory study at the construction point")
     p.add_argument("--ustar", type=finite, default=PAPER["ustar"])
     p.add_argument("--chi", type=finite, default=PAPER["chi"])

@@ -1,0 +1,199 @@
+"""The power map: the mean harvested power over the coupling-resistance plane at one U* (the
+paper's Figure B and power table), as campaigns of the command line's own cases (analysis.campaign,
+so a map resumes and distributes).  No ROS.
+
+Per cell (chi, r):
+1. the linear stability from the eigenvalues of the coupled Jacobian (`modes`): a cell whose
+   eigenvalues all have a negative real part is stable, left blank and not marched;
+2. the limit cycle (`lco --model fom|rom`, 3000 tau measured over the last 1000; the reduced model
+   rebuilt at the cell);
+3. a cell not settled at 3000 tau marched again to 12 000; one still growing is marked, not given
+   a value.
+
+The paper gives eight couplings and thirteen resistances for plunge and pitch and a coarser flap
+grid, not their values: the defaults below are assumed (r = 10^(k/4), k = -4..8, is the paper's
+decade in quarters; the flap grid 4 x 7).  The optimum is the best settled cell; the refined
+optimum maximises the power over (chi, log10 r) by Nelder-Mead from it (each evaluation a cached
+case), which the paper does not have.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from aero_struct import InputError
+
+from .campaign import Case, run_cases
+
+DEFAULT_CHI = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.75, 1.0)
+DEFAULT_R = tuple(10.0 ** (k / 4) for k in range(-4, 9))
+FLAP_CHI = (0.1, 0.3, 0.5, 1.0)
+FLAP_R = tuple(10.0 ** (k / 2) for k in range(-2, 5))
+COLUMNS = ("chi", "r", "status", "alpha", "xi", "v", "power", "power_common")
+FIGURES = ("alpha", "xi", "v", "power", "power_common")
+T_END, T_LONG, WINDOW = 3000.0, 12000.0, 1000.0
+
+
+def default_grid(mount: str) -> tuple[tuple, tuple]:
+    return (FLAP_CHI, FLAP_R) if mount == "flap" else (DEFAULT_CHI, DEFAULT_R)
+
+
+def _grid(values, name: str) -> list[float]:
+    values = sorted({float(v) for v in values})
+    if not values or not all(math.isfinite(v) and v > 0 for v in values):
+        raise InputError(f"--{name} values must be finite and > 0, got {values}")
+    return values
+
+
+def _results(res: dict) -> dict[tuple, dict]:
+    """(chi, r) -> the case record of a run_cases result."""
+    return {(rec["params"]["chi"], rec["params"]["r"]): rec for rec in res["records"]}
+
+
+def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ustar: float = 7.0,
+              out: str | Path = "results/powermap", jobs: int | None = None, scheduler: str | None = None,
+              options: dict | None = None, refine: int = 40, progress=print) -> dict:
+    """The map (a row per cell), its optimum cell and the refined optimum; writes DIR/powermap.csv,
+    DIR/powermap.png and the campaigns' folders DIR/modes, DIR/lco, DIR/lco_long, DIR/refine.
+    options: further options of every case (mach, mesh, far_field, set, basis ...)."""
+    if mount == "none":
+        raise InputError("a power map needs a transducer: --mount plunge, pitch or flap")
+    if model not in ("fom", "rom"):
+        raise InputError(f"--model must be fom or rom, got {model!r}")
+    if refine < 0:
+        raise InputError(f"--refine must be >= 0 evaluations, got {refine}")
+    d_chi, d_r = default_grid(mount)
+    chis, rs = _grid(chis or d_chi, "chi"), _grid(rs or d_r, "r")
+    out = Path(out)
+    common = {"aero": aero, "mount": mount, "ustar": ustar, **(options or {})}
+    cells = [(c, r) for c in chis for r in rs]
+
+    def campaign(command: str, where: str, cells_, extra: dict) -> dict[tuple, dict]:
+        cases = [Case(command, {**common, **extra, "chi": c, "r": r}) for c, r in cells_]
+        progress(f"power map: {len(cases)} {command} cases in {out / where}")
+        return _results(run_cases(cases, ["chi", "r"], out / where, jobs, scheduler=scheduler))
+
+    modes = campaign("modes", "modes", cells, {})
+    unstable = [cell for cell in cells if _unstable(modes[cell])]
+    lco = {"model": model, "window": WINDOW}
+    first = campaign("lco", "lco", unstable, {**lco, "t_end": T_END}) if unstable else {}
+    again = [cell for cell in unstable if _status(first[cell]) != "settled"]
+    long = campaign("lco", "lco_long", again, {**lco, "t_end": T_LONG}) if again else {}
+    rows = []
+    for cell in cells:
+        rec = long.get(cell) or first.get(cell)
+        status = "stable" if rec is None else _status(rec)
+        values = rec["result"] if status == "settled" else {}
+        rows.append({"chi": cell[0], "r": cell[1], "status": status, **{k: values.get(k) for k in FIGURES}})
+    settled = [r for r in rows if r["status"] == "settled"]
+    best = max(settled, key=lambda r: r["power_common"]) if settled else None
+    refined = _refine(best, chis, rs, common, lco, out, jobs, refine) if best and refine else None
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "powermap.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    return {"aero": aero, "mount": mount, "model": model, "ustar": ustar, "chi": chis, "r": rs, "rows": rows,
+            "optimum": best, "refined": refined, "counts": {s: sum(r["status"] == s for r in rows) for s in
+                                                             ("stable", "settled", "growing", "decayed", "failed")}}
+
+
+def _unstable(rec: dict) -> bool:
+    if rec["status"] != "ok":
+        raise InputError(f"modes at chi {rec['params']['chi']:g}, r {rec['params']['r']:g} failed: {rec['error']}")
+    return any(m["real"] > 0.0 for m in rec["result"]["modes"])
+
+
+def _status(rec: dict) -> str:
+    """settled, growing, decayed (from the cycle measurement) or failed (the case did not run)."""
+    if rec["status"] != "ok" or not isinstance(rec["result"], dict):
+        return "failed"
+    return rec["result"]["status"]
+
+
+def _refine(best: dict, chis, rs, common: dict, lco: dict, out: Path, jobs, evaluations: int) -> dict | None:
+    """Nelder-Mead on -power_common over (chi, log10 r) from the best cell, inside the grid's box;
+    every evaluation is a cached lco case of 3000 tau (a cell that does not settle counts as no power)."""
+    from scipy.optimize import minimize
+
+    lo = np.array([min(chis), math.log10(min(rs))])
+    hi = np.array([max(chis), math.log10(max(rs))])
+    seen = {}
+
+    def minus_power(x):
+        x = np.clip(x, lo, hi)
+        chi, r = float(x[0]), float(10.0 ** x[1])
+        key = (round(chi, 12), round(r, 12))
+        if key not in seen:
+            case = Case("lco", {**common, **lco, "t_end": T_END, "chi": key[0], "r": key[1]})
+            rec = run_cases([case], ["chi", "r"], out / "refine", jobs, progress=False)["records"][0]
+            ok = _status(rec) == "settled"
+            seen[key] = rec["result"]["power_common"] if ok else 0.0
+        return -seen[key]
+
+    x0 = np.array([best["chi"], math.log10(best["r"])])
+    step = np.array([0.1 * (hi[0] - lo[0]) or 0.05, 0.25])
+    res = minimize(minus_power, x0, method="Nelder-Mead", options={
+        "maxfev": evaluations, "initial_simplex": [x0, x0 + [step[0], 0], x0 + [0, step[1]]], "xatol": 1e-3,
+        "fatol": 1e-4 * best["power_common"]})
+    x = np.clip(res.x, lo, hi)
+    power = -minus_power(x)
+    if power < best["power_common"]:
+        return None
+    return {"chi": float(x[0]), "r": float(10.0 ** x[1]), "power_common": power, "evaluations": len(seen)}
+
+
+def plot(result: dict, path: str | Path, contours: dict | None = None) -> Path:
+    """The map in the manner of the paper's Figure B: power_common in colour on log r against chi,
+    stable cells blank, unsettled cells crossed, the optimum cell and the refined optimum marked;
+    contours (another map's result on the same grid, e.g. strip theory's) as white lines."""
+    from .plots import plt
+
+    chis, rs = np.array(result["chi"]), np.array(result["r"])
+    grid = _values(result, chis, rs)
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    mesh = ax.pcolormesh(10.0 ** _edges(np.log10(rs)), _edges(chis), grid, shading="flat", cmap="viridis")
+    ax.set_xscale("log")
+    fig.colorbar(mesh, ax=ax, label=r"mean power $P/(m b^2 \omega_\alpha^3)$")
+    if contours is not None and np.isfinite(_values(contours, chis, rs)).sum() >= 4:
+        cs = ax.contour(rs, chis, _values(contours, chis, rs), colors="white", linewidths=0.8)
+        ax.clabel(cs, fontsize=7, fmt="%.2g")
+    bad = [(r["r"], r["chi"]) for r in result["rows"] if r["status"] in ("growing", "decayed", "failed")]
+    if bad:
+        ax.plot(*zip(*bad), "x", color="red", ms=9, mew=2, ls="none", label="not settled")
+    if result["optimum"]:
+        o = result["optimum"]
+        ax.plot(o["r"], o["chi"], "*", color="white", mec="black", ms=16, ls="none", label="optimum cell")
+    if result["refined"]:
+        o = result["refined"]
+        ax.plot(o["r"], o["chi"], "o", color="orange", mec="black", ms=8, ls="none", label="refined optimum")
+    ax.set_xlabel(r"load resistance $r = R C_p \omega_\alpha$")
+    ax.set_ylabel(r"coupling $\chi$")
+    ax.set_title(f"power map: {result['aero']} {result['model']}, {result['mount']}, U* = {result['ustar']:g} "
+                 "(blank: stable)", fontsize=10)
+    if bad or result["optimum"]:
+        ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _edges(x: np.ndarray) -> np.ndarray:
+    """Cell edges around sorted centres x: the midpoints, and half a spacing beyond the ends (one
+    centre: +- 5 %)."""
+    x = np.asarray(x, dtype=float)
+    if len(x) == 1:
+        return np.array([x[0] - 0.05 * abs(x[0]), x[0] + 0.05 * abs(x[0])])
+    mid = 0.5 * (x[1:] + x[:-1])
+    return np.concatenate(([x[0] - (mid[0] - x[0])], mid, [x[-1] + (x[-1] - mid[-1])]))
+
+
+def _values(result: dict, chis, rs) -> np.ndarray:
+    """power_common on the (chi, r) grid, NaN where there is no value."""
+    v = {(row["chi"], row["r"]): row["power_common"] for row in result["rows"]}
+    return np.array([[np.nan if v.get((c, r)) is None else v[(c, r)] for r in rs] for c in chis], dtype=float)

@@ -1,0 +1,78 @@
+"""The power map (analysis.powermap, `aeroharvest powermap`) on strip theory: stable cells found
+from the eigenvalues and not marched, the limit cycle of the others, the optimum, the refined
+optimum, the CSV and the figure."""
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from aero_struct import SectionParams, Transducer
+from analysis import powermap
+from analysis.runs import flutter
+from euler_flow.registry import make_aero
+
+BIN = Path(sys.executable).parent
+U = 6.32  # between the boundaries of the cells at r 0.1 (about 6.325) and at r 10 (6.24, 6.12)
+
+
+def test_stable_cells_are_blank_and_not_marched_the_others_have_their_cycle(tmp_path):
+    sec = SectionParams()
+    boundary = {(c, r): flutter(make_aero("strip", sec), sec, Transducer("plunge", c, r)).ustar_f
+                for c in (0.2, 0.5) for r in (0.1, 10.0)}
+    res = powermap.power_map("strip", "plunge", "fom", [0.5, 0.2], [10.0, 0.1], U, tmp_path, jobs=2, refine=0,
+                             progress=lambda line: None)
+    assert res["chi"] == [0.2, 0.5] and res["r"] == [0.1, 10.0]  # sorted
+    rows = {(row["chi"], row["r"]): row for row in res["rows"]}
+    for cell, u_f in boundary.items():
+        if u_f > U:  # the cell is below its flutter boundary
+            assert rows[cell]["status"] == "stable" and rows[cell]["power_common"] is None, cell
+        else:
+            assert rows[cell]["status"] == "settled" and rows[cell]["power_common"] > 0, cell
+    assert sum(u_f > U for u_f in boundary.values()) == 2 and res["counts"]["stable"] == 2
+    assert len(list((tmp_path / "lco" / "cases").glob("*.json"))) == 2  # only the unstable cells marched
+    best = max((row for row in res["rows"] if row["status"] == "settled"), key=lambda row: row["power_common"])
+    assert res["optimum"] == best and res["refined"] is None
+    with open(tmp_path / "powermap.csv") as f:
+        table = list(csv.DictReader(f))
+    assert list(table[0]) == list(powermap.COLUMNS) and len(table) == 4
+    assert [t["status"] for t in table] == [rows[(float(t["chi"]), float(t["r"]))]["status"] for t in table]
+    png = powermap.plot(res, tmp_path / "map.png", contours=res)
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_cell_not_settled_at_3000_tau_is_marched_to_12000(tmp_path):
+    """Just above the boundary of chi 0.2, r 10 (6.238) the cycle is still growing at 3000 tau."""
+    res = powermap.power_map("strip", "plunge", "fom", [0.2], [10.0], 6.25, tmp_path, jobs=1, refine=0,
+                             progress=lambda line: None)
+    first = json.loads(next((tmp_path / "lco" / "cases").glob("*.json")).read_text())
+    assert first["result"]["status"] != "settled"
+    long = json.loads(next((tmp_path / "lco_long" / "cases").glob("*.json")).read_text())
+    assert long["params"]["t_end"] == 12000.0
+    assert res["rows"][0]["status"] == long["result"]["status"]
+    if long["result"]["status"] != "settled":
+        assert res["rows"][0]["power_common"] is None  # marked, not given a value
+
+
+def test_the_refined_optimum_is_at_least_the_best_cell_and_inside_the_grid(tmp_path):
+    res = powermap.power_map("strip", "plunge", "fom", [0.5, 1.0], [1.0, 3.16], 7.0, tmp_path, jobs=2, refine=12,
+                             progress=lambda line: None)
+    best, refined = res["optimum"], res["refined"]
+    assert refined is not None and refined["power_common"] >= best["power_common"]
+    assert 0.5 <= refined["chi"] <= 1.0 and 1.0 <= refined["r"] <= 3.16 + 1e-9 and refined["evaluations"] <= 13
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--mount", "none"], "argument --mount: invalid choice: 'none'"),
+    (["--r", "-1"], "--r values must be finite and > 0"),
+    (["--refine", "-1"], "--refine must be >= 0 evaluations"),
+    (["--basis", "paper"], "--basis is for the reduced model"),
+])
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args, words):
+    out = subprocess.run([str(BIN / "aeroharvest"), "powermap", "--out", str(tmp_path / "o"), *args],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], out.stderr
