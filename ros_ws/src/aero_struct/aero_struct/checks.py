@@ -29,3 +29,21 @@ def check_ustar(ustar: float) -> float:
     if u <= 0.0:
         raise InputError(f"U* must be > 0, got {u:g}")
     return u
+
+
+def read_yaml_mapping(path, what: str) -> dict:
+    """The mapping a YAML file holds (read with the safe loader); InputError, one line naming the
+    file as `what PATH`, when it is missing, not YAML or not a mapping."""
+    from pathlib import Path
+
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except FileNotFoundError:
+        raise InputError(f"{what} not found: {path}") from None
+    except yaml.YAMLError as err:
+        raise InputError(f"{what} {path} is not valid YAML: {str(err).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{what} {path} must hold a mapping")
+    return data

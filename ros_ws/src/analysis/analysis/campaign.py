@@ -52,9 +52,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from aero_struct import InputError
+from aero_struct.checks import read_yaml_mapping
 from aero_struct.nodes.runfolder import write_json
 
 COMMANDS = ("flutter", "modes", "lco", "project", "rom")
@@ -160,14 +160,7 @@ def _cluster(c) -> dict | None:
 def load_spec(path: str | Path) -> Spec:
     """The cases of a SPEC file, the names of its axes and its cluster; InputError (one line) for a
     bad SPEC, including a case the command's own parser refuses."""
-    try:
-        spec = yaml.safe_load(Path(path).read_text())
-    except FileNotFoundError:
-        raise InputError(f"SPEC not found: {path}") from None
-    except yaml.YAMLError as err:
-        raise InputError(f"SPEC {path} is not valid YAML: {str(err).splitlines()[0]}") from None
-    if not isinstance(spec, dict):
-        raise InputError(f"SPEC {path} must be a mapping with command, fixed and axes")
+    spec = read_yaml_mapping(path, "SPEC")
     unknown = sorted(set(spec) - SPEC_KEYS)
     if unknown:
         raise InputError(f"SPEC: unknown key {unknown[0]!r}; known: {', '.join(sorted(SPEC_KEYS))}")

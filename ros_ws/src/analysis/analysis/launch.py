@@ -317,12 +317,12 @@ def supervise(run_dir: Path) -> dict:
             n.proc.wait()
             n.poll()
             n.finish()
-        repaired, recorded = _finish_recording(run_dir / "bag")
+        ends = node_ends(run_dir)
+        repaired, recorded = _finish_recording(run_dir / "bag", "recorder" not in ends)
         removed = clean_shared_memory(shm_before)
     signals = interrupts.names
     culprit = primary_failure(nodes)
     ok = culprit is None and not signals and all(n.proc.returncode == 0 for n in nodes)
-    ends = node_ends(run_dir)
     if ok:
         cause = "completed"
     elif signals:
@@ -340,17 +340,19 @@ def supervise(run_dir: Path) -> dict:
     return record
 
 
-def _finish_recording(bag: Path) -> tuple[str, int | None]:
-    """('closed by the recorder', None), ('finalised by the launcher', the last committed window it
-    holds) when its recorder was killed (the repaired copy replaces it: the open chunk is lost),
-    or ('none' | why it could not be finalised, None)."""
+def _finish_recording(bag: Path, read_last: bool) -> tuple[str, int | None]:
+    """How the recording was finished ('closed by the recorder', 'finalised by the launcher' when
+    its recorder was killed: the repaired copy replaces it, the open chunk lost; 'none'; or why it
+    could not be finalised) and, when finalised here or when read_last (the recorder wrote no end of
+    its own), the last committed window the recording holds."""
     if not bag.exists():
         return "none", None
     try:
-        if recording.finalise(bag) is None:
-            return "closed by the recorder", None
+        how = "finalised by the launcher" if recording.finalise(bag) is not None else "closed by the recorder"
+        if how == "closed by the recorder" and not read_last:
+            return how, None
         steps = recording.committed_states(bag).step
-        return "finalised by the launcher", int(steps[-1]) if len(steps) else None
+        return how, int(steps[-1]) if len(steps) else None
     except RecordingError as err:
         return f"not finalised: {err}", None
 

@@ -35,14 +35,13 @@ def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | N
     wanted = list(topics) if topics else list(recorded)
     rt = NodeRuntime("replay", domain_from_env(domain_id))
     try:
-        node = rt.node
         pubs = {}
         for topic in wanted:
             ty = recorded.get(topic)
             if ty is None:
                 raise InputError(f"the recording has no topic {topic}; it has {', '.join(sorted(recorded))}")
-            pubs[topic] = node.create_publisher(message_class(ty), topic, protocol.publisher_qos(topic))
-        clock_pub = pubs.get(protocol.CLOCK) or node.create_publisher(Clock, protocol.CLOCK, protocol.CLOCK_QOS)
+            pubs[topic] = rt.publisher(message_class(ty), topic, protocol.publisher_qos(topic))
+        clock_pub = pubs.get(protocol.CLOCK) or rt.publisher(Clock, protocol.CLOCK, protocol.CLOCK_QOS)
         synth_clock = protocol.CLOCK not in pubs
         with contextlib.suppress(PeerTimeout):  # publish to whoever is there by then
             rt.wait.until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()), wait_subscribers_s,

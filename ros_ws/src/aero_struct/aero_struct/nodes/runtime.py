@@ -20,7 +20,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from ..checks import InputError, check_finite, check_ustar
+from ..checks import InputError, check_finite, check_ustar, read_yaml_mapping
 from ..section import SectionParams, Transducer
 from . import protocol
 from .runfolder import RunSession
@@ -69,16 +69,7 @@ class ArgumentParser(argparse.ArgumentParser):
 
 def load_params(path: str, node: str) -> dict:
     """The `node:` mapping of a YAML parameter file (or the whole file if it has no such key)."""
-    import yaml
-
-    try:
-        data = yaml.safe_load(Path(path).read_text())
-    except FileNotFoundError:
-        raise InputError(f"parameter file not found: {path}") from None
-    except yaml.YAMLError as err:
-        raise InputError(f"parameter file {path} is not valid YAML: {str(err).splitlines()[0]}") from None
-    if not isinstance(data, dict):
-        raise InputError(f"parameter file {path} must hold a mapping")
+    data = read_yaml_mapping(path, "parameter file")
     data = data.get(node, data)
     if not isinstance(data, dict):
         raise InputError(f"parameter file {path}: '{node}' must be a mapping")
@@ -164,10 +155,28 @@ class NodeRuntime:
         self.wait = Waiter(self._spin_once, guard=None if session is None else session.guard)
         self.dropped = 0  # callbacks the EventsExecutor could not make (see _spin_once)
         self._Event = Event
-        self.events_pub = self.node.create_publisher(Event, protocol.EVENTS, protocol.LATCHED_QOS)
+        self.events_pub = self.publisher(Event, protocol.EVENTS, protocol.LATCHED_QOS)
         self.peer_events: list = []
+        self.closed = False
         if peers:
-            self.node.create_subscription(Event, protocol.EVENTS, self._on_event, protocol.LATCHED_QOS)
+            self.subscription(Event, protocol.EVENTS, self._on_event, protocol.LATCHED_QOS)
+
+    def publisher(self, msg_type, topic: str, qos):
+        """A publisher without rclpy's default QoS-event handlers (incompatible QoS or type warnings):
+        destroying their handlers at shutdown crashed a recorder with a segmentation fault in
+        rclpy's event_handler (ros2/rclpy#1644, EventsExecutor), and the protocol's QoS match by
+        construction (every end reliable; protocol.py)."""
+        from rclpy.event_handler import PublisherEventCallbacks
+
+        return self.node.create_publisher(msg_type, topic, qos,
+                                          event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+    def subscription(self, msg_type, topic: str, callback, qos, raw: bool = False):
+        """A subscription without rclpy's default QoS-event handlers (see publisher)."""
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        return self.node.create_subscription(msg_type, topic, callback, qos, raw=raw,
+                                             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
 
     def _spin_once(self, timeout: float) -> None:
         """One spin.  rclpy's experimental EventsExecutor sometimes raises RuntimeError 'Unable to
@@ -208,7 +217,10 @@ class NodeRuntime:
         return err
 
     def close(self) -> None:
-        """rclpy.shutdown first, then the executor and the node (the order that exits cleanly)."""
+        """rclpy.shutdown first, then the executor and the node (the order that exits cleanly); once."""
+        if self.closed:
+            return
+        self.closed = True
         try:
             if self.context.ok():
                 rclpy.shutdown(context=self.context)
@@ -269,7 +281,11 @@ def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[s
         node.append(node_cls(cfg, domain_from_env(args.domain_id), session))
         return node[0].run()
 
-    return run_node(name, body, session, lambda: node[0].last_window if node else None)
+    try:
+        return run_node(name, body, session, lambda: node[0].last_window if node else None)
+    finally:  # after the node's end is written: rclpy's teardown is the part that can crash
+        if node:
+            node[0].rt.close()
 
 
 def json_line(obj) -> str:

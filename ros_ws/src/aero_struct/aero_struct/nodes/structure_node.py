@@ -76,20 +76,19 @@ class StructureNode:
         self.session = session or RunSession(NAME)
         self.rt = NodeRuntime(NAME, domain_id, session=session)
         self.last_window = None  # the last committed window
-        node = self.rt.node
         self._Motion, self._State, self._Clock = Motion, CommittedState, Clock
-        self.motion_pub = node.create_publisher(Motion, protocol.MOTION, protocol.DATA_QOS)
-        self.state_pub = node.create_publisher(CommittedState, protocol.STATE, protocol.DATA_QOS)
-        self.clock_pub = node.create_publisher(Clock, protocol.CLOCK, protocol.CLOCK_QOS)
-        self.info_pub = node.create_publisher(RunInfo, protocol.RUN_INFO, protocol.LATCHED_QOS)
+        self.motion_pub = self.rt.publisher(Motion, protocol.MOTION, protocol.DATA_QOS)
+        self.state_pub = self.rt.publisher(CommittedState, protocol.STATE, protocol.DATA_QOS)
+        self.clock_pub = self.rt.publisher(Clock, protocol.CLOCK, protocol.CLOCK_QOS)
+        self.info_pub = self.rt.publisher(RunInfo, protocol.RUN_INFO, protocol.LATCHED_QOS)
         self.inbox: list = []
         self.flow_info = None
-        node.create_subscription(Loads, protocol.LOADS, self.inbox.append, protocol.DATA_QOS)
-        node.create_subscription(FlowInfo, protocol.FLOW_INFO, self._on_flow_info, protocol.LATCHED_QOS)
+        self.rt.subscription(Loads, protocol.LOADS, self.inbox.append, protocol.DATA_QOS)
+        self.rt.subscription(FlowInfo, protocol.FLOW_INFO, self._on_flow_info, protocol.LATCHED_QOS)
         self.gate = LoadsGate()
         self.recorded = 0  # the last window the recorder has reported written
         self.unrecorded: deque = deque()  # (window, when it was published) of the windows not yet reported
-        node.create_subscription(Event, protocol.RECORDER_PROGRESS, self._on_recorded, protocol.PROGRESS_QOS)
+        self.rt.subscription(Event, protocol.RECORDER_PROGRESS, self._on_recorded, protocol.PROGRESS_QOS)
         self.round_trips: list[float] = []
         info = RunInfo(node=NAME, role="structure", parameters_json=json_line(asdict(cfg)), version=__version__,
                        git_commit=git_commit())
@@ -212,8 +211,6 @@ class StructureNode:
         except Exception as err:  # a defect: stop the peers, keep the traceback
             self.rt.fault(f"{type(err).__name__}: {err}", part.step if part is not None else 0)
             raise
-        finally:
-            self.rt.close()
 
     def _on_recorded(self, msg) -> None:
         self.recorded = max(self.recorded, int(msg.step))

@@ -210,12 +210,12 @@ class Recorder:
         a, writer = self.a, self.writer
         session = self.session
         rt = NodeRuntime("recorder", a.domain_id, executor=a.executor, peers=False)
-        subs = [rt.node.create_subscription(cls, t, partial(self.on_message, t), subscription_qos(t), raw=True)
+        subs = [rt.subscription(cls, t, partial(self.on_message, t), subscription_qos(t), raw=True)
                 for t, cls in a.classes.items()]
-        rt.node.create_publisher(RunInfo, P.RUN_INFO, P.LATCHED_QOS).publish(
+        rt.publisher(RunInfo, P.RUN_INFO, P.LATCHED_QOS).publish(
             RunInfo(node="recorder", role="recorder", parameters_json=self.params_json, version=__version__,
                     git_commit=self.commit))
-        self.progress_pub = rt.node.create_publisher(Event, P.RECORDER_PROGRESS, P.PROGRESS_QOS)
+        self.progress_pub = rt.publisher(Event, P.RECORDER_PROGRESS, P.PROGRESS_QOS)
         rt.event("ready", 0, str(a.bag))
         sys.stderr.write(f"recorder: ready: recording {len(subs)} topics to {a.bag} (pid {os.getpid()})\n")
         sys.stderr.flush()
@@ -235,18 +235,19 @@ class Recorder:
             except Exception as exc:  # noqa: BLE001
                 sys.stderr.write(f"{PROG}: error: closing {a.bag}: {exc}\n")
                 rc = 1
+            # the bag is closed: say so and write the end before rclpy's teardown, which can crash
+            counts = ", ".join(f"{t} {w['count']}" for t, w in writer.topics.items() if w["count"])
+            sys.stderr.write(f"recorder: closed {a.bag}: {writer.count} messages ({counts}); {reason}\n")
+            if rc == EXIT_FAULT:
+                sys.stderr.write(f"recorder: {reason}\n")
+            elif rc == EXIT_SIGNAL:
+                sys.stderr.write("recorder: stopped by a signal\n")
+            elif rc:
+                sys.stderr.write(f"{PROG}: error: {reason}\n")
+            sys.stderr.flush()
+            outcome = {0: "ok", EXIT_FAULT: "stopped", EXIT_SIGNAL: "signal"}.get(rc, "error")
+            session.end(outcome, {"ok": "", "signal": "stopped by a signal"}.get(outcome, reason), rc, self.last_window)
             rt.close()
-        counts = ", ".join(f"{t} {w['count']}" for t, w in writer.topics.items() if w["count"])
-        sys.stderr.write(f"recorder: closed {a.bag}: {writer.count} messages ({counts}); {reason}\n")
-        if rc == EXIT_FAULT:
-            sys.stderr.write(f"recorder: {reason}\n")
-        elif rc == EXIT_SIGNAL:
-            sys.stderr.write("recorder: stopped by a signal\n")
-        elif rc:
-            sys.stderr.write(f"{PROG}: error: {reason}\n")
-        outcome = {0: "ok", EXIT_FAULT: "stopped", EXIT_SIGNAL: "signal"}.get(rc, "error")
-        cause = {"ok": "", "signal": "stopped by a signal"}.get(outcome, reason)
-        session.end(outcome, cause, rc, self.last_window)
         return rc
 
 

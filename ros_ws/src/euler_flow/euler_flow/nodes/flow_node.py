@@ -59,13 +59,12 @@ class FlowNode:
         # (at the default 1e-10 and 8 iterations Newton fails at tau 0.4 on 96x32) and its factor library
         self.part = FlowPartition(self.aero, cfg.dt)
         self.rt = NodeRuntime(NAME, domain_id, session=session)
-        node = self.rt.node
         self._Loads = Loads
-        self.loads_pub = node.create_publisher(Loads, protocol.LOADS, protocol.DATA_QOS)
-        info_pub = node.create_publisher(FlowInfo, protocol.FLOW_INFO, protocol.LATCHED_QOS)
-        run_pub = node.create_publisher(RunInfo, protocol.RUN_INFO, protocol.LATCHED_QOS)
+        self.loads_pub = self.rt.publisher(Loads, protocol.LOADS, protocol.DATA_QOS)
+        info_pub = self.rt.publisher(FlowInfo, protocol.FLOW_INFO, protocol.LATCHED_QOS)
+        run_pub = self.rt.publisher(RunInfo, protocol.RUN_INFO, protocol.LATCHED_QOS)
         self.inbox: list = []
-        node.create_subscription(Motion, protocol.MOTION, self.inbox.append, protocol.DATA_QOS)
+        self.rt.subscription(Motion, protocol.MOTION, self.inbox.append, protocol.DATA_QOS)
         M_a, C_a, K_a = self.aero.structural_terms()
         info_pub.publish(FlowInfo(model=cfg.aero, n_states=int(self.aero.n), mass=np.ravel(M_a).astype(float),
                                   damping=np.ravel(C_a).astype(float), stiffness=np.ravel(K_a).astype(float),
@@ -135,8 +134,6 @@ class FlowNode:
             raise self.rt.fault(str(err), self.gate.step) from None
         except (Stopped, KeyboardInterrupt, ExternalShutdownException):
             raise
-        finally:
-            self.rt.close()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -70,13 +70,12 @@ class RomNode:
                              cfg.basis_at)
         self.twin = Twin(self.rom, cfg.dt, cfg.alpha0, cfg.mode, cfg.every)
         self.rt = NodeRuntime(NAME, domain_id, session=session)
-        node = self.rt.node
         self._State, self._Metrics = CommittedState, TwinMetrics
-        self.state_pub = node.create_publisher(CommittedState, protocol.TWIN_STATE, protocol.DATA_QOS)
-        self.metrics_pub = node.create_publisher(TwinMetrics, protocol.TWIN_METRICS, protocol.DATA_QOS)
+        self.state_pub = self.rt.publisher(CommittedState, protocol.TWIN_STATE, protocol.DATA_QOS)
+        self.metrics_pub = self.rt.publisher(TwinMetrics, protocol.TWIN_METRICS, protocol.DATA_QOS)
         self.inbox: list = []
-        node.create_subscription(CommittedState, protocol.STATE, self.inbox.append, protocol.DATA_QOS)
-        node.create_publisher(RunInfo, protocol.RUN_INFO, protocol.LATCHED_QOS).publish(
+        self.rt.subscription(CommittedState, protocol.STATE, self.inbox.append, protocol.DATA_QOS)
+        self.rt.publisher(RunInfo, protocol.RUN_INFO, protocol.LATCHED_QOS).publish(
             RunInfo(node=NAME, role="twin", parameters_json=json_line(asdict(cfg)), version=__version__,
                     git_commit=git_commit()))
         self.max_lag = 0
@@ -147,8 +146,6 @@ class RomNode:
             raise self.rt.fault(str(err), self.twin.step) from None
         except (Stopped, KeyboardInterrupt, ExternalShutdownException):
             raise
-        finally:
-            self.rt.close()
 
 
 def main(argv: list[str] | None = None) -> int:
