@@ -1,6 +1,7 @@
 """The node runtime: two NodeRuntime instances on one domain exchange latched events, its wait
 loop runs the real executor, close() leaves no rclpy context alive; and its helpers."""
 import os
+import signal
 import subprocess
 from pathlib import Path
 
@@ -50,33 +51,32 @@ def test_two_runtimes_exchange_latched_events_and_close_every_context():
     assert not rclpy.ok()  # the runtime never touched the default context
 
 
-class _Dropping:
-    """An executor whose spin_once fails as rclpy's EventsExecutor sometimes does when a peer goes away."""
+class _Signalling:
+    """An executor whose spin_once receives SIGINT in the middle of a callback's delivery."""
 
-    def __init__(self, error: str):
-        self.error, self.calls = error, 0
+    def __init__(self):
+        self.delivered: list = []
 
     def spin_once(self, timeout_sec: float) -> None:
-        self.calls += 1
-        if self.calls <= 2:
-            raise RuntimeError(self.error)
+        os.kill(os.getpid(), signal.SIGINT)
+        self.delivered.append("message")  # the callback runs to its end: nothing is lost
 
 
-def test_a_callback_the_executor_drops_is_counted_and_said_once_other_errors_propagate(capfd):
-    rt = NodeRuntime("runtime_drop", domain(1))
-    real = rt.executor
+def test_a_signal_during_a_spin_ends_the_wait_after_it_and_loses_no_callback():
+    rt = NodeRuntime("runtime_signal", domain(1))
+    real, old = rt.executor, signal.signal(signal.SIGINT, runtime.SIGNALS.handler)
     try:
-        rt.executor = _Dropping("Unable to convert call argument '0' to Python object (#define ...)")
-        rt.wait.spin_for(0.2)
-        assert rt.dropped == 2 and rt.executor.calls > 2  # the spin went on
-        assert capfd.readouterr().err == ("runtime_drop: warning: the executor dropped a callback (Unable to "
-                                           "convert call argument '0' to Python object)\n")
-        rt.executor = _Dropping("something else")
-        with pytest.raises(RuntimeError, match="^something else$"):
-            rt.wait.spin_for(0.2)
+        rt.executor = fake = _Signalling()
+        with pytest.raises(KeyboardInterrupt):
+            rt.wait.until(lambda: False, 10.0, "nothing")
+        assert fake.delivered == ["message"] and runtime.SIGNALS.pending == "SIGINT"
     finally:
+        signal.signal(signal.SIGINT, old)
+        runtime.SIGNALS.pending = None
         rt.executor = real
         rt.close()
+    with pytest.raises(KeyboardInterrupt):  # outside a spin it is raised at once
+        runtime.SIGNALS.handler(signal.SIGINT, None)
 
 
 def test_a_fault_of_the_window_protocol_exits_with_one_line(capsys):

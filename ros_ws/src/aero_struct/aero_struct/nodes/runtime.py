@@ -153,7 +153,6 @@ class NodeRuntime:
         self.executor = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=self.context)
         self.executor.add_node(self.node)
         self.wait = Waiter(self._spin_once, guard=None if session is None else session.guard)
-        self.dropped = 0  # callbacks the EventsExecutor could not make (see _spin_once)
         self._Event = Event
         self.events_pub = self.publisher(Event, protocol.EVENTS, protocol.LATCHED_QOS)
         self.peer_events: list = []
@@ -179,22 +178,15 @@ class NodeRuntime:
                                              event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
 
     def _spin_once(self, timeout: float) -> None:
-        """One spin.  rclpy's experimental EventsExecutor sometimes raises RuntimeError 'Unable to
-        convert call argument ...' from spin_once when a peer's process goes away (seen on
-        structure_node, about 1 in 10 runs whose recorder was stopped by SIGTERM on a loaded
-        machine; also with the default QoS-event handlers off and without any subscription to the
-        recorder): that callback is lost, the executor goes on.  Whatever it lost, the protocol's
-        own checks see (a missing answer times out, a missing window is a gap), so it is counted,
-        said once, and the spin goes on."""
+        """One spin, with SIGINT and SIGTERM held back while rclpy runs (see _Signals): a signal
+        that arrived during it ends the wait here, as KeyboardInterrupt, after the spin."""
+        SIGNALS.check()
+        SIGNALS.spinning = True
         try:
             self.executor.spin_once(timeout_sec=timeout)
-        except RuntimeError as err:
-            if not str(err).startswith("Unable to convert call argument"):
-                raise
-            self.dropped += 1
-            if self.dropped == 1:
-                print(f"{self.name}: warning: the executor dropped a callback ({str(err).split(' (')[0]})",
-                      file=sys.stderr, flush=True)
+        finally:
+            SIGNALS.spinning = False
+        SIGNALS.check()
 
     def _on_event(self, msg) -> None:
         if msg.node != self.name:
@@ -258,14 +250,36 @@ def run_node(name: str, body, session: RunSession | None = None, last=lambda: No
     return code
 
 
-def _terminate_as_interrupt(signum, frame):
-    raise KeyboardInterrupt
+class _Signals:
+    """SIGINT and SIGTERM of a node.  Raised as KeyboardInterrupt at once, except while rclpy's
+    executor runs: a KeyboardInterrupt raised there surfaces inside the C++ executor's call of a
+    subscription callback, which fails as RuntimeError 'Unable to convert call argument 0 to
+    Python object' and loses the message (measured: 1 to 4 runs in 20 when the launcher stopped a
+    run on a loaded machine, each followed by a peer timeout), so there it is only noted and raised
+    after the spin (at most one tick, 50 ms, later)."""
+
+    def __init__(self):
+        self.spinning = False
+        self.pending: str | None = None
+
+    def handler(self, signum, frame) -> None:
+        if self.spinning:
+            self.pending = signal.Signals(signum).name
+            return
+        raise KeyboardInterrupt
+
+    def check(self) -> None:
+        if self.pending is not None:
+            raise KeyboardInterrupt
+
+
+SIGNALS = _Signals()
 
 
 def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[str] | None = None) -> int:
     """The console script of a node: --params FILE.yaml (its `name:` mapping) and --domain-id N;
     --run-dir DIR and --owner PID as the launcher gives them (runfolder.RunSession).  SIGTERM
-    ends the node as SIGINT does (its end written, its DDS participant closed)."""
+    ends the node as SIGINT does (its end written, its DDS participant closed; _Signals)."""
     ap = ArgumentParser(prog=prog, description=doc.split("\n")[0])
     ap.add_argument("--params", required=True, help=f"YAML file with a {name} mapping")
     ap.add_argument("--domain-id", default=None)
@@ -273,7 +287,8 @@ def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[s
     ap.add_argument("--owner", type=int, default=None, help="the launcher's PID: the node stops when it is gone")
     args = ap.parse_args(argv)
     session = RunSession(name, args.run_dir, args.owner)
-    signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, SIGNALS.handler)
     node = []
 
     def body():
