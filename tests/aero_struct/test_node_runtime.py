@@ -77,6 +77,14 @@ def test_a_signal_during_a_spin_ends_the_wait_after_it_and_loses_no_callback():
         rt.close()
     with pytest.raises(KeyboardInterrupt):  # outside a spin it is raised at once
         runtime.SIGNALS.handler(signal.SIGINT, None)
+    runtime.SIGNALS.at_once = False  # the recorder's mode: noted wherever it arrives, raised by check()
+    try:
+        runtime.SIGNALS.handler(signal.SIGTERM, None)
+        assert runtime.SIGNALS.pending == "SIGTERM"
+        with pytest.raises(KeyboardInterrupt):
+            runtime.SIGNALS.check()
+    finally:
+        runtime.SIGNALS.at_once, runtime.SIGNALS.pending = True, None
 
 
 def test_a_fault_of_the_window_protocol_exits_with_one_line(capsys):

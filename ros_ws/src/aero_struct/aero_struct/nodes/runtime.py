@@ -256,14 +256,22 @@ class _Signals:
     subscription callback, which fails as RuntimeError 'Unable to convert call argument 0 to
     Python object' and loses the message (measured: 1 to 4 runs in 20 when the launcher stopped a
     run on a loaded machine, each followed by a peer timeout), so there it is only noted and raised
-    after the spin (at most one tick, 50 ms, later)."""
+    after the spin (at most one tick, 50 ms, later).  install(at_once=False) only notes a signal,
+    wherever it arrives: the recorder, whose loop looks between two messages, so that a signal
+    never cuts a message's write (or the record of its window) in two."""
 
     def __init__(self):
         self.spinning = False
+        self.at_once = True
         self.pending: str | None = None
 
+    def install(self, at_once: bool = True) -> None:
+        self.at_once = at_once
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self.handler)
+
     def handler(self, signum, frame) -> None:
-        if self.spinning:
+        if self.spinning or not self.at_once:
             self.pending = signal.Signals(signum).name
             return
         raise KeyboardInterrupt
@@ -287,8 +295,7 @@ def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[s
     ap.add_argument("--owner", type=int, default=None, help="the launcher's PID: the node stops when it is gone")
     args = ap.parse_args(argv)
     session = RunSession(name, args.run_dir, args.owner)
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, SIGNALS.handler)
+    SIGNALS.install()
     node = []
 
     def body():

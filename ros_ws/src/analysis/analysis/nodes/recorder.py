@@ -32,7 +32,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import signal
 import socket
 import sys
 import time
@@ -45,7 +44,15 @@ from rclpy.serialization import deserialize_message
 
 from aero_struct.nodes import protocol as P
 from aero_struct.nodes.runfolder import RunSession
-from aero_struct.nodes.runtime import EXIT_FAULT, EXIT_SIGNAL, ArgumentParser, NodeRuntime, git_revision, message_class
+from aero_struct.nodes.runtime import (
+    EXIT_FAULT,
+    EXIT_SIGNAL,
+    SIGNALS,
+    ArgumentParser,
+    NodeRuntime,
+    git_revision,
+    message_class,
+)
 from aero_struct.nodes.window import Stopped
 from aeroharvest_msgs.msg import CommittedState, Event, RunInfo
 
@@ -190,8 +197,7 @@ class Recorder:
         """The end of the recording: an error, or the linger after the end event passed; Stopped
         for a run that did not start or went silent; KeyboardInterrupt (raised here, between two
         messages) after SIGINT or SIGTERM."""
-        if SIGNALS:
-            raise KeyboardInterrupt
+        SIGNALS.check()
         now = time.monotonic()
         if self.last_window is None and now - self.started > self.a.startup_timeout:
             raise Stopped(f"no committed window within {self.a.startup_timeout:g} s")
@@ -251,18 +257,8 @@ class Recorder:
         return rc
 
 
-#: SIGINT and SIGTERM only note themselves here: the recording loop ends at its next look, so a
-#: signal never cuts a message's write (or the record of its window) in two.
-SIGNALS: list[str] = []
-
-
-def _note_signal(signum, frame) -> None:
-    SIGNALS.append(signal.Signals(signum).name)
-
-
 def main(argv: list[str] | None = None) -> int:
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, _note_signal)
+    SIGNALS.install(at_once=False)  # noted only: the loop looks between two messages
     a = _parse(argv)
     try:
         recorder = Recorder(a)
