@@ -1,23 +1,29 @@
 """Reduced-model timings on strip theory (plunge, chi 0.2, r 1.0, U* = 7.0, basis paper at 7.0):
-the ROM build and a 3000-tau reduced march with each scheme, each against the full model's march
-with the same scheme and step in the same process (the baseline), as medians of repeats, and the
-reduced cycle of each against Heun at dt 0.05 (the ROM has no stiff states: Heun at dt 0.2 is
-stable and accurate on it, unlike on the full model).  With --euler, the same on the flow model:
-the build (eigen-analysis and tensors) and the reduced march against the full model's march.
-Budgets (docs/benchmarks.md): ROM march over 3000 tau <= 0.5 s, build on 96x32 <= 30 s.
+the ROM build and a 3000-tau reduced march with each scheme, as medians of repeats, against two
+baselines in the same process: the reduced model marched by the generic steppers of
+aero_struct.integrate on its numpy right-hand side (the path before harvester_rom.compiled, with
+the ratio and the largest difference of the states), and the full model's march with the same
+scheme and step; then the reduced cycle of each against Heun at dt 0.05 (the ROM has no stiff
+states: Heun at dt 0.2 is stable and accurate on it, unlike on the full model).  The first
+compiled march of the process (numba's cache loaded, or the kernels compiled) is timed apart.
+With --euler, the same on the flow model: the build (eigen-analysis and tensors) and the reduced
+march against the full model's march.  Budgets (docs/benchmarks.md): ROM march over 3000 tau
+<= 0.1 s, build on 96x32 <= 30 s.
 
     .venv/bin/python benchmarks/rom.py [--repeats N] [--euler [NIxNJ]]
 """
 import aero_struct  # noqa: F401  # isort: skip  (before numpy: one BLAS thread, aero_struct/__init__.py)
 import argparse
+import time
 
+import numpy as np
 from timing import strip_case, timed
 
 from aero_struct.cycles import measure_cycle
 from aero_struct.integrate import march_bdf2, march_heun
 from harvester_rom import build_rom
 
-BUDGET_MARCH_S = 0.5
+BUDGET_MARCH_S = 0.1
 HEUN_DT_MAX_FULL = 0.05  # the full strip model's Heun step (its stiff lag states)
 
 
@@ -59,6 +65,19 @@ def euler(mesh: str):
               f"budget {BUDGET_MARCH_S} s: {ok}")
 
 
+def numpy_form(rom):
+    """The reduced right-hand side and Jacobian as numpy expressions (the path before compiled.py):
+    G [y; z^2; z^3] with z = Q y, and L + B_r y + (1/2) C_r y y."""
+    G, Q, L, B_r, C_r = rom.G, rom.Q, rom.L, rom.B_r, rom.C_r
+
+    def rhs(y, t=0.0):
+        z = Q @ y
+        z2 = z * z
+        return G @ np.concatenate((y, z2, z2 * z))
+
+    return rhs, (lambda y: L + B_r @ y + 0.5 * (C_r @ y) @ y)
+
+
 def strip(n: int):
     sec, tr, aero, at = strip_case()
 
@@ -66,11 +85,23 @@ def strip(n: int):
     s = rom.system
     print(f"ROM build (dense eig of 15 states, selection, {rom.build['evaluations']} residual evaluations): "
           f"{1e3 * t_build:.1f} ms")
+    t0 = time.perf_counter()
+    rom.march(0.4, 0.2, "bdf2")
+    rom.march(0.4, 0.2, "heun")
+    print(f"first compiled marches of the process (numba's cache loaded or the kernels compiled): "
+          f"{time.perf_counter() - t0:.3f} s")
     x0 = s.initial_state()
+    y0 = rom.initial_coordinates()
+    numpy_rhs, numpy_jac = numpy_form(rom)
     amplitudes = {}
     for scheme, dt in (("heun", 0.05), ("heun", 0.2), ("bdf2", 0.2)):
         steps = int(round(3000.0 / dt))
         t_rom, run = timed(lambda: rom.march(3000.0, dt, scheme), n)
+        if scheme == "heun":
+            t_old, old = timed(lambda: march_heun(numpy_rhs, y0, dt, steps), max(1, n // 2))
+        else:
+            t_old, old = timed(lambda: march_bdf2(numpy_rhs, numpy_jac, y0, dt, steps), max(1, n // 2))
+        diff = np.abs(run.y - old.y).max() / np.abs(old.y).max()
         amplitudes[(scheme, dt)] = measure_cycle(run.t, run.q[:, 1], run.q[:, 0], run.q[:, 2], run.v, run.power,
                                                  1000.0, tr.common_factor(sec))
         if scheme == "heun" and dt > HEUN_DT_MAX_FULL:
@@ -79,17 +110,18 @@ def strip(n: int):
             t_fom, _ = timed(lambda: march_heun(s.F, x0, dt, steps), max(1, n // 2))
         else:
             t_fom, _ = timed(lambda: march_bdf2(s.F, s.jacobian, x0, dt, steps), max(1, n // 2))
-        # the floor of the shared stepper: the same march of the linear part alone, y' = L y
+        # the floor of the generic stepper: the same march of the linear part alone, y' = L y
         L = rom.L
-        y0 = rom.initial_coordinates()
         if scheme == "heun":
             t_floor, _ = timed(lambda: march_heun(lambda y, t: L @ y, y0, dt, steps), max(1, n // 2))
         else:
             t_floor, _ = timed(lambda: march_bdf2(lambda y, t: L @ y, lambda y: L, y0, dt, steps), max(1, n // 2))
         ok = "within" if t_rom <= BUDGET_MARCH_S else "OVER"
-        full = "unstable at this step" if t_fom is None else f"{t_fom:.3f} s | ratio ROM/full {t_rom / t_fom:.2f}"
-        print(f"3000-tau march, {scheme} dt {dt}: ROM (m = {rom.m}) {t_rom:.3f} s | full model (n = {s.n}) {full} | "
-              f"stepper floor (y' = L y) {t_floor:.3f} s | budget {BUDGET_MARCH_S} s: {ok}")
+        full = "unstable at this step" if t_fom is None else f"{t_fom:.3f} s | ratio ROM/full {t_rom / t_fom:.3f}"
+        print(f"3000-tau march, {scheme} dt {dt}: ROM (m = {rom.m}) compiled {t_rom:.4f} s | generic stepper, numpy "
+              f"right-hand side {t_old:.3f} s (ratio {t_old / t_rom:.0f}, states differ by {diff:.1e} of the "
+              f"largest) | its floor (y' = L y) {t_floor:.3f} s | full model (n = {s.n}) {full} | "
+              f"budget {BUDGET_MARCH_S} s: {ok}")
 
 
     ref = amplitudes[("heun", 0.05)]

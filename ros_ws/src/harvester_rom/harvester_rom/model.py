@@ -10,8 +10,9 @@ the real form of z' = Lambda z + (1/2) B_r(z, z) + (1/6) C_r(z, z, z) with the c
 (at U* = U0, L is the block form of the retained Lambda).  B_r and C_r by directional differences
 of F(.; U*) (tensors.py).  The march starts from the projection y0 = W (x0 - x_e) of the full
 model's initial state x0 (alpha(0) = alpha0, the rest at rest) and uses the full model's own
-steppers (Heun, BDF2 with modified Newton); the reconstruction is x = x_e + V y, so q, q' and
-v = x[iv] are read off the retained eigenvectors (no separate circuit integration).
+stepping algorithms (Heun, BDF2 with modified Newton), compiled for the polynomial right-hand
+side (compiled.py); the reconstruction is x = x_e + V y, so q, q' and v = x[iv] are read off the
+retained eigenvectors (no separate circuit integration).
 """
 from __future__ import annotations
 
@@ -24,9 +25,10 @@ import numpy as np
 
 from aero_struct.checks import InputError, check_finite
 from aero_struct.coupled import ALPHA0, CoupledSystem
-from aero_struct.integrate import SCHEMES, MarchResult, march_bdf2, march_heun
+from aero_struct.integrate import SCHEMES, MarchResult
 from aero_struct.section import FREEDOMS
 
+from . import compiled
 from .basis import Basis, Outputs, make_basis, outputs
 from .eigen import Eigensolver, eigenpairs
 from .harmonic import CubicTerms, Harmonic, cubic_terms, first_harmonic, full_response, reduced_response
@@ -67,8 +69,8 @@ class ReducedModel:
         self.L, self.B_r, self.C_r = L, B_r, C_r
         self.build = dict(build or {})
         # with z = Q y: y' = [L | P2 | P3] [y; z^2; z^3] (tensors.power_sums)
-        self._Q, P2, P3 = power_sums(B_r, C_r)
-        self._G = np.hstack([L, P2, P3])
+        Q, P2, P3 = power_sums(B_r, C_r)
+        self.Q, self.G = np.ascontiguousarray(Q), np.ascontiguousarray(np.hstack([L, P2, P3]))
 
     @property
     def m(self) -> int:
@@ -79,14 +81,16 @@ class ReducedModel:
         return self.system.ustar
 
     def rhs(self, y: np.ndarray, tau: float = 0.0) -> np.ndarray:
-        """y' = L y + (1/2) B_r(y, y) + (1/6) C_r(y, y, y), evaluated as L y + P2 z^2 + P3 z^3."""
-        z = self._Q @ y
-        z2 = z * z
-        return self._G @ np.concatenate((y, z2, z2 * z))
+        """y' = L y + (1/2) B_r(y, y) + (1/6) C_r(y, y, y), evaluated as G [y; z^2; z^3] with
+        z = Q y, G = [L | P2 | P3] (compiled.rhs_into)."""
+        out = np.empty(self.m)
+        compiled.rhs_into(self.G, self.Q, np.ascontiguousarray(y, dtype=float), out)
+        return out
 
     def jacobian(self, y: np.ndarray) -> np.ndarray:
-        """dy'/dy = L + B_r(y, .) + (1/2) C_r(y, y, .) (the tensors are symmetric)."""
-        return self.L + self.B_r @ y + 0.5 * (self.C_r @ y) @ y
+        """dy'/dy = L + B_r(y, .) + (1/2) C_r(y, y, .) (the tensors are symmetric), in the
+        power-sum form L + P2 diag(2 z) Q + P3 diag(3 z^2) Q (compiled.jacobian)."""
+        return compiled.jacobian(self.G, self.Q, np.ascontiguousarray(y, dtype=float))
 
     def initial_coordinates(self, alpha0: float = ALPHA0) -> np.ndarray:
         """y0 = W (x0 - x_e), x0 the full model's initial state with alpha(0) = alpha0."""
@@ -97,16 +101,17 @@ class ReducedModel:
 
     def march(self, t_end: float = 3000.0, dt: float = 0.05, scheme: str = "heun", alpha0: float = ALPHA0,
               y0: np.ndarray | None = None) -> RomRun:
-        """March the reduced model to t_end with the full model's stepper and reconstruct."""
+        """March the reduced model to t_end with the full model's stepping algorithm (compiled.py)
+        and reconstruct."""
         dt, t_end = check_finite("dt", dt), check_finite("t-end", t_end)
         n = int(round(t_end / dt)) if dt > 0.0 else 0
         if dt <= 0.0 or t_end <= 0.0 or n < 1 or not math.isclose(n * dt, t_end, rel_tol=1e-9):
             raise InputError(f"t-end {t_end:g} must be a positive whole number of steps of dt {dt:g} > 0")
         y0 = self.initial_coordinates(alpha0) if y0 is None else np.asarray(y0, dtype=float)
         if scheme == "heun":
-            res = march_heun(self.rhs, y0, dt, n)
+            res = compiled.march_heun(self.G, self.Q, y0, dt, n)
         elif scheme == "bdf2":
-            res = march_bdf2(self.rhs, self.jacobian, y0, dt, n)
+            res = compiled.march_bdf2(self.G, self.Q, y0, dt, n)
         else:
             raise InputError(f"unknown scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
         o = self.outputs(res.t, res.y)

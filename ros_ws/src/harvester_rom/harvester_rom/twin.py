@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from aero_struct.cycles import orbit_shape
-from aero_struct.integrate import BDF2, Newton
+
+from .compiled import PolynomialBDF2, warm_up
 
 MODES = ("free", "assimilate")
 NAN = float("nan")
@@ -47,7 +48,8 @@ class Twin:
         self.Vs = rom.basis.V[self.rows]
         self.s_eq = rom.basis.x_eq[self.rows]
         self.power = system.power
-        self.stepper = BDF2(rom.initial_coordinates(alpha0), dt, newton=Newton())
+        self.stepper = PolynomialBDF2(rom.G, rom.Q, rom.initial_coordinates(alpha0), dt)
+        warm_up()
         self.step = 0
         self.cycles = 0
         n_keep = int(4 * 2 * np.pi / 0.05 / dt) + 8  # four periods of the slowest structural mode kept
@@ -65,14 +67,13 @@ class Twin:
         """One window: step the reduced model to `step` and compare with the full model there."""
         if step != self.step + 1:
             raise ValueError(f"window {step} follows window {self.step}: a window is missing")
-        y = self.stepper.trial(lambda y, t: self.rom.rhs(y, t), self.rom.jacobian)
-        self.stepper.commit(y)
+        self.stepper.advance(1)
         self.step = step
         s_fom = np.asarray(s_fom, dtype=float)
         out = self._compare(step, tau, self.state(), s_fom)
         if self.mode == "assimilate" and step % self.every == 0:
             y_new = np.linalg.lstsq(self.Vs, s_fom - self.s_eq, rcond=None)[0]
-            self.stepper = BDF2(y_new, self.dt, tau, newton=self.stepper.newton)
+            self.stepper.restart(y_new, tau)
         return out
 
     def _compare(self, step: int, tau: float, s: np.ndarray, s_fom: np.ndarray) -> TwinStep:
