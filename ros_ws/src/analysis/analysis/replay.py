@@ -4,9 +4,13 @@ Messages go out as recorded (serialized bytes, same topics, types and QoS), in r
 Sim time comes from each message's own stamp (the MCAP publish time the recorder stores); /clock
 is republished as recorded, or made from those stamps when /clock is not among the topics.
 `rate` is sim time (tau) per wall second; without it the replay goes as fast as its subscribers
-acknowledge (it waits for acknowledgement every BATCH messages, so a slower subscriber loses
-nothing).  Replay reads MCAP directly, which makes it deterministic: the same bytes in the same
-order every time.
+acknowledge: a reliable keep-last writer drops its oldest unacknowledged sample when its history
+is full, so each publisher waits for acknowledgement once half its history depth is in flight
+(2500 messages of the data topics and /clock, 50 of the latched ones), and a subscriber that
+receives more slowly loses nothing.  Waiting more often costs the writer's heartbeat period
+(3 s with Fast DDS's defaults, measured) per wait: every 50 messages, 3000 windows took 180 s.
+Replay reads MCAP directly, which makes it deterministic: the same bytes in the same order every
+time.
 """
 from __future__ import annotations
 
@@ -21,7 +25,6 @@ from aero_struct.nodes.window import PeerTimeout
 
 from . import recording
 
-BATCH = 50  # below the depth of every protocol queue (100 and more), so a keep-last listener loses nothing
 ACK_TIMEOUT_S = 30.0
 
 
@@ -46,6 +49,7 @@ def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | N
         with contextlib.suppress(PeerTimeout):  # publish to whoever is there by then
             rt.wait.until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()), wait_subscribers_s,
                           "subscribers")
+        in_flight = {p: 0 for p in {*pubs.values(), clock_pub}}
         count, last_ns = 0, None
         wall0 = tau0 = None
         for m in recording.read_raw(bag_dir, list(pubs)):
@@ -59,15 +63,24 @@ def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | N
             if synth_clock and (last_ns is None or m.publish_time_ns > last_ns):  # sim time only moves forward
                 clock = Clock()
                 clock.clock = protocol.stamp(tau)
-                clock_pub.publish(clock)
+                _publish(clock_pub, clock, in_flight)
                 last_ns = m.publish_time_ns
-            pubs[m.topic].publish(m.data)
+            _publish(pubs[m.topic], m.data, in_flight)
             count += 1
-            if count % BATCH == 0:
-                for p in {*pubs.values(), clock_pub}:
-                    p.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
-        for p in {*pubs.values(), clock_pub}:
+        for p in in_flight:
             p.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         return count
     finally:
         rt.close()
+
+
+def _publish(pub, msg, in_flight: dict) -> None:
+    """Publish, first waiting for the acknowledgement of what is in flight on pub once that is half
+    its history depth."""
+    from rclpy.duration import Duration
+
+    if in_flight[pub] >= max(1, pub.qos_profile.depth // 2):
+        pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        in_flight[pub] = 0
+    pub.publish(msg)
+    in_flight[pub] += 1
