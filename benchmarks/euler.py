@@ -184,6 +184,7 @@ def eigen_benchmarks(fl, sec):
     flutter_boundary(fl, sec, tr, 5.5, 10.0, 0.5, 1e-6, verify=False)
     t_search = time.perf_counter() - t0
     print(f"  of which the search ({res.spectra} spectra): {t_search:8.2f} s, the check: {t_fl - t_search:.2f} s")
+    hopf_benchmark(fl, sec, res, t_fl)
     sigma = coalescence_shift(CoupledSystem(sec, tr, fl, 5.5))
 
     def rebuild_spectrum(system):
@@ -200,6 +201,35 @@ def eigen_benchmarks(fl, sec):
     t_rb = time.perf_counter() - t0
     print(f"flutter boundary, coupled matrix refactorised per U* ({res2.spectra} spectra, no check): {t_rb:8.2f} s "
           f"(ratio {t_rb / t_search:.2f}x the bordered search): U*_F = {res2.ustar_f:.5f}")
+
+
+def hopf_benchmark(fl, sec, scan, t_scan):
+    """The Hopf-point solve (euler_flow.hopf) of the same boundary against the scan above, then
+    flutter-table cells in r (plunge, chi 0.2, r 1 -> 1.2 -> 1.5) continued one from the next."""
+    from euler_flow.hopf import HopfSolver, hopf_boundary
+
+    tr = Transducer()
+    t0 = time.perf_counter()
+    res, point = hopf_boundary(fl, sec, tr, 5.5, 10.0)
+    t_h = time.perf_counter() - t0
+    s = res.search
+    print(f"flutter boundary, Hopf point from the strip-theory start ({s['newton_iterations']} Newton iterations, "
+          f"{s['factorisations']} factorisations, {s['solves']} solves, check included): {t_h:8.2f} s "
+          f"(ratio scan/Hopf {t_scan / t_h:.2f}x): U*_F = {res.ustar_f:.8f} ({res.ustar_f - scan.ustar_f:+.1e} "
+          f"against the scan), omega_F = {res.omega_f:.8f}, residual {s['residual']:.1e}")
+    t0 = time.perf_counter()
+    hopf_boundary(fl, sec, tr, 5.5, 10.0, verify=False)
+    t_n = time.perf_counter() - t0
+    print(f"  of which Newton with its factorisation and series: {t_n:8.2f} s, the check: {t_h - t_n:.2f} s")
+    hs = HopfSolver(fl)
+    prev = None
+    for r in (1.0, 1.2, 1.5):
+        t0 = time.perf_counter()
+        cell, prev = hopf_boundary(fl, sec, Transducer("plunge", 0.2, r), 5.5, 10.0, solver=hs, start=prev)
+        s = cell.search
+        print(f"  table cell plunge chi 0.2 r {r:g} ({'continued from r before' if r > 1.0 else 'strip-theory start'}, "
+              f"{s['factorisations']} factorisations, {s['solves']} solves, check included): "
+              f"{time.perf_counter() - t0:6.2f} s: U*_F = {cell.ustar_f:.6f}")
 
 
 def march_benchmark(fl, sec, baseline: bool):

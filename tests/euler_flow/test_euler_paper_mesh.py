@@ -33,6 +33,17 @@ def test_baseline_flutter_boundary(baseline):
     assert baseline.message == ""  # no other oscillatory mode is unstable at the boundary
 
 
+def test_the_hopf_point_is_the_scanned_boundary(flow96, baseline):
+    """The analysis' Hopf solve from the strip-theory start lands on the scan's boundary (to the
+    scan's 1e-6; measured 5e-13), with the full eigenproblem's residual at round-off (measured
+    1.1e-11) and no other oscillatory mode unstable there."""
+    res = flow96.eigen_analysis().flutter_boundary(SEC, Transducer(), 5.5, 10.0, 0.5)
+    assert res.search["method"] == "hopf" and res.search["restarts"] == 0
+    assert res.ustar_f == pytest.approx(baseline.ustar_f, abs=1e-6)
+    assert res.omega_f == pytest.approx(baseline.omega_f, abs=1e-7)
+    assert res.search["residual"] < 1e-9 and res.search["crossing"] > 0.0
+
+
 def test_boundary_falls_with_mach(baseline):
     u = [baseline.ustar_f]
     for mach in (0.20, 0.30):

@@ -9,7 +9,7 @@ halves the retained end's value).  DenseEigenAnalysis is the eigen-analysis of a
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -117,15 +117,19 @@ class FlutterResult:
     spectra: int
     u_range: tuple[float, float]
     message: str = ""
+    search: dict = field(default_factory=dict)  # how a search other than the scan found it (its figures)
 
     def as_dict(self) -> dict:
-        return {
+        out = {
             "ustar_f": self.ustar_f,
             "omega_f": self.omega_f,
             "spectra": self.spectra,
             "u_range": list(self.u_range),
             "message": self.message,
         }
+        if self.search:
+            out["search"] = dict(self.search)
+        return out
 
 
 def flutter_boundary(

@@ -1,13 +1,17 @@
 """The flow model's eigen-analysis behind the aerodynamic-model contract (EulerFlow.eigen_analysis):
-the flutter boundary (flutter.py), the mode table (modes.py) and the reduced model's eigensolver
-(spectrum.FlowEigen.eigensolver), all by shift-invert Arnoldi on the bordered solves of
-shift_invert.py.  aero_struct.stability.DenseEigenAnalysis is the same face for a small model.
+the flutter boundary (the Hopf point of hopf.py, or where Newton cannot start or converge the
+scan of flutter.py), the mode table (modes.py) and the reduced model's eigensolver
+(spectrum.FlowEigen.eigensolver), all on the bordered solves of shift_invert.py.
+aero_struct.stability.DenseEigenAnalysis is the same face for a small model.
 """
 from __future__ import annotations
+
+from dataclasses import replace
 
 from aero_struct.section import FREEDOMS
 
 from .flutter import flutter_boundary
+from .hopf import HopfError, HopfSolver, hopf_boundary
 from .modes import TABLE_EIGEN, mode_table
 from .spectrum import FlowEigen
 
@@ -21,6 +25,7 @@ class FlowEigenAnalysis:
 
     def __init__(self, flow):
         self.flow = flow
+        self._hopf = None
 
     #: the flutter search's eigenvalues about its shift (k, ncv): with the wake far field 12, since its
     #: loop modes (docs/euler_model.md, Far field) can be the 4 nearest to the shift (16x6 and 32x10
@@ -28,8 +33,17 @@ class FlowEigenAnalysis:
     search_k = {"wake": (12, 40)}
 
     def flutter_boundary(self, section, transducer, u_lo: float, u_hi: float, du: float):
-        k, ncv = self.search_k.get(self.flow.flow.far_field, (4, 20))
-        return flutter_boundary(self.flow, section, transducer, u_lo, u_hi, du, tol=self.tol, k=k, ncv=ncv)
+        """The Hopf point (hopf.hopf_boundary; its centres kept for the next call on this analysis);
+        where it fails, the scan in du over [u_lo, u_hi] refined to tol, with the reason in
+        result.search."""
+        if self._hopf is None:
+            self._hopf = HopfSolver(self.flow)
+        try:
+            return hopf_boundary(self.flow, section, transducer, u_lo, u_hi, solver=self._hopf)[0]
+        except HopfError as err:
+            k, ncv = self.search_k.get(self.flow.flow.far_field, (4, 20))
+            res = flutter_boundary(self.flow, section, transducer, u_lo, u_hi, du, tol=self.tol, k=k, ncv=ncv)
+            return replace(res, search={"method": "scan", "hopf_failed": str(err)})
 
     def mode_table(self, system):
         return mode_table(system)

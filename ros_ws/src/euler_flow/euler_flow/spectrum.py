@@ -86,17 +86,23 @@ class FlowEigen:
             self.factorisations += 1
         return self._shifted[key]
 
+    def kept_near(self, sigma: complex, rel: float) -> complex:
+        """A shift already factorised within rel |sigma| of sigma (the nearest), else sigma."""
+        near = [z for z in self._shifted if abs(z - sigma) <= rel * abs(sigma)]
+        return min(near, key=lambda z: abs(z - sigma)) if near else complex(sigma)
+
     def default_shifts(self, system: CoupledSystem) -> tuple[complex, ...]:
         """i sqrt(k_j) for plunge, pitch and flap at the system's U*."""
         return tuple(1j * w for w in uncoupled_frequencies(system))
 
     def spectrum(self, system: CoupledSystem, shifts=None, *, vectors: bool = False, left: bool = False,
-                 k: int | None = None, warm_start: bool = False) -> Spectrum:
+                 k: int | None = None, warm_start: bool = False, v0: np.ndarray | None = None) -> Spectrum:
         """Eigenvalues of the coupled Jacobian near each shift (merged, least stable first).
 
         vectors: also the right eigenvectors; left: also the left ones (adjoint Arnoldi on the same
         factorisation, paired by eigenvalue, biorthonormal psi^H phi = 1).  warm_start: start
-        ARPACK at each shift from the leading Ritz vector of the previous call at that shift.
+        ARPACK at each shift from the leading Ritz vector of the previous call at that shift;
+        v0: start it from this vector instead (an eigenvector known from elsewhere).
         """
         shifts = self.default_shifts(system) if shifts is None else tuple(complex(s) for s in shifts)
         k = self.k if k is None else k
@@ -105,9 +111,9 @@ class FlowEigen:
         for sigma in shifts:
             sf = self.shifted(sigma)
             op = ShiftInvert(system, sf)
-            v0 = self._v0.get(sf.sigma) if warm_start else None
+            start = v0 if v0 is not None else (self._v0.get(sf.sigma) if warm_start else None)
             want_vec = vectors or left or warm_start
-            out = _arnoldi(op.operator(), sf.sigma, k, self.ncv, self.tol, want_vec, v0)
+            out = _arnoldi(op.operator(), sf.sigma, k, self.ncv, self.tol, want_vec, start)
             lam, phi = (out if want_vec else (out, None))
             if warm_start:
                 self._v0[sf.sigma] = phi[:, np.argmax(lam.real)].copy()
