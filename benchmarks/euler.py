@@ -10,14 +10,16 @@ model at dt = 0.2 (march_bdf2 with factor=flow.coupled_factor, continuing from r
 Then the eigen-analysis (euler_flow.spectrum, flutter): one spectrum at U* = 7 (plunge, chi 0.2, r 1) about the
 three uncoupled structural frequencies, bordered on the U*-independent flow factorisation, against
 scipy's eigs(J, sigma) on the assembled coupled matrix (its default LU) in the same run; one
-baseline flutter boundary, against the same search with the coupled matrix J(U*) - sigma I
-refactorised for every U* (the unexploited full rebuild); with --march, the 3000-tau limit-cycle
-march (U* = 7, plunge, chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle (and with --march-baseline
-the same march keeping only the factor in use, in the same process, with the ratio).
+baseline flutter boundary by the scan and by the Hopf point (with flutter-table cells continued in
+r), the scan against the same search with the coupled matrix J(U*) - sigma I refactorised for every
+U* (the unexploited full rebuild); with --march, the 3000-tau limit-cycle march (U* = 7, plunge,
+chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle (and with --march-baseline the same march
+keeping only the factor in use, with --march-transposed the same march on the transposed solves of
+before, each in the same process, with the ratio and the cycle's difference).
 
   .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--far-field F] [--repeat 5]
-                                      [--march [--march-baseline]]
-                                      [--no-eigen]
+                                      [--march [--march-baseline] [--march-transposed]]
+                                      [--no-eigen] [--no-kernels]
 """
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ import scipy.sparse.linalg as spla
 from aero_struct import CoupledSystem, SectionParams, Transducer
 from aero_struct.integrate import SparseFactor, march_bdf2
 from euler_flow import EulerFlow
-from euler_flow.linsolve import TUNED_OPTIONS
+from euler_flow.linsolve import TunedFactory, TunedLU
 from euler_flow.params import FAR_FIELDS, FlowParams
 
 
@@ -62,6 +64,8 @@ def main():
     ap.add_argument("--march", action="store_true", help="also the 3000-tau limit-cycle march (minutes)")
     ap.add_argument("--march-baseline", action="store_true",
                     help="with --march: the same march keeping only the factor in use (6 more minutes)")
+    ap.add_argument("--march-transposed", action="store_true",
+                    help="with --march: the same march on the transposed solves of before (3 more minutes)")
     ap.add_argument("--no-eigen", action="store_true", help="skip the spectrum and flutter benchmarks")
     ap.add_argument("--no-kernels", action="store_true", help="skip the kernel, LU and step benchmarks")
     a = ap.parse_args()
@@ -77,7 +81,7 @@ def main():
     if not a.no_eigen:
         eigen_benchmarks(fl, sec)
     if a.march:
-        march_benchmark(fl, sec, a.march_baseline)
+        march_benchmark(fl, sec, a.march_baseline, a.march_transposed)
 
 
 def kernels(fl, sec, a, rep):
@@ -106,13 +110,12 @@ def kernels(fl, sec, a, rep):
     st = timeit(lambda: tt[3].solve(b), 10 * rep)
     sd = timeit(lambda: td[3].solve(b), 10 * rep)
     perm = fl.coupled_factor.perm
-    plain = spla.splu(A[perm][:, perm].tocsc(), **TUNED_OPTIONS)  # the same factor, not transposed
-    bp = b[perm]
-    sp_ = timeit(lambda: plain.solve(bp), 10 * rep)
-    show("solve, tuned", st)
-    show("solve, tuned order, untransposed factor (trans N)", sp_)
+    transposed = TunedLU(A, perm, transposed=True)  # the path before: the factor of the transpose, trans T
+    sp_ = timeit(lambda: transposed.solve(b), 10 * rep)
+    show("solve, tuned (plain solve of P A P^T's factor)", st)
+    show("solve, tuned order, transposed factor (trans T)", sp_)
     show("solve, scipy default", sd)
-    print(f"ratio untransposed/transposed solve: {sp_[0] / st[0]:.2f}x")
+    print(f"ratio transposed/plain solve: {sp_[0] / st[0]:.2f}x")
     print(f"tuned LU: nnz(L+U) = {tt[3].nnz / 1e6:.2f} M, relres {tt[3].relres:.1e}, fallback {tt[3].fallback}; "
           f"default: {(td[3]._lu.L.nnz + td[3]._lu.U.nnz) / 1e6:.2f} M")
     print(f"ratio default/tuned: factor {td[0] / tt[0]:.2f}x, solve {sd[0] / st[0]:.2f}x")
@@ -232,17 +235,21 @@ def hopf_benchmark(fl, sec, scan, t_scan):
               f"{time.perf_counter() - t0:6.2f} s: U*_F = {cell.ustar_f:.6f}")
 
 
-def march_benchmark(fl, sec, baseline: bool):
+def march_benchmark(fl, sec, baseline: bool, transposed: bool):
     from aero_struct.cycles import measure_cycle
     from euler_flow.march import march
 
     tr = Transducer("plunge", 0.2, 1.0)
     S = CoupledSystem(sec, tr, fl, 7.0)
-    runs = [("factor library (default)", 16)] + ([("baseline: only the factor in use", 1)] if baseline else [])
-    walls = []
-    for name, keep in runs:
+    runs = [("factor library (default)", 16, None)]
+    if baseline:
+        runs.append(("baseline: only the factor in use", 1, None))
+    if transposed:
+        runs.append(("baseline: the transposed solves of before", 16, TunedFactory(fl.coupled_factor.perm, True)))
+    walls, cycles = [], []
+    for name, keep, factor in runs:
         print(f"march 3000 tau, {name}:")
-        res = march(S, 0.2, 15000, window=1000, keep_factors=keep,
+        res = march(S, 0.2, 15000, window=1000, keep_factors=keep, factor=factor,
                     progress=lambda p: print(f"  window {p.window:3d}  tau {p.tau:7.1f}  "
                                              f"Newton {p.newton_iterations:5d}  "
                                              f"factorisations {p.factorisations:3d}  residual {p.residual:.2e}  "
@@ -256,8 +263,10 @@ def march_benchmark(fl, sec, baseline: bool):
               f"Newton iterations per step, {st['factorisations']} factorisations, {st['factors_kept']} kept")
         print(f"  cycle: alpha {m.alpha:.5f}  xi {m.xi:.5f}  v {m.v:.5f}  power {m.power:.4e}  "
               f"period {m.period:.3f}  {m.status}")
-    if baseline:
-        print(f"ratio baseline/library: {walls[1] / walls[0]:.2f}x")
+        cycles.append(np.array([m.alpha, m.xi, m.v, m.power]))
+    for (name, _, _), wall, cyc in zip(runs[1:], walls[1:], cycles[1:]):
+        diff = np.abs(cyc / cycles[0] - 1.0).max()
+        print(f"ratio {name} / default: {wall / walls[0]:.2f}x; cycle (alpha, xi, v, power) equal to {diff:.1e}")
 
 
 if __name__ == "__main__":

@@ -155,8 +155,12 @@ def test_tuned_lu_solves_and_transposes():
     b = rng.standard_normal(w.size)
     assert np.linalg.norm(A @ lu.solve(b) - b) <= 1e-10 * np.linalg.norm(b)
     assert np.linalg.norm(A.T @ lu.solve(b, trans="T") - b) <= 1e-10 * np.linalg.norm(b)
+    forced = TunedLU(A, perm, transposed=True)  # the other path of a real matrix gives the same solve
+    assert not lu.transposed and forced.transposed
+    assert np.linalg.norm(forced.solve(b) - lu.solve(b)) <= 1e-10 * np.linalg.norm(lu.solve(b))
     Ac = (J - 0.08j * sp.identity(w.size)).tocsc()
     luc = TunedLU(Ac, perm)
+    assert luc.transposed
     bc = b + 1j * rng.standard_normal(w.size)
     # J - sigma I is ill-conditioned (1/vol row scaling over decades, eigenvalues near sigma):
     # backward-stable solves give relative residuals ~ eps cond, measured 1e-8 here

@@ -5,12 +5,15 @@ the structural and electrical unknowns go last, and SuperLU runs with
 
   splu(P A P^T, permc_spec='NATURAL', diag_pivot_thresh=0.001, options=dict(SymmetricMode=True))
 
-(measured 0.27 s per factorisation on 96x32 against 1.2 s for scipy's default).  SuperLU is
-handed the transpose (P A P^T)^T, and A x = b is solved as a transposed solve of that factor:
-SuperLU's transposed triangular solves are faster than its plain ones on the same factor
-(measured on 96x32 over several runs: 7.5-10 ms against 14-18 ms real, 13-26 ms against 29-39 ms
-complex), and the solves bound the march and the Arnoldi iterations.  Adjoint solves get their
-own factor of P A P^T on first use, for the same reason.  Never combine a fill-reducing order
+(measured 0.27 s per factorisation on 96x32 against 1.2 s for scipy's default).  The solves
+bound the march and the Arnoldi iterations, and which of SuperLU's triangular solves is faster
+has changed with scipy: with scipy 1.17, on 96x32, the plain solve of the factor of P A P^T takes
+6.7-7.6 ms against 8.9-9.2 ms for the transposed solve of the factor of its transpose (real,
+three interleaved rounds of 40), and 16.6-20.2 ms against 16.1-16.4 ms complex (with the scipy
+of before, the transposed solve was the faster one in both: 7.5-10 ms against 14-18 ms real).  So
+a real matrix is factorised as P A P^T and solved plainly (its T and H solves from the same
+factor); a complex one as (P A P^T)^T, A x = b being a transposed solve of that factor, with its
+adjoint solves on a factor of P A P^T made on first use.  Never combine a fill-reducing order
 with scipy's default threshold 1.0 (measured 4 s to 73 s).  After each factorisation the
 relative residual of one random solve is checked; above RELRES_MAX it falls back to scipy's
 default (COLAMD, threshold 1.0), which never collapses.
@@ -72,18 +75,21 @@ def coupled_permutation(flow_perm: np.ndarray, n_before: int = 6, n_after: int =
 class TunedLU:
     """LU of a sparse matrix A under the symmetric pre-permutation perm, with .solve(b, trans).
 
-    A x = b is solved as (P A P^T)(P x) = P b on SuperLU's factor of B = (P A P^T)^T, with its
-    transposed solve (the fast path): B^T y = P b.  The first A^T or A^H solve factorises
-    P A P^T as well, so that those also take the fast path (C^T y, C^H y = P b).
+    A x = b is solved as (P A P^T)(P x) = P b.  Real A: on SuperLU's factor of P A P^T, its plain
+    solve (and its T and H solves for A^T, A^H).  Complex A (`transposed`): on the factor of
+    B = (P A P^T)^T with its transposed solve B^T y = P b, and the first A^T or A^H solve
+    factorises P A P^T as well (C^T y, C^H y = P b): the faster paths (module docstring).
+    `transposed` set overrides the choice by type (benchmarks/euler.py measures both).
     """
 
-    def __init__(self, A, perm: np.ndarray, check: bool = True):
+    def __init__(self, A, perm: np.ndarray, check: bool = True, transposed: bool | None = None):
         A = sp.csc_matrix(A)
         self.shape = A.shape
         self.perm = np.asarray(perm)
         self.fallback = False
+        self.transposed = np.iscomplexobj(A.data) if transposed is None else transposed
         self._Ap = A[self.perm][:, self.perm].tocsc()
-        self._lu = spla.splu(self._Ap.T.tocsc(), **TUNED_OPTIONS)
+        self._lu = spla.splu(self._Ap.T.tocsc() if self.transposed else self._Ap, **TUNED_OPTIONS)
         self._lu_adjoint = None
         self.relres = None
         if check:
@@ -107,7 +113,9 @@ class TunedLU:
         if self.fallback:
             return self._lu.solve(b, trans=trans)
         bp = np.ascontiguousarray(b[self.perm])
-        if trans == "N":
+        if not self.transposed:
+            y = self._lu.solve(bp, trans=trans)
+        elif trans == "N":
             y = self._lu.solve(bp, trans="T")
         else:
             if self._lu_adjoint is None:
@@ -119,10 +127,11 @@ class TunedLU:
 
 
 class TunedFactory:
-    """Callable A -> TunedLU(A, perm): pass as ``factor=`` to aero_struct.integrate.march_bdf2."""
+    """Callable A -> TunedLU(A, perm[, transposed]): pass as ``factor=`` to
+    aero_struct.integrate.march_bdf2."""
 
-    def __init__(self, perm: np.ndarray):
-        self.perm = perm
+    def __init__(self, perm: np.ndarray, transposed: bool | None = None):
+        self.perm, self.transposed = perm, transposed
 
     def __call__(self, A) -> TunedLU:
-        return TunedLU(A, self.perm)
+        return TunedLU(A, self.perm, transposed=self.transposed)
