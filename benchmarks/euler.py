@@ -14,11 +14,12 @@ baseline flutter boundary by the scan and by the Hopf point (with flutter-table 
 r), the scan against the same search with the coupled matrix J(U*) - sigma I refactorised for every
 U* (the unexploited full rebuild); with --march, the 3000-tau limit-cycle march (U* = 7, plunge,
 chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle (and with --march-baseline the same march
-keeping only the factor in use, with --march-transposed the same march on the transposed solves of
-before, each in the same process, with the ratio and the cycle's difference).
+keeping only the factor in use, with --march-before the same march with the geometric ordering of
+before, with plain and with transposed solves, each in the same process, with the ratio and the
+cycle's difference).
 
   .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--far-field F] [--repeat 5]
-                                      [--march [--march-baseline] [--march-transposed]]
+                                      [--march [--march-baseline] [--march-before]]
                                       [--no-eigen] [--no-kernels]
 """
 from __future__ import annotations
@@ -35,7 +36,7 @@ import scipy.sparse.linalg as spla
 from aero_struct import CoupledSystem, SectionParams, Transducer
 from aero_struct.integrate import SparseFactor, march_bdf2
 from euler_flow import EulerFlow
-from euler_flow.linsolve import TunedFactory, TunedLU
+from euler_flow.linsolve import TunedFactory, TunedLU, coupled_permutation
 from euler_flow.params import FAR_FIELDS, FlowParams
 
 
@@ -64,8 +65,9 @@ def main():
     ap.add_argument("--march", action="store_true", help="also the 3000-tau limit-cycle march (minutes)")
     ap.add_argument("--march-baseline", action="store_true",
                     help="with --march: the same march keeping only the factor in use (6 more minutes)")
-    ap.add_argument("--march-transposed", action="store_true",
-                    help="with --march: the same march on the transposed solves of before (3 more minutes)")
+    ap.add_argument("--march-before", action="store_true",
+                    help="with --march: the same march with the geometric ordering, plainly and with the transposed "
+                         "solves of before (6 more minutes)")
     ap.add_argument("--no-eigen", action="store_true", help="skip the spectrum and flutter benchmarks")
     ap.add_argument("--no-kernels", action="store_true", help="skip the kernel, LU and step benchmarks")
     a = ap.parse_args()
@@ -81,7 +83,7 @@ def main():
     if not a.no_eigen:
         eigen_benchmarks(fl, sec)
     if a.march:
-        march_benchmark(fl, sec, a.march_baseline, a.march_transposed)
+        march_benchmark(fl, sec, a.march_baseline, a.march_before)
 
 
 def kernels(fl, sec, a, rep):
@@ -110,12 +112,17 @@ def kernels(fl, sec, a, rep):
     st = timeit(lambda: tt[3].solve(b), 10 * rep)
     sd = timeit(lambda: td[3].solve(b), 10 * rep)
     perm = fl.coupled_factor.perm
-    transposed = TunedLU(A, perm, transposed=True)  # the path before: the factor of the transpose, trans T
+    transposed = TunedLU(A, perm, transposed=True)  # the factor of the transpose, trans T
     sp_ = timeit(lambda: transposed.solve(b), 10 * rep)
-    show("solve, tuned (plain solve of P A P^T's factor)", st)
+    tg = timeit(lambda: TunedLU(A, geometric_permutation(fl)), rep)  # the geometric nested dissection of before
+    sg = timeit(lambda: tg[3].solve(b), 10 * rep)
+    show("solve, tuned (METIS order, plain solve of P A P^T's factor)", st)
     show("solve, tuned order, transposed factor (trans T)", sp_)
+    show("factor, geometric nested dissection", tg)
+    show("solve, geometric nested dissection", sg)
     show("solve, scipy default", sd)
-    print(f"ratio transposed/plain solve: {sp_[0] / st[0]:.2f}x")
+    print(f"ratio transposed/plain solve: {sp_[0] / st[0]:.2f}x; geometric/METIS order: factor {tg[0] / tt[0]:.2f}x, "
+          f"solve {sg[0] / st[0]:.2f}x, nnz(L+U) {tg[3].nnz / 1e6:.2f} M against {tt[3].nnz / 1e6:.2f} M")
     print(f"tuned LU: nnz(L+U) = {tt[3].nnz / 1e6:.2f} M, relres {tt[3].relres:.1e}, fallback {tt[3].fallback}; "
           f"default: {(td[3]._lu.L.nnz + td[3]._lu.U.nnz) / 1e6:.2f} M")
     print(f"ratio default/tuned: factor {td[0] / tt[0]:.2f}x, solve {sd[0] / st[0]:.2f}x")
@@ -235,7 +242,12 @@ def hopf_benchmark(fl, sec, scan, t_scan):
               f"{time.perf_counter() - t0:6.2f} s: U*_F = {cell.ustar_f:.6f}")
 
 
-def march_benchmark(fl, sec, baseline: bool, transposed: bool):
+def geometric_permutation(fl):
+    """The coupled unknowns' order with the geometric nested dissection of before."""
+    return coupled_permutation(fl.flow_permutation("geometric"))
+
+
+def march_benchmark(fl, sec, baseline: bool, before: bool):
     from aero_struct.cycles import measure_cycle
     from euler_flow.march import march
 
@@ -244,8 +256,11 @@ def march_benchmark(fl, sec, baseline: bool, transposed: bool):
     runs = [("factor library (default)", 16, None)]
     if baseline:
         runs.append(("baseline: only the factor in use", 1, None))
-    if transposed:
-        runs.append(("baseline: the transposed solves of before", 16, TunedFactory(fl.coupled_factor.perm, True)))
+    if before:
+        runs.append(("baseline: the geometric nested dissection, plain solves", 16,
+                     TunedFactory(geometric_permutation(fl))))
+        runs.append(("baseline: the geometric nested dissection, transposed solves (the solver of before)", 16,
+                     TunedFactory(geometric_permutation(fl), True)))
     walls, cycles = [], []
     for name, keep, factor in runs:
         print(f"march 3000 tau, {name}:")

@@ -190,5 +190,7 @@ def test_wake_far_field_equilibrium_is_the_vortex_one():
     # and its lift slope too: a steady change of circulation moves every wake value and the mean alike
     assert wake.steady_load_slopes() == pytest.approx(vortex.steady_load_slopes(), rel=1e-10)
     R = wake.rhs(wake.w_s, np.zeros(3), np.zeros(3))
-    assert np.array_equal(R[: wake.nc], vortex.rhs(vortex.w_s, np.zeros(3), np.zeros(3)))
+    # equal to round-off: the wake values equal Gamma(w) to the last place, so its vortices are zero to
+    # ~1e-17 (measured 8.4e-15 on a converged residual of 7.8e-12)
+    np.testing.assert_allclose(R[: wake.nc], vortex.rhs(vortex.w_s, np.zeros(3), np.zeros(3)), rtol=0, atol=1e-13)
     assert np.abs(R[wake.nc:]).max() < 1e-14

@@ -1,7 +1,8 @@
 """Sparse LU tuned for the flow Jacobian (docs/euler_model.md, Sparse LU).
 
-The flow unknowns are pre-permuted by a geometric nested dissection of the (NI x NJc) cell grid,
-the structural and electrical unknowns go last, and SuperLU runs with
+The flow unknowns are pre-permuted by a nested dissection of the graph of the cells' stencil (the
+cross of radius 2, periodic around the section) by METIS (pymetis), the structural and electrical
+unknowns go last, and SuperLU runs with
 
   splu(P A P^T, permc_spec='NATURAL', diag_pivot_thresh=0.001, options=dict(SymmetricMode=True))
 
@@ -18,10 +19,14 @@ with scipy's default threshold 1.0 (measured 4 s to 73 s).  After each factorisa
 relative residual of one random solve is checked; above RELRES_MAX it falls back to scipy's
 default (COLAMD, threshold 1.0), which never collapses.
 
-Nested dissection: two radial separators of two cell columns (the stencil has radius 2) at
-i = 0, 1 and i = NI/2, NI/2 + 1 open the ring into two blocks; each block is bisected
-recursively across its longer index direction by a two-cell-thick separator, separators last,
-down to leaves of 16 cells (on 96x32: 5.41 M nonzeros in L+U against 5.72 M with leaves of 32).
+METIS's order has less fill than the geometric nested dissection of before (ORDERINGS; kept for
+the benchmark's baseline): on the BDF2 matrix of 64x24 / 96x32 / 128x48, nnz(L+U) 2.14 / 4.86 /
+10.60 M against 2.29 / 5.40 / 13.54 M and a solve 1.37 / 5.85-6.32 / 13.76 ms against 1.52 /
+7.37 / 17.65 ms.  The geometric one: two radial separators of two cell columns (the stencil has
+radius 2) at i = 0, 1 and i = NI/2, NI/2 + 1 open the ring into two blocks; each block is
+bisected recursively across its longer index direction by a two-cell-thick separator,
+separators last, down to leaves of 16 cells.  METIS's order is deterministic (its default seed):
+the same graph gives the same order.
 """
 from __future__ import annotations
 
@@ -60,9 +65,31 @@ def nested_dissection_cells(ni: int, ncj: int, leaf: int = 16) -> np.ndarray:
     return order
 
 
-def flow_permutation(ni: int, ncj: int) -> np.ndarray:
+def stencil_graph(ni: int, ncj: int) -> list[list[int]]:
+    """Adjacency of the cells (flat ids i NJc + j) through the residual's stencil: i +- 1, 2
+    (periodic) and j +- 1, 2 (within the mesh)."""
+    ids = np.arange(ni * ncj).reshape(ni, ncj)
+    return [[int(ids[(i + d) % ni, j]) for d in (-2, -1, 1, 2)] + [int(ids[i, j + d]) for d in (-2, -1, 1, 2)
+                                                                   if 0 <= j + d < ncj]
+            for i in range(ni) for j in range(ncj)]
+
+
+def metis_cells(ni: int, ncj: int) -> np.ndarray:
+    """Cell order of METIS's nested dissection of the stencil graph."""
+    import pymetis
+
+    order = np.asarray(pymetis.nested_dissection(stencil_graph(ni, ncj))[0])
+    assert np.array_equal(np.sort(order), np.arange(ni * ncj))
+    return order
+
+
+#: the cell orderings: METIS's nested dissection (the default) and the geometric one of before
+ORDERINGS = {"metis": metis_cells, "geometric": nested_dissection_cells}
+
+
+def flow_permutation(ni: int, ncj: int, ordering: str = "metis") -> np.ndarray:
     """Unknown order of the flow block (4 unknowns per cell, kept together)."""
-    cells = nested_dissection_cells(ni, ncj)
+    cells = ORDERINGS[ordering](ni, ncj)
     return (4 * cells[:, None] + np.arange(4)[None]).ravel()
 
 

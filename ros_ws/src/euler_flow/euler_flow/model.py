@@ -80,9 +80,8 @@ class EulerFlow(AeroModel):
         self.wake = WakeLine(self.mesh.radius, self.mesh.far_height) if self.flow.far_field == "wake" else None
         self.n = self.nc + (self.wake.n if self.wake else 0)
         self.cj = ColouredJacobian(self.ni, self.ncj)
-        self.flow_perm = np.concatenate([flow_permutation(self.ni, self.ncj), np.arange(self.nc, self.n)])
-        coupled_perm = coupled_permutation(self.flow_perm)
-        self.coupled_factor = TunedFactory(coupled_perm)
+        self.flow_perm = self.flow_permutation()
+        self.coupled_factor = TunedFactory(coupled_permutation(self.flow_perm))
         self.flow_factor = TunedFactory(self.flow_perm)
         self._scale = np.diag(normalisation(section)) / (math.pi * section.mu)
         self._geom_key = None
@@ -107,6 +106,11 @@ class EulerFlow(AeroModel):
         self.steady_iterations = int(data["iterations"])
         Rw0 = self._flow_block(data["C"], self.w_s, self.g0)
         self._blocks0 = self._blocks(self.w_s, Rw0, data["R_q"], data["R_qd"], data["f_q"], self.g0)
+
+    def flow_permutation(self, ordering: str = "metis") -> np.ndarray:
+        """The order of the flow unknowns for the tuned LU: the cells by `ordering`
+        (linsolve.ORDERINGS), the wake far field's states after them."""
+        return np.concatenate([flow_permutation(self.ni, self.ncj, ordering), np.arange(self.nc, self.n)])
 
     # -- geometry -----------------------------------------------------------------------------
     def geometry(self, q, qd) -> Geometry:
