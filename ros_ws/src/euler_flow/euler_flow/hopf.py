@@ -36,9 +36,9 @@ flow model at M 0.1), or from a neighbouring cell's Hopf point (continuation), w
 smallest singular vector of T there.  At the point found: the residual of the full eigenproblem
 (J - i omega I) x with x = (s, w) (an a-posteriori check of the series), the crossing direction
 Re dlambda/dU* = -Re(y^H T_U s / y^H T_lambda s) (y the left null vector), and the check that no
-other oscillatory mode is unstable there (flutter.VERIFY_*: the modes about the centre, about the
-uncoupled pitch frequency and the one nearest the uncoupled flap frequency).  Where another mode
-is unstable there, Newton starts again from that mode (it crosses at a lower U*).
+other oscillatory mode is unstable there (CHECK_*: the modes nearest the centre, on its
+factorisation, and the one nearest the uncoupled flap frequency).  Where another mode is unstable
+there, Newton starts again from that mode (it crosses at a lower U*).
 """
 from __future__ import annotations
 
