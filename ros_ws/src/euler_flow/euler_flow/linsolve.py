@@ -31,6 +31,7 @@ the same graph gives the same order.
 from __future__ import annotations
 
 import numpy as np
+import pymetis
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -76,8 +77,6 @@ def stencil_graph(ni: int, ncj: int) -> list[list[int]]:
 
 def metis_cells(ni: int, ncj: int) -> np.ndarray:
     """Cell order of METIS's nested dissection of the stencil graph."""
-    import pymetis
-
     order = np.asarray(pymetis.nested_dissection(stencil_graph(ni, ncj))[0])
     assert np.array_equal(np.sort(order), np.arange(ni * ncj))
     return order
