@@ -156,7 +156,7 @@ PREDICTOR_DEGREE = 3
 #: The most substeps a step Newton fails on (the first, or a BDF2 step) is split into (BDF2._start).
 START_SPLIT_MAX = 64
 #: coefficients of x_n, x_{n-1}, ... in the extrapolation of degree p: (-1)^k C(p+1, k+1)
-_EXTRAPOLATION = {k: np.array(c) for k, c in {1: (2.0, -1.0), 2: (3.0, -3.0, 1.0), 3: (4.0, -6.0, 4.0, -1.0)}.items()}
+EXTRAPOLATION = {k: np.array(c) for k, c in {1: (2.0, -1.0), 2: (3.0, -3.0, 1.0), 3: (4.0, -6.0, 4.0, -1.0)}.items()}
 
 
 class BDF2:
@@ -180,7 +180,7 @@ class BDF2:
     def predictor(self) -> np.ndarray:
         """Extrapolation of the committed levels to t_{n+1} (degree 1 to PREDICTOR_DEGREE)."""
         levels = [self.x, self.x_prev, *self.older]
-        return _EXTRAPOLATION[len(levels) - 1] @ np.array(levels)
+        return EXTRAPOLATION[len(levels) - 1] @ np.array(levels)
 
     def trial(self, F, jac, F_n: np.ndarray | None = None) -> np.ndarray:
         """Level n+1 with x' = F(x, t) at t_{n+1}; F_n = F at level n (first step only)."""

@@ -31,7 +31,6 @@ ACK_TIMEOUT_S = 30.0
 def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | None = None,
            domain_id: int | None = None, wait_subscribers_s: float = 3.0) -> int:
     """Republish the recording at bag_dir; returns the number of messages published."""
-    from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
 
     recorded = recording.info(bag_dir)["types"]
@@ -49,7 +48,7 @@ def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | N
         with contextlib.suppress(PeerTimeout):  # publish to whoever is there by then
             rt.wait.until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()), wait_subscribers_s,
                           "subscribers")
-        in_flight = {p: 0 for p in {*pubs.values(), clock_pub}}
+        paced = {p: _Paced(p) for p in {*pubs.values(), clock_pub}}
         count, last_ns = 0, None
         wall0 = tau0 = None
         for m in recording.read_raw(bag_dir, list(pubs)):
@@ -63,24 +62,33 @@ def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | N
             if synth_clock and (last_ns is None or m.publish_time_ns > last_ns):  # sim time only moves forward
                 clock = Clock()
                 clock.clock = protocol.stamp(tau)
-                _publish(clock_pub, clock, in_flight)
+                paced[clock_pub].publish(clock)
                 last_ns = m.publish_time_ns
-            _publish(pubs[m.topic], m.data, in_flight)
+            paced[pubs[m.topic]].publish(m.data)
             count += 1
-        for p in in_flight:
-            p.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        for p in paced.values():
+            p.wait()
         return count
     finally:
         rt.close()
 
 
-def _publish(pub, msg, in_flight: dict) -> None:
-    """Publish, first waiting for the acknowledgement of what is in flight on pub once that is half
-    its history depth."""
-    from rclpy.duration import Duration
+class _Paced:
+    """A publisher that waits for the acknowledgement of what it has in flight once that is half
+    its history depth (module docstring)."""
 
-    if in_flight[pub] >= max(1, pub.qos_profile.depth // 2):
-        pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
-        in_flight[pub] = 0
-    pub.publish(msg)
-    in_flight[pub] += 1
+    def __init__(self, pub):
+        from rclpy.duration import Duration
+
+        self.pub, self.limit, self.in_flight = pub, max(1, pub.qos_profile.depth // 2), 0
+        self.timeout = Duration(seconds=ACK_TIMEOUT_S)
+
+    def wait(self) -> None:
+        self.pub.wait_for_all_acked(self.timeout)
+        self.in_flight = 0
+
+    def publish(self, msg) -> None:
+        if self.in_flight >= self.limit:
+            self.wait()
+        self.pub.publish(msg)
+        self.in_flight += 1

@@ -166,12 +166,11 @@ class FlowTransfer:
 @dataclass
 class HopfPoint:
     """A Hopf point of the coupled flow model: U*_F, omega_F and the structural part s of the
-    eigenvector (normalised by c^H s = 1), with what it cost and how it was checked."""
+    eigenvector (normalised by c^H s = 1, c the start vector), with what it cost and how it was checked."""
 
     ustar: float
     omega: float
     s: np.ndarray
-    c: np.ndarray
     crossing: float  # Re dlambda/dU* (> 0: the mode destabilises as U* grows)
     residual: float  # |(J - i omega I) x| / |x|
     x: np.ndarray  # the eigenvector in the coupled order (q, q', w, v), w = -(R_w - i omega I)^-1 C s
@@ -274,7 +273,7 @@ class HopfSolver:
         system = CoupledSystem(section, transducer, self.flow, u)
         x = np.empty(system.n, dtype=complex)
         x[system.structure_indices()], x[system.iw] = s, transfer.flow_vector(lam, s[0:6])
-        return HopfPoint(float(u), float(w), s, c, crossing, self.residual(system, lam, x), x, iterations,
+        return HopfPoint(float(u), float(w), s, crossing, self.residual(system, lam, x), x, iterations,
                          centres)
 
     def residual(self, system: CoupledSystem, lam: complex, x: np.ndarray) -> float:

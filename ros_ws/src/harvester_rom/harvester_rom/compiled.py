@@ -32,11 +32,11 @@ import time
 import numba
 import numpy as np
 
-from aero_struct.integrate import _EXTRAPOLATION, PREDICTOR_DEGREE, START_SPLIT_MAX, MarchError, MarchResult
+from aero_struct.integrate import EXTRAPOLATION, PREDICTOR_DEGREE, START_SPLIT_MAX, MarchError, MarchResult
 
-#: predictor coefficients, row p - 1 for degree p (integrate._EXTRAPOLATION), zero-padded
+#: predictor coefficients, row p - 1 for degree p (integrate.EXTRAPOLATION), zero-padded
 _PREDICTOR = np.zeros((PREDICTOR_DEGREE, PREDICTOR_DEGREE + 1))
-for _p, _c in _EXTRAPOLATION.items():
+for _p, _c in EXTRAPOLATION.items():
     _PREDICTOR[_p - 1, : _c.size] = _c
 
 # status codes of the compiled marches
