@@ -35,6 +35,22 @@ def test_lco_json_keys(capsys):
     assert out["section"]["beta_alpha"] == 100.0 and out["dt"] == 0.2
 
 
+def test_lco_history_holds_the_march_the_measure_came_from(capsys, tmp_path):
+    import numpy as np
+
+    from aero_struct.cycles import measure_cycle
+
+    path = tmp_path / "h" / "run.npz"
+    assert main(["lco", "--t-end", "1500", "--window", "500", "--history", str(path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    h = np.load(path)
+    assert len(h["t"]) == 1500 / 0.2 + 1 and h["t"][-1] == pytest.approx(1500.0)
+    m = measure_cycle(h["t"], h["alpha"], h["xi"], h["delta"], h["v"], h["power"], 500.0, 0.04)
+    for k in ("alpha", "xi", "delta", "v", "power", "period"):
+        assert getattr(m, k) == out[k], k
+    assert sorted(p.name for p in path.parent.iterdir()) == ["run.npz"]  # written whole, nothing left over
+
+
 def test_rom_json_with_the_first_harmonic(capsys):
     """The paper basis at 7.0 (docs/rom_method.md, section 2) and the first-harmonic cycles: the full
     model's period within 1 % of its marched 74.32 (measured 73.98)."""
@@ -84,6 +100,7 @@ BAD = [
     (["rom", "--mount", "plunge", "--basis", "pairs:3"], "needs 3 eligible pairs"),
     (["rom", "--mount", "plunge", "--ustar", "6.0", "--harmonic"], "no first-harmonic cycle"),
     (["lco", "--cubic", "spring"], "--model rom"),
+    (["lco", "--history", "run.csv"], "--history must name a .npz file"),
     (["rom", "--cubic", "quadratic"], "invalid choice"),
     (["lco", "--mach", "0.2"], "takes no options"),
     (["flutter", "--aero", "euler", "--mesh", "96by32"], "NIxNJ"),

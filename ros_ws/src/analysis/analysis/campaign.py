@@ -242,9 +242,9 @@ def _figures(result) -> dict:
 class Progress:
     """done/total, failures and the time left: a tqdm bar on a terminal, else a line per case."""
 
-    def __init__(self, total: int, done: int, stream=sys.stderr):
-        """stream None: count, print nothing."""
-        self.total, self.done, self.failed, self.stream = total, done, 0, stream
+    def __init__(self, total: int, done: int, stream=sys.stderr, name: str = "sweep"):
+        """stream None: count, print nothing; name: the lines' prefix."""
+        self.total, self.done, self.failed, self.stream, self.name = total, done, 0, stream, name
         self.t0, self.start_done = time.monotonic(), done
         self.bar = None
         if stream is not None and stream.isatty():
@@ -263,7 +263,7 @@ class Progress:
             return
         ran = self.done - self.start_done
         left = (time.monotonic() - self.t0) / ran * (self.total - self.done)
-        print(f"sweep: {self.done}/{self.total} done, {self.failed} failed, about {left:.0f} s left",
+        print(f"{self.name}: {self.done}/{self.total} done, {self.failed} failed, about {left:.0f} s left",
               file=self.stream, flush=True)
 
     def close(self) -> None:
@@ -292,17 +292,20 @@ def sweep(spec_path: str | Path, out: str | Path, jobs: int | None = None, retry
 
 def run_cases(cases: list[Case], axes: list[str], out: str | Path, jobs: int | None = None,
               retry_failed: bool = False, scheduler: str | None = None, cluster: dict | None = None,
-              progress: bool = True) -> dict:
-    """sweep() on cases made by a program (a power map) rather than read from a SPEC; progress:
-    False for no progress lines."""
+              progress: bool = True, store: str | Path | None = None, name: str = "sweep") -> dict:
+    """sweep() on cases made by a program (a power map, reproduce) rather than read from a SPEC;
+    progress: False for no progress lines; store: the folder of the case files (default
+    out/cases), which campaigns sharing cases share; name: the progress lines' prefix."""
     n_jobs = _jobs(jobs)
     out = Path(out)
-    (out / "cases").mkdir(parents=True, exist_ok=True)
+    store = out / "cases" if store is None else Path(store)
+    for folder in (out, store):
+        folder.mkdir(parents=True, exist_ok=True)
     code = code_version()
     keys = [c.key(code) for c in cases]
     done = {}
     for k in keys:
-        rec = _read_case(out / "cases" / f"{k}.json")
+        rec = _read_case(store / f"{k}.json")
         if rec is not None and (rec["status"] == "ok" or not retry_failed):
             done[k] = rec
     todo = {}
@@ -310,12 +313,12 @@ def run_cases(cases: list[Case], axes: list[str], out: str | Path, jobs: int | N
         if k not in done:
             todo.setdefault(k, c)  # a case listed twice runs once
     todo = list(todo.items())
-    bar = Progress(len(set(keys)), len(set(keys)) - len(todo), sys.stderr if progress else None)
+    bar = Progress(len(set(keys)), len(set(keys)) - len(todo), sys.stderr if progress else None, name)
     runner = _run_dask(todo, scheduler, cluster) if scheduler or cluster else _run(todo, n_jobs)
     try:
         for k, c, res in runner:
             rec = {"key": k, "command": c.command, "params": c.params, "code": code, **res}
-            write_json(out / "cases" / f"{k}.json", rec)
+            write_json(store / f"{k}.json", rec)
             done[k] = rec
             bar.step(res["status"] != "ok")
     finally:

@@ -55,10 +55,13 @@ def _results(res: dict) -> dict[tuple, dict]:
 
 def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ustar: float = 7.0,
               out: str | Path = "results/powermap", jobs: int | None = None, scheduler: str | None = None,
-              options: dict | None = None, refine: int = 40, progress=print) -> dict:
-    """The map (a row per cell), its optimum cell and the refined optimum; writes DIR/powermap.csv,
-    DIR/powermap.png and the campaigns' folders DIR/modes, DIR/lco, DIR/lco_long, DIR/refine.
-    options: further options of every case (mach, mesh, far_field, set, basis ...)."""
+              options: dict | None = None, refine: int = 40, progress=print, march: dict | None = None,
+              store: str | Path | None = None) -> dict:
+    """The map (a row per cell), its optimum cell and the refined optimum; writes DIR/powermap.csv
+    and the campaigns' folders DIR/modes, DIR/lco, DIR/lco_long, DIR/refine.
+    options: further options of every case (mach, mesh, far_field, set ...); march: options of the
+    limit-cycle cases only (basis, scheme, dt); store: one folder for the case files of every
+    campaign (analysis.campaign.run_cases), default each campaign's own."""
     if mount == "none":
         raise InputError("a power map needs a transducer: --mount plunge, pitch or flap")
     if model not in ("fom", "rom"):
@@ -74,11 +77,12 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
     def campaign(command: str, where: str, cells_, extra: dict) -> dict[tuple, dict]:
         cases = [Case(command, {**common, **extra, "chi": c, "r": r}) for c, r in cells_]
         progress(f"power map: {len(cases)} {command} cases in {out / where}")
-        return _results(run_cases(cases, ["chi", "r"], out / where, jobs, scheduler=scheduler))
+        return _results(run_cases(cases, ["chi", "r"], out / where, jobs, scheduler=scheduler, store=store,
+                                  name="power map"))
 
     modes = campaign("modes", "modes", cells, {})
     unstable = [cell for cell in cells if _unstable(modes[cell])]
-    lco = {"model": model, "window": WINDOW}
+    lco = {"model": model, **(march or {}), "window": WINDOW}
     first = campaign("lco", "lco", unstable, {**lco, "t_end": T_END}) if unstable else {}
     again = [cell for cell in unstable if _status(first[cell]) != "settled"]
     long = campaign("lco", "lco_long", again, {**lco, "t_end": T_LONG}) if again else {}
@@ -90,7 +94,7 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
         rows.append({"chi": cell[0], "r": cell[1], "status": status, **{k: values.get(k) for k in FIGURES}})
     settled = [r for r in rows if r["status"] == "settled"]
     best = max(settled, key=lambda r: r["power_common"]) if settled else None
-    refined = _refine(best, chis, rs, common, lco, out, jobs, refine) if best and refine else None
+    refined = _refine(best, chis, rs, common, lco, out, jobs, refine, store) if best and refine else None
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "powermap.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS)
@@ -114,7 +118,8 @@ def _status(rec: dict) -> str:
     return rec["result"]["status"]
 
 
-def _refine(best: dict, chis, rs, common: dict, lco: dict, out: Path, jobs, evaluations: int) -> dict | None:
+def _refine(best: dict, chis, rs, common: dict, lco: dict, out: Path, jobs, evaluations: int,
+            store) -> dict | None:
     """Nelder-Mead on -power_common over (chi, log10 r) from the best cell, inside the grid's box;
     every evaluation is a cached lco case of 3000 tau (a cell that does not settle counts as no power)."""
     from scipy.optimize import minimize
@@ -129,7 +134,7 @@ def _refine(best: dict, chis, rs, common: dict, lco: dict, out: Path, jobs, eval
         key = (round(chi, 12), round(r, 12))
         if key not in seen:
             case = Case("lco", {**common, **lco, "t_end": T_END, "chi": key[0], "r": key[1]})
-            rec = run_cases([case], ["chi", "r"], out / "refine", jobs, progress=False)["records"][0]
+            rec = run_cases([case], ["chi", "r"], out / "refine", jobs, progress=False, store=store)["records"][0]
             ok = _status(rec) == "settled"
             seen[key] = rec["result"]["power_common"] if ok else 0.0
         return -seen[key]

@@ -14,6 +14,7 @@
   aeroharvest repair   a finalised copy of a recording whose recorder was killed
   aeroharvest sweep    a campaign: every case of a SPEC, cached, on a local process pool or Dask
   aeroharvest powermap the mean power over the coupling-resistance plane (the paper's Figure B)
+  aeroharvest reproduce every table and figure of the paper's results, as campaigns
   aeroharvest study    the strip-theory study at the construction point
 
 parser.py holds the options, case.py turns them into a case (the one place a model is chosen),
@@ -28,14 +29,24 @@ import sys
 from aero_struct import InputError
 from aero_struct.integrate import MarchError
 
-from .model_commands import cmd_flutter, cmd_lco, cmd_modes, cmd_powermap, cmd_project, cmd_rom, cmd_study, cmd_sweep
+from .model_commands import (
+    cmd_flutter,
+    cmd_lco,
+    cmd_modes,
+    cmd_powermap,
+    cmd_project,
+    cmd_reproduce,
+    cmd_rom,
+    cmd_study,
+    cmd_sweep,
+)
 from .parser import build_parser
 from .run_commands import cmd_compare, cmd_cosim, cmd_repair, cmd_replay, cmd_report, cmd_status, cmd_stop
 
 COMMANDS = {"flutter": cmd_flutter, "lco": cmd_lco, "modes": cmd_modes, "rom": cmd_rom, "project": cmd_project,
             "cosim": cmd_cosim, "compare": cmd_compare, "report": cmd_report, "replay": cmd_replay,
             "repair": cmd_repair, "study": cmd_study, "status": cmd_status, "stop": cmd_stop, "sweep": cmd_sweep,
-            "powermap": cmd_powermap}
+            "powermap": cmd_powermap, "reproduce": cmd_reproduce}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,9 +1,12 @@
 """The commands that compute on a model: flutter, modes, lco, rom, project and study."""
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from aero_struct import InputError
 from aero_struct.checks import check_ustar
@@ -36,6 +39,8 @@ def cmd_lco(args) -> int:
         raise InputError("--cubic is for the reduced model (--model rom)")
     system = case.system()
     long_march = system.aero.has_flow_states
+    if args.history and not args.history.endswith(".npz"):
+        raise InputError(f"--history must name a .npz file, got {args.history!r}")
     if args.checkpoint and not long_march:
         raise InputError("--checkpoint is for the flow model (a strip-theory march takes about a second)")
     wall = time.perf_counter()
@@ -52,6 +57,8 @@ def cmd_lco(args) -> int:
                       progress=None if args.json else output.march_progress, progress_every=5000)
     wall = time.perf_counter() - wall
     m = run.measure
+    if args.history:
+        write_history(args.history, run)
     if args.plot:
         from ..plots import plot_response
 
@@ -65,6 +72,15 @@ def cmd_lco(args) -> int:
                      f"{args.scheme} dt {args.dt:g}, {args.t_end:g} tau, last {args.window:g}): {m.status}, "
                      f"{m.cycles} whole cycles", m, wall)
     return 0
+
+
+def write_history(path: str, run) -> None:
+    """The march's history as a .npz (arrays t, xi, alpha, delta, v, power), written atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp.npz")
+    np.savez(tmp, t=run.t, xi=run.q[:, 0], alpha=run.q[:, 1], delta=run.q[:, 2], v=run.v, power=run.power)
+    os.replace(tmp, path)
 
 
 def cmd_modes(args) -> int:
@@ -135,8 +151,8 @@ def cmd_sweep(args) -> int:
 def cmd_powermap(args) -> int:
     from .. import powermap as pm
 
-    options = {k: v for k, v in (("mach", args.mach), ("mesh", args.mesh), ("far_field", args.far_field),
-                                 ("basis", args.basis)) if v is not None}
+    options = {k: v for k, v in (("mach", args.mach), ("mesh", args.mesh), ("far_field", args.far_field))
+               if v is not None}
     if args.basis is not None and args.model != "rom":
         raise InputError("--basis is for the reduced model (--model rom)")
     if args.set:
@@ -144,7 +160,8 @@ def cmd_powermap(args) -> int:
     say = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
     wall = time.perf_counter()
     res = pm.power_map(args.aero, args.mount, args.model, args.chi, args.r, args.ustar, args.out, args.jobs,
-                       args.scheduler, options, args.refine, say)
+                       args.scheduler, options, args.refine, say,
+                       march=None if args.basis is None else {"basis": args.basis})
     contours = None
     if args.aero != "strip":  # strip theory's map on the same grid, as white contours
         strip = {k: v for k, v in options.items() if k == "set"}
@@ -155,4 +172,25 @@ def cmd_powermap(args) -> int:
     if args.json:
         return output.emit_json(res)
     output.powermap_lines(res)
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from ..reproduce import reproduce
+
+    euler = {k: v for k, v in (("mesh", args.mesh), ("far_field", args.far_field)) if v is not None}
+    if euler and args.aero == "strip":
+        raise InputError("--mesh and --far-field are options of the flow model (--aero euler or all)")
+    if "mesh" in euler:
+        from euler_flow.params import MeshParams
+
+        MeshParams.from_label(args.mesh)  # a bad mesh is refused before any case runs
+    res = reproduce(args.aero, args.only, args.out, args.jobs, args.scheduler, euler,
+                    say=lambda line: print(line, file=sys.stderr, flush=True))
+    if args.json:
+        output.emit_json(res)
+    if res["failed"]:
+        print(f"aeroharvest: reproduce: {res['failed']} of {res['cases']} cases failed (see {res['index']})",
+              file=sys.stderr)
+        return 1
     return 0

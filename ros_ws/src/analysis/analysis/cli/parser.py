@@ -104,6 +104,7 @@ def build_parser() -> Parser:
     p.add_argument("--window", type=finite, default=1000.0, help="measured tail of the march (default 1000)")
     p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
     p.add_argument("--plot", metavar="PNG", help="write the response (alpha, xi, v against tau) to this PNG")
+    p.add_argument("--history", metavar="NPZ", help="write the history (t, xi, alpha, delta, v, power) to this .npz")
     p.add_argument("--checkpoint", metavar="FILE", default=None,
                    help="flow model: checkpoint file (both BDF2 levels) written every 500 steps; an existing one of "
                         "the same case is continued")
@@ -213,6 +214,18 @@ def build_parser() -> Parser:
     p.add_argument("--scheduler", metavar="ADDR", default=None, help="a running Dask scheduler")
     p.add_argument("--out", required=True, metavar="DIR", help="powermap.csv, powermap.png and the campaigns")
     p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("reproduce", help="every table and figure of the paper's results, as campaigns")
+    p.add_argument("--aero", choices=("strip", "euler", "all"), default="all",
+                   help="strip theory, the flow model or both (default all)")
+    p.add_argument("--only", nargs="+", default=None, metavar="NAME",
+                   help="only these: modes, baseline, flutter, power, lco, variants, span, shape, response")
+    p.add_argument("--mesh", default=None, metavar="NIxNJ", help="euler: the mesh (default 96x32, the paper's)")
+    p.add_argument("--far-field", choices=FAR_FIELDS, default=None, help="euler: far-field reference state")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default the number of cores)")
+    p.add_argument("--scheduler", metavar="ADDR", default=None, help="a running Dask scheduler")
+    p.add_argument("--out", required=True, metavar="DIR", help="tables (.csv, .md), figures (.png), index.md")
+    p.add_argument("--json", action="store_true", help="the files written and the counts as JSON on stdout")
 
     p = sub.add_parser("study", help="the strip-theory study at the construction point")
     p.add_argument("--ustar", type=finite, default=PAPER["ustar"])
