@@ -113,6 +113,20 @@ def test_one_process_and_a_pool_give_the_same_results_and_new_code_recomputes(tm
     assert campaign.sweep(path, tmp_path / "one", jobs=1)["ran"] == 3  # a change of the code: every case again
 
 
+def test_the_code_version_is_the_computing_code_not_the_tables(tmp_path, monkeypatch):
+    """A case's result comes through analysis.cli: the campaign and table modules are left out of
+    the code version, every other source file is in it."""
+    import analysis
+
+    root = Path(analysis.__file__).parent
+    assert all((root / name).exists() for name in campaign.ORCHESTRATION)
+    version, left_out = campaign.code_version(), campaign.ORCHESTRATION
+    monkeypatch.setattr(campaign, "ORCHESTRATION", ())
+    assert campaign.code_version() != version
+    monkeypatch.setattr(campaign, "ORCHESTRATION", (*left_out, "runs.py"))  # a module that computes cases is in it
+    assert campaign.code_version() != version
+
+
 class _Terminal(io.StringIO):
     def isatty(self) -> bool:
         return True

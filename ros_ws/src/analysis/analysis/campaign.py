@@ -66,16 +66,24 @@ CLUSTERS = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster", "
             "htcondor": "HTCondorCluster", "moab": "MoabCluster", "oar": "OARCluster", "local": "LocalCluster"}
 #: the packages whose source makes a case's result (the code version)
 PACKAGES = ("aero_struct", "euler_flow", "harvester_rom", "analysis")
+#: the modules of analysis that plan campaigns and write their tables and figures but never compute
+#: a case (a case runs through analysis.cli): left out of the code version, so that a change to a
+#: table or a figure does not recompute hours of cases
+ORCHESTRATION = ("campaign.py", "powermap.py", "reproduce.py", "reproduce_tables.py", "reproduce_figures.py",
+                 "paper_values.py")
 
 
 def code_version() -> str:
-    """A hash of every Python source file of PACKAGES (12 hexadecimal digits)."""
+    """A hash of every Python source file of PACKAGES but analysis's ORCHESTRATION (12 hexadecimal
+    digits)."""
     import importlib
 
     h = hashlib.sha256()
     for name in PACKAGES:
         root = Path(importlib.import_module(name).__file__).parent
         for path in sorted(root.rglob("*.py")):
+            if name == "analysis" and path.parent == root and path.name in ORCHESTRATION:
+                continue
             h.update(str(path.relative_to(root.parent)).encode())
             h.update(path.read_bytes())
     return h.hexdigest()[:12]
