@@ -10,7 +10,10 @@ With --euler, the same on the flow model: the build (eigen-analysis and tensors)
 march against the full model's march.  Budgets (docs/benchmarks.md): ROM march over 3000 tau
 <= 0.1 s, build on 96x32 <= 30 s.
 
-    .venv/bin/python benchmarks/rom.py [--repeats N] [--euler [NIxNJ]]
+    .venv/bin/python benchmarks/rom.py [--repeats N] [--euler [NIxNJ]] [--cells [NIxNJ]]
+
+--cells: the flow model's reduced model at power-map cells, continued modes against a fresh
+Arnoldi eigen-analysis per cell (goal <= 2 s a cell on 96x32).
 """
 import aero_struct  # noqa: F401  # isort: skip  (before numpy: one BLAS thread, aero_struct/__init__.py)
 import argparse
@@ -32,10 +35,54 @@ def main():
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--euler", metavar="NIxNJ", nargs="?", const="96x32",
                     help="also the flow model (default mesh 96x32, M 0.1): build and reduced march (minutes)")
+    ap.add_argument("--cells", metavar="NIxNJ", nargs="?", const="96x32",
+                    help="the flow model's ROM at power-map cells: continued modes against a fresh Arnoldi solve")
     a = ap.parse_args()
+    if a.cells:
+        cells(a.cells)
+        return
     strip(a.repeats)
     if a.euler:
         euler(a.euler)
+
+
+#: power-map cells (mount, chi, r) at U* 7 over the paper's grid, its anchors among them
+CELLS = tuple(("plunge", c, r) for c in (1.0, 0.5, 0.05) for r in (10 ** -0.5, 10 ** 0.25, 10.0)) + tuple(
+    ("pitch", c, r) for c in (1.0, 0.2) for r in (10 ** -0.25, 1.0, 10 ** 0.75))
+
+
+def cells(mesh: str):
+    """The reduced model (paper basis at U* 7) at each of CELLS on one flow model: today's path, a
+    fresh Arnoldi eigen-analysis per cell (FlowEigen about the plunge and pitch frequencies, two
+    factorisations), against the eigenpairs continued from the baseline's (euler_flow.continuation:
+    the reference and its centres made once, at the first cell), with the retained eigenvalues'
+    difference and the 3000-tau cycle of each."""
+    from aero_struct import CoupledSystem, SectionParams, Transducer
+    from euler_flow import EulerFlow
+    from euler_flow.modes import TABLE_EIGEN
+    from euler_flow.spectrum import FlowEigen
+
+    sec = SectionParams()
+    flow = EulerFlow(sec, mach=0.10, mesh=mesh)
+    print(f"euler {mesh}: the reduced model at {len(CELLS)} power-map cells, U* 7, paper basis")
+    print(f"  {'cell':<22s} {'Arnoldi':>8s} {'continued':>9s}  method        |d lambda|  alpha (Arnoldi, rel. diff)")
+    t_a, t_c = [], []
+    for mount, chi, r in CELLS:
+        at = lambda u, tr=Transducer(mount, chi, r): CoupledSystem(sec, tr, flow, u)  # noqa: E731
+        arnoldi = FlowEigen(flow, **TABLE_EIGEN).eigensolver(freedoms=("plunge", "pitch"))
+        ta, ra = timed(lambda: build_rom(at, 7.0, eigensolver=arnoldi), 1)
+        tc, rc = timed(lambda: build_rom(at, 7.0), 1)
+        t_a.append(ta)
+        t_c.append(tc)
+        dl = max(abs(m.eigenvalue - n.eigenvalue) for (_, m), (_, n) in zip(ra.basis.modes, rc.basis.modes))
+        alpha = [np.abs(rom.march(t_end=3000.0, dt=0.2, scheme="bdf2").q[-5000:, 1]).max() for rom in (ra, rc)]
+        method = rc.build["eigen_method"].split(" ")[0]
+        print(f"  {mount} {chi:4.2f} {r:7.3f}      {ta:7.2f}s {tc:8.2f}s  {method:<12s} {dl:10.1e}  "
+              f"{alpha[0]:.6f} ({alpha[1] / alpha[0] - 1:+.1e})")
+    rest = t_c[1:]
+    print(f"  Arnoldi: {np.mean(t_a):.2f} s a cell; continued: the first cell (the reference and its centres) "
+          f"{t_c[0]:.1f} s, the others {np.mean(rest):.2f} s mean, {np.median(rest):.2f} s median, "
+          f"{max(rest):.2f} s most; ratio {np.mean(t_a) / np.mean(rest):.1f} (goal: <= 2 s a cell)")
 
 
 def euler(mesh: str):

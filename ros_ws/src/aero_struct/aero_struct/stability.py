@@ -221,7 +221,8 @@ class DenseEigenAnalysis:
         """Every mode of the coupled Jacobian (the paper's Table 1 holds the structural ones)."""
         return modes(system)
 
-    def eigensolver(self, freedoms=None, transducer_pole: bool = False) -> Callable:
+    def eigensolver(self, freedoms=None, transducer_pole: bool = False, real_modes: bool = False,
+                    pairs: int = 2) -> Callable:
         """The eigen-solver of the reduced model's basis: the dense solve (it finds every mode, the
-        flap pair and the transducer pole among them, so freedoms and transducer_pole change nothing)."""
+        flap pair, the real modes and the transducer pole among them, so the arguments change nothing)."""
         return dense_eigensolver

@@ -10,6 +10,7 @@ from dataclasses import replace
 
 from aero_struct.section import FREEDOMS
 
+from .continuation import ContinuationError, continued_eigenpairs, reference
 from .flutter import flutter_boundary
 from .hopf import HopfError, HopfSolver, hopf_boundary
 from .modes import TABLE_EIGEN, mode_table
@@ -48,7 +49,29 @@ class FlowEigenAnalysis:
     def mode_table(self, system):
         return mode_table(system)
 
-    def eigensolver(self, freedoms: tuple[str, ...] = FREEDOMS, transducer_pole: bool = False):
-        """FlowEigen.eigensolver with the mode table's ARPACK settings, about the named freedoms'
-        uncoupled frequencies (and the transducer pole)."""
-        return FlowEigen(self.flow, **TABLE_EIGEN).eigensolver(transducer_pole=transducer_pole, freedoms=freedoms)
+    def eigensolver(self, freedoms: tuple[str, ...] = FREEDOMS, transducer_pole: bool = False,
+                    real_modes: bool = False, pairs: int = 2):
+        """The reduced model's eigensolver: the structural modes of the baseline at the system's U*
+        (FlowEigen with the mode table's ARPACK settings about the named freedoms' uncoupled
+        frequencies, made once per flow model and U*) continued to the system's transducer
+        (continuation.py): the pairs, and the real modes with real_modes (a basis with the lag
+        mode), for a basis of `pairs` eligible pairs; where that fails, or the basis needs the
+        transducer pole, FlowEigen's own solve about the same shifts (and the pole).  solve.method
+        says which served the last call."""
+        arnoldi = FlowEigen(self.flow, **TABLE_EIGEN).eigensolver(transducer_pole=transducer_pole, freedoms=freedoms)
+        if transducer_pole:
+            arnoldi.method = "arnoldi"
+            return arnoldi
+
+        def solve(system):
+            try:
+                ref = reference(self.flow, system.section, system.ustar, tuple(freedoms), TABLE_EIGEN, real_modes)
+                out = continued_eigenpairs(ref, system, pairs)
+                solve.method = "continuation"
+                return out
+            except ContinuationError as err:
+                solve.method = f"arnoldi (continuation: {err})"
+                return arnoldi(system)
+
+        solve.method = None
+        return solve

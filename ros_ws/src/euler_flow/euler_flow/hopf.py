@@ -91,11 +91,17 @@ class FlowTransfer:
     """H(lambda) = f_w (R_w - lambda I)^-1 C and dH/dlambda near a centre sigma, by the power
     series of the resolvent on one ShiftedFlow (module docstring)."""
 
-    def __init__(self, shifted: ShiftedFlow):
+    def __init__(self, shifted: ShiftedFlow, max_terms: int = SERIES_MAX, tol: float = SERIES_TOL,
+                 radius_terms: int | None = None):
+        """max_terms, tol: the series holds at most max_terms terms and is summed to tol of its first;
+        radius_terms: estimate the radius from that many first terms only (so that it does not depend
+        on how far the series was summed before), else from the last terms summed."""
         self.sf = shifted
         self.sigma = shifted.sigma
+        self.max_terms, self.tol, self.radius_terms = max_terms, tol, radius_terms
         self.X = [shifted.ZiC]  # Z^-(k+1) C, (n, 6)
         self.M = [shifted.G]  # f_w Z^-(k+1) C, (3, 6)
+        self.Y = []  # Z^-H(k+1) f_w^H, (n, 3): the adjoint series, for left eigenvectors (made on first use)
         self.norms = [float(np.abs(shifted.G).max())]
         self.solves = 0
 
@@ -107,31 +113,32 @@ class FlowTransfer:
         self.solves += X.shape[1]
 
     def inverse_radius(self) -> float:
-        """1 / (convergence radius): the larger of the last two ratios of successive terms."""
-        while len(self.norms) < 4:
+        """1 / (convergence radius): the larger of the last two ratios of successive terms (of the
+        first radius_terms terms, where set)."""
+        while len(self.norms) < max(4, self.radius_terms or 0):
             self._extend()
-        n = self.norms
+        n = self.norms[: self.radius_terms] if self.radius_terms else self.norms
         return max(n[-1] / n[-2], n[-2] / n[-3])
 
     def serves(self, lam: complex) -> bool:
-        """Whether the series at lam converges to SERIES_TOL within SERIES_MAX terms, by the radius
+        """Whether the series at lam converges to tol within max_terms terms, by the radius
         estimated so far and then by the terms themselves."""
         q = abs(lam - self.sigma) * self.inverse_radius()
-        if q > 0.0 and (q >= 1.0 or math.log(SERIES_TOL) / math.log(q) > SERIES_MAX):
+        if q > 0.0 and (q >= 1.0 or math.log(self.tol) / math.log(q) > self.max_terms):
             return False
         return self.terms(lam) > 0
 
     def terms(self, lam: complex) -> int:
-        """The number of terms that sum the series at lam to SERIES_TOL (adding terms as needed);
-        0 where SERIES_MAX are not enough."""
+        """The number of terms that sum the series at lam to tol (adding terms as needed); 0 where
+        max_terms are not enough."""
         d = abs(lam - self.sigma)
         k = 1
         while True:
             if k >= len(self.M):
-                if len(self.M) >= SERIES_MAX:
+                if len(self.M) >= self.max_terms:
                     return 0
                 self._extend()
-            if d**k * self.norms[k] <= SERIES_TOL * self.norms[0]:
+            if d**k * self.norms[k] <= self.tol * self.norms[0]:
                 return k
             k += 1
 
@@ -162,6 +169,47 @@ class FlowTransfer:
             p *= d
         return w
 
+    def left_flow_vector(self, lam: complex, z3: np.ndarray) -> np.ndarray:
+        """p_w = -(R_w - lam I)^-H f_w^H z3 by the adjoint series
+        (R_w - lam I)^-H = sum_k conj(lam - sigma)^k Z^-H(k+1), with as many terms as the series of H
+        at lam (the same radius)."""
+        n = self.terms(lam)
+        while len(self.Y) < n:
+            if not self.Y:
+                self.Y.append(self.sf.ZiH_fwH)
+            else:
+                self.Y.append(self.sf.lu.solve(np.ascontiguousarray(self.Y[-1]), trans="H"))
+                self.solves += 3
+        d = np.conj(lam - self.sigma)
+        w = np.zeros(self.X[0].shape[0], dtype=complex)
+        p = 1.0 + 0j
+        for k in range(n):
+            w -= p * (self.Y[k] @ z3)
+            p *= d
+        return w
+
+
+def flutter_matrix(A: np.ndarray, Minv: np.ndarray, lam: complex, transfer: FlowTransfer
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(T, dT/dlambda) at lam: T = A_ss - lam I - E Minv H(lam) P (module docstring), A = A_ss."""
+    H, dH = transfer(lam)
+    T = A.astype(complex) - lam * np.eye(7)
+    T[3:6, 0:6] -= Minv @ H
+    T_l = -np.eye(7, dtype=complex)
+    T_l[3:6, 0:6] -= Minv @ dH
+    return T, T_l
+
+
+def eigen_residual(system: CoupledSystem, lam: complex, x: np.ndarray) -> float:
+    """|(J - lam I) x| / |x| on the coupled Jacobian's blocks at the equilibrium: the a-posteriori
+    check of the series and of Newton on the full coupled eigenproblem."""
+    b = system.aero.jacobian_blocks(system.aero.equilibrium(), np.zeros(3), np.zeros(3))
+    s, wv = x[system.structure_indices()], x[system.iw]
+    r_s = (structural_block(system) - lam * np.eye(7)) @ s
+    r_s[3:6] += system.dyn.Minv @ (b["f_w"] @ wv)
+    r_w = b["R_q"] @ s[0:3] + b["R_qd"] @ s[3:6] + b["R_w"] @ wv - lam * wv
+    return float(np.sqrt(np.linalg.norm(r_s) ** 2 + np.linalg.norm(r_w) ** 2) / np.linalg.norm(x))
+
 
 @dataclass
 class HopfPoint:
@@ -190,8 +238,6 @@ class HopfSolver:
         self.flow = flow
         self.eigen = eigen if eigen is not None else FlowEigen(flow, k=max(CHECK_K), ncv=CHECK_NCV, tol=CHECK_TOL)
         self._transfers: dict[complex, FlowTransfer] = {}
-        b = flow.jacobian_blocks(flow.w_s, np.zeros(3), np.zeros(3))
-        self._R_w, self._f_w, self._C = b["R_w"], b["f_w"], np.hstack([b["R_q"], b["R_qd"]])
 
     @property
     def factorisations(self) -> int:
@@ -223,12 +269,7 @@ class HopfSolver:
         h = DU_REL * u
         up, down = (self._structure(section, transducer, u + e)[0] for e in (h, -h))
         A_u = (up - down) / (2.0 * h)
-        H, dH = transfer(lam)
-        T = A.astype(complex) - lam * np.eye(7)
-        T[3:6, 0:6] -= Minv @ H
-        T_l = -np.eye(7, dtype=complex)
-        T_l[3:6, 0:6] -= Minv @ dH
-        return T, T_l, A_u
+        return (*flutter_matrix(A, Minv, lam, transfer), A_u)
 
     def solve(self, section, transducer, ustar: float, omega: float, s: np.ndarray | None = None) -> HopfPoint:
         """Newton in (s, U*, omega) from (ustar, omega[, s]) (module docstring)."""
@@ -277,13 +318,7 @@ class HopfSolver:
                          centres)
 
     def residual(self, system: CoupledSystem, lam: complex, x: np.ndarray) -> float:
-        """|(J - lam I) x| / |x|, block by block: the a-posteriori check of the series and of Newton
-        on the full coupled eigenproblem."""
-        s, wv = x[system.structure_indices()], x[system.iw]
-        r_s = (structural_block(system) - lam * np.eye(7)) @ s
-        r_s[3:6] += system.dyn.Minv @ (self._f_w @ wv)
-        r_w = self._C @ s[0:6] + self._R_w @ wv - lam * wv
-        return float(np.sqrt(np.linalg.norm(r_s) ** 2 + np.linalg.norm(r_w) ** 2) / np.linalg.norm(x))
+        return eigen_residual(system, lam, x)
 
     # -- the check ---------------------------------------------------------------------------
     def other_unstable(self, section, transducer, point: HopfPoint):

@@ -162,6 +162,7 @@ class ReducedModel:
             "build_s": self.build.get("build_s"),
             "eigen_s": self.build.get("eigen_s"),
             "tensors_s": self.build.get("tensors_s"),
+            "eigen_method": self.build.get("eigen_method"),
             "h2": self.build.get("h2"),
             "h3": self.build.get("h3"),
         }
@@ -189,10 +190,11 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     system = system_at(ustar)
     construction = system if u0 == ustar else system_at(u0)
     if eigensolver is None:
-        _, added = parse_basis(basis)
+        n_pairs, added = parse_basis(basis)
         eigensolver = construction.aero.eigen_analysis().eigensolver(
             freedoms=FREEDOMS if "flap" in added else FREEDOMS[:2],
-            transducer_pole="electrical" in added and construction.j is not None)
+            transducer_pole="electrical" in added and construction.j is not None, real_modes="lag" in added,
+            pairs=n_pairs)
     t_eig = time.perf_counter()
     eig = eigenpairs(construction, eigensolver)
     t_eig = time.perf_counter() - t_eig
@@ -206,5 +208,6 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
         B_r, C_r, evals = reduced_tensors(lambda x: system.F(x, 0.0), b.x_eq, b.V, b.W, differences)
     t_ten = time.perf_counter() - t_ten
     build = {"basis": basis, "cubic": cubic, "evaluations": evals, "h2": differences.h2, "h3": differences.h3,
-             "build_s": time.perf_counter() - t0, "eigen_s": t_eig, "tensors_s": t_ten}
+             "build_s": time.perf_counter() - t0, "eigen_s": t_eig, "tensors_s": t_ten,
+             "eigen_method": getattr(eigensolver, "method", None) or "dense"}
     return ReducedModel(system, b, L, B_r, C_r, build)

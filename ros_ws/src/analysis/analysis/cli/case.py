@@ -15,6 +15,10 @@ from euler_flow.registry import case_options, make_aero
 
 from .. import __version__
 
+#: the aerodynamic models a process keeps for its next cases (the oldest goes first)
+KEEP_MODELS = 2
+_KEPT: dict = {}
+
 
 def section_of(args) -> SectionParams:
     """The section: the paper's, with --set and --beta applied."""
@@ -50,9 +54,18 @@ class Case:
 
     @cached_property
     def aero(self) -> AeroModel:
-        """The aerodynamic model (a flow model reports its steady-state iterations unless --json)."""
+        """The aerodynamic model (a flow model reports its steady-state iterations unless --json),
+        kept for the next case of this process with the same section and options (a campaign's
+        worker runs many: the flow model's steady state, Jacobian and eigen-analysis references are
+        made once)."""
         quiet = getattr(self.args, "json", False)
-        return make_aero(self.model, self.section, progress=None if quiet else steady_progress, **self.options)
+        key = (self.model, self.section, tuple(sorted(self.options.items())))
+        if key not in _KEPT:
+            _KEPT[key] = make_aero(self.model, self.section, progress=None if quiet else steady_progress,
+                                   **self.options)
+            while len(_KEPT) > KEEP_MODELS:
+                _KEPT.pop(next(iter(_KEPT)))
+        return _KEPT[key]
 
     @property
     def ustar(self) -> float:

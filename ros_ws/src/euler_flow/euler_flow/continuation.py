@@ -1,0 +1,235 @@
+"""The coupled flow model's eigenpairs at any transducer, continued from the baseline's: the
+reduced model's basis at a power-map cell without an eigen-analysis from scratch.
+
+In tau units the flow block R_w, the loads f_w and the motion columns C do not depend on U* or the
+transducer; the transducer changes only the 7 x 7 structural block A_ss.  An eigenpair of the
+coupled Jacobian J = [[A_ss, B], [C, R_w]] is therefore a root of the section's exact eigen-equation
+(hopf.py, with B = E Minv f_w)
+
+    T(lambda) s = 0,   c^H s = 1,   T = A_ss - lambda I - E Minv H(lambda) P,
+    H(lambda) = f_w (R_w - lambda I)^-1 C,
+
+and its eigenvectors follow from s and the left null vector y of T:
+
+    right  x = (s, w),     w     = -(R_w - lambda I)^-1 C s_(q, q'),
+    left   p = (y, p_w),   p_w   = -(R_w - lambda I)^-H f_w^H Minv^H y_(q''),
+
+both summed as power series about a centre sigma on one factorisation of R_w - sigma I
+(hopf.FlowTransfer: Z^-(k+1) C and Z^-H(k+1) f_w^H, six and three solves a term).
+
+The reference is the baseline (no transducer) at the same U*: its spectrum by shift-invert Arnoldi
+about the uncoupled frequencies of the freedoms (spectrum.FlowEigen with the mode table's settings,
+as the reduced model's own eigensolver), and of it the structural modes (scale-free structural
+participation >= modes.STRUCTURAL_MIN), one per pair.  Each reference mode gets a centre: the first
+earlier one whose series reaches it within SHARE_Q of the estimated radius, else a new one at its
+eigenvalue.  The reference and the centres are made once per flow model, U* and freedoms and
+depend on nothing else, so every cell's result is the same whatever was computed before it.
+
+At a cell (mounting j, chi, r) chi is raised from 0 in CHI_STEPS equal steps; each step is Newton
+in (s, lambda) from the previous one (the v entry started at q_j' / (lambda + 1/(U* r)), the
+transducer's own response at chi = 0).  Checks: Newton converges, each mode stays within its
+centre's reach, |(J - lambda I) x| / |x| <= RESIDUAL_MAX, and no two modes meet; otherwise
+ContinuationError, and the caller uses the Arnoldi path.  The transducer pole is not continued
+(its centre would move with r): bases that hold the electrical mode use the Arnoldi path.
+"""
+from __future__ import annotations
+
+import weakref
+
+import numpy as np
+
+from aero_struct import Transducer
+from aero_struct.coupled import CoupledSystem
+from aero_struct.stability import REAL_IMAG, modes_from_eigenvectors
+
+from .hopf import FlowTransfer, HopfError, eigen_residual, flutter_matrix
+from .shift_invert import ShiftedFlow, structural_block
+from .spectrum import SAME_MODE, FlowEigen
+
+#: chi is raised to the cell's in this many equal steps, each a Newton solve from the last
+CHI_STEPS = 4
+#: Newton in (s, lambda): at most NEWTON_MAX iterations, converged when |d lambda| <= NEWTON_TOL max(1, |lambda|)
+NEWTON_MAX, NEWTON_TOL = 30, 1e-13
+#: the largest residual |(J - lambda I) x| / |x| accepted (the Arnoldi path's tolerance is 1e-10)
+RESIDUAL_MAX = 1e-9
+#: a reference mode shares an earlier centre whose series reaches it within this fraction of the radius
+SHARE_Q = 0.1
+#: the centres' series: at most SERIES_TERMS terms, summed to SERIES_TOL of the first (a mode may
+#: move up to about 0.6 of the centre's radius from the reference: a transducer at chi 1 moves the
+#: flutter pair by about 0.015 on 32x10); made once per process, so their solves are not per cell
+SERIES_TERMS, SERIES_TOL = 64, 1e-13
+#: the radius of a centre estimated from its first RADIUS_TERMS terms, so that whether a centre
+#: reaches a mode does not depend on how far its series was summed for earlier cells
+RADIUS_TERMS = 8
+#: where a mode leaves its own centre's reach, the centre is the nearest point of this lattice in
+#: the complex plane (kept, so cells share them)
+LATTICE = 0.005
+#: a mode that cannot be continued is left out when its reference eigenvalue is at least this much
+#: more damped than the last eligible pair the basis needs (the transducer moves the modes by up to
+#: 0.01 over the power map's grid, measured on 96x32)
+DROP_MARGIN = 0.03
+
+
+class ContinuationError(RuntimeError):
+    """A mode could not be continued to the cell (the caller falls back to the Arnoldi path)."""
+
+
+class Reference:
+    """The baseline's structural modes at one U* (eigenvalue, structural part s, centre)."""
+
+    def __init__(self, flow, section, ustar: float, shifts_of, settings: dict, real_modes: bool = False):
+        base = CoupledSystem(section, Transducer("none"), flow, ustar)
+        eigen = FlowEigen(flow, **settings)
+        sp = eigen.spectrum(base, shifts_of(eigen, base), vectors=True, left=True)
+        modes = modes_from_eigenvectors(base, sp.eigenvalues, sp.left, sp.right, real_imag=REAL_IMAG)
+        from .modes import STRUCTURAL_MIN
+
+        lam = sp.eigenvalues
+        self.ustar, self.section = ustar, section
+        self.lam, self.s, self.transfers = [], [], []
+        for m in modes:  # least stable first, one per pair
+            if m.participation["structural"] < STRUCTURAL_MIN or (m.type == "real" and not real_modes):
+                continue
+            k = int(np.argmin(np.abs(lam - m.eigenvalue)))
+            s = sp.right[base.structure_indices(), k]
+            self.lam.append(complex(m.eigenvalue))
+            self.s.append(s / np.linalg.norm(s))
+            self.transfers.append(self._centre(flow, complex(m.eigenvalue)))
+        self.factorisations = eigen.factorisations + len({id(t) for t in self.transfers})
+
+        self.flow, self.lattice = flow, {}
+
+    def _centre(self, flow, lam: complex) -> FlowTransfer:
+        for t in self.transfers:
+            if abs(lam - t.sigma) * t.inverse_radius() <= SHARE_Q and t.serves(lam):
+                return t
+        return FlowTransfer(ShiftedFlow(flow, lam), SERIES_TERMS, SERIES_TOL, RADIUS_TERMS)
+
+    def transfer(self, mode: int, lam: complex) -> FlowTransfer:
+        """The centre that serves lam for reference mode `mode`: its own, else the lattice point
+        nearest lam (made on first use and kept): a function of (mode, lam) alone."""
+        own = self.transfers[mode]
+        if own.serves(lam):
+            return own
+        key = (round(lam.real / LATTICE), round(lam.imag / LATTICE))
+        if key not in self.lattice:
+            self.lattice[key] = FlowTransfer(ShiftedFlow(self.flow, complex(*key) * LATTICE), SERIES_TERMS,
+                                             SERIES_TOL, RADIUS_TERMS)
+        t = self.lattice[key]
+        if not t.serves(lam):
+            raise ContinuationError(f"no centre reaches the mode at {lam:.6g}")
+        return t
+
+
+def _newton(system: CoupledSystem, lam: complex, s: np.ndarray, transfer) -> tuple[complex, np.ndarray]:
+    """Newton on T(lambda) s = 0, c^H s = 1 (c the start s) in the 8 complex unknowns (s, lambda);
+    transfer(lam) the centre that serves lam."""
+    A, Minv = structural_block(system), system.dyn.Minv
+    c = s / np.linalg.norm(s)
+    s = c.copy()
+    for _ in range(NEWTON_MAX):
+        try:
+            T, T_l = flutter_matrix(A, Minv, lam, transfer(lam))
+        except HopfError as err:
+            raise ContinuationError(str(err)) from None
+        D = np.zeros((8, 8), dtype=complex)
+        D[:7, :7], D[:7, 7], D[7, :7] = T, T_l @ s, c.conj()
+        step = np.linalg.solve(D, -np.concatenate([T @ s, [np.vdot(c, s) - 1.0]]))
+        s, lam = s + step[:7], lam + step[7]
+        if not np.isfinite(lam):
+            raise ContinuationError("Newton diverged")
+        if abs(step[7]) <= NEWTON_TOL * max(1.0, abs(lam)):
+            return lam, s
+    raise ContinuationError(f"Newton did not converge in {NEWTON_MAX} iterations near {lam:.6g}")
+
+
+def continued_eigenpairs(reference: Reference, system: CoupledSystem, pairs: int = 2
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lam, Phi, Psi) of the system (the reference's flow, section and U*, any transducer): the
+    reference modes continued in chi (module docstring); raises ContinuationError.  A mode that
+    cannot be continued is left out where it cannot matter to a basis of `pairs` eligible pairs: its
+    reference eigenvalue at least DROP_MARGIN more damped than the pairs-th eligible pair continued."""
+    if system.ustar != reference.ustar or system.section != reference.section:
+        raise ValueError("the system must have the reference's section and U*")
+    lams, Phi, Psi, dropped = [], [], [], []
+    for mode, lam0 in enumerate(reference.lam):
+        try:
+            lam, x, p = _continue(reference, system, mode)
+        except ContinuationError as err:
+            dropped.append((lam0, err))
+            continue
+        if any(abs(lam - z) <= SAME_MODE * max(1.0, abs(lam)) for z in lams):
+            raise ContinuationError(f"two modes met at {lam:.6g}")
+        lams.append(lam)
+        Phi.append(x)
+        Psi.append(p)
+    if dropped:
+        floor = _eligible_floor(np.array(lams), np.array(Phi).T, pairs)
+        for lam0, err in dropped:
+            if lam0.real > floor - DROP_MARGIN:
+                raise ContinuationError(f"{err} (reference {lam0:.6g}, within {DROP_MARGIN} of the retained pairs)")
+    return np.array(lams), np.array(Phi).T, np.array(Psi).T
+
+
+def _eligible_floor(lam: np.ndarray, phi: np.ndarray, pairs: int) -> float:
+    """Re lambda of the pairs-th least damped eligible pair (not flap-dominated, Im above a third of
+    the least damped one's: harvester_rom.selection's rule); -inf where there are fewer (then no
+    mode may be left out)."""
+    if lam.size == 0:
+        return -np.inf
+    q2 = np.abs(phi[0:3]) ** 2 + np.abs(phi[3:6]) ** 2
+    ok = (lam.imag > 0) & (np.argmax(q2, axis=0) != 2)
+    cand = sorted(lam[ok], key=lambda z: -z.real)
+    if not cand:
+        return -np.inf
+    eligible = [z for z in cand if z.imag > cand[0].imag / 3.0]
+    return eligible[pairs - 1].real if len(eligible) >= pairs else -np.inf
+
+
+def _continue(reference: Reference, system: CoupledSystem, mode: int) -> tuple[complex, np.ndarray, np.ndarray]:
+    """(lambda, right, left eigenvector) of reference mode `mode` continued to the system."""
+    tr = system.transducer
+    lam, s = reference.lam[mode], reference.s[mode].copy()
+
+    def transfer(z):
+        return reference.transfer(mode, z)
+
+    if tr.j is None:
+        lam, s = _newton(system, lam, s, transfer)
+    for k in range(CHI_STEPS if tr.j is not None else 0):
+        step = CoupledSystem(system.section, Transducer(tr.mount, tr.chi * (k + 1) / CHI_STEPS, tr.r), system.aero,
+                             system.ustar)
+        if k == 0:  # the transducer's response at chi = 0: v' = q_j' - v / (U* r)
+            s[6] = s[3 + tr.j] / (lam + step.decay_rate)
+        lam, s = _newton(step, lam, s, transfer)
+    centre = transfer(lam)
+    T, _ = flutter_matrix(structural_block(system), system.dyn.Minv, lam, centre)
+    y = np.linalg.svd(T)[0][:, -1]
+    x = np.empty(system.n, dtype=complex)
+    x[system.structure_indices()], x[system.iw] = s, centre.flow_vector(lam, s[0:6])
+    p = np.empty(system.n, dtype=complex)
+    p[system.structure_indices()] = y
+    p[system.iw] = centre.left_flow_vector(lam, system.dyn.Minv.conj().T @ y[3:6])
+    res = eigen_residual(system, lam, x)
+    if res > RESIDUAL_MAX:
+        raise ContinuationError(f"the residual of the mode at {lam:.6g} is {res:.2e}")
+    return lam, x, p
+
+
+_REFERENCES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # flow -> {(section, U*, freedoms): Reference}
+
+
+def reference(flow, section, ustar: float, freedoms: tuple[str, ...], settings: dict,
+              real_modes: bool = False) -> Reference:
+    """The Reference of (section, U*, freedoms, real_modes) on this flow model, made once (kept with
+    the flow)."""
+    from aero_struct.section import FREEDOMS
+
+    def shifts_of(eigen, base):
+        return tuple(z for z, f in zip(eigen.default_shifts(base), FREEDOMS) if f in freedoms)
+
+    kept = _REFERENCES.setdefault(flow, {})
+    key = (section, float(ustar), tuple(freedoms), real_modes)
+    if key not in kept:
+        kept[key] = Reference(flow, section, ustar, shifts_of, settings, real_modes)
+    return kept[key]

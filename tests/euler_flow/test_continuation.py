@@ -1,0 +1,104 @@
+"""Rung 4: the coupled flow model's eigenpairs continued from the baseline's (euler_flow.continuation)
+against the dense spectrum on a tiny mesh, the adjoint series against direct solves, a cell's result
+independent of the cells before it, and the reduced model on continued modes against the one on
+the Arnoldi path (or falling back to it)."""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from aero_struct import CoupledSystem, SectionParams, Transducer
+from euler_flow import EulerFlow
+from euler_flow import continuation as cont
+from euler_flow.hopf import FlowTransfer
+from euler_flow.modes import TABLE_EIGEN
+from euler_flow.shift_invert import ShiftedFlow
+from euler_flow.spectrum import FlowEigen
+from harvester_rom import build_rom
+
+SEC = SectionParams()
+PAIRS = ("plunge", "pitch")
+
+
+@pytest.fixture(scope="module")
+def flow16():
+    return EulerFlow(SEC, mach=0.10, mesh="16x6")
+
+
+@pytest.fixture(scope="module")
+def flow32():
+    return EulerFlow(SEC, mach=0.10, mesh="32x10")
+
+
+def test_the_adjoint_series_is_the_flow_resolvent_s_adjoint(flow16):
+    """p_w = -(R_w - lambda I)^-H f_w^H z from the series about sigma equals the direct solve."""
+    sigma = 0.08j
+    tf = FlowTransfer(ShiftedFlow(flow16, sigma), 64, 1e-14)
+    b = flow16.jacobian_blocks(flow16.w_s, np.zeros(3), np.zeros(3))
+    lam = sigma - 0.004 + 0.003j
+    z = np.array([0.3 - 0.1j, 1.0, 0.2j])
+    Z = (b["R_w"].astype(complex) - lam * sp.identity(flow16.n, format="csc")).tocsc()
+    direct = -spla.spsolve(Z.conj().T.tocsc(), b["f_w"].conj().T @ z)
+    got = tf.left_flow_vector(lam, z)
+    assert np.linalg.norm(got - direct) <= 1e-10 * np.linalg.norm(direct)
+
+
+def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16):
+    """Each continued mode is an eigenvalue of the dense coupled Jacobian with its right and left
+    eigenvectors (J x = lambda x, p^H J = lambda p^H) to round-off of the series."""
+    ref = cont.reference(flow16, SEC, 7.0, PAIRS, TABLE_EIGEN)
+    system = CoupledSystem(SEC, Transducer("plunge", 0.5, 3.0), flow16, 7.0)
+    lam, phi, psi = cont.continued_eigenpairs(ref, system)
+    assert lam.size == len(ref.lam) >= 2
+    J = system.jacobian(system.equilibrium()).toarray()
+    dense = np.linalg.eigvals(J)
+    for k, z in enumerate(lam):
+        assert np.min(np.abs(dense - z)) <= 1e-9, z
+        x, p = phi[:, k], psi[:, k]
+        assert np.linalg.norm(J @ x - z * x) <= 1e-9 * np.linalg.norm(x)
+        assert np.linalg.norm(J.T @ p.conj() - z * p.conj()) <= 1e-9 * np.linalg.norm(p)
+    moved = [abs(z - z0) for z, z0 in zip(lam, ref.lam)]
+    assert max(moved) > 1e-3  # the transducer moved them: the continuation did work
+
+
+def test_a_cell_does_not_depend_on_the_cells_before_it(flow16):
+    """The reference and the lattice centres depend on the flow, the section and U* only: a cell after
+    other cells gives the same bits as the cell alone."""
+    b = CoupledSystem(SEC, Transducer("pitch", 0.5, 1.0), flow16, 7.0)
+    alone = cont.Reference(flow16, SEC, 7.0, lambda e, s: e.default_shifts(s)[:2], TABLE_EIGEN)
+    after = cont.Reference(flow16, SEC, 7.0, lambda e, s: e.default_shifts(s)[:2], TABLE_EIGEN)
+    for mount, chi, r in (("plunge", 1.0, 10.0), ("flap", 0.5, 1.0), ("pitch", 1.0, 0.3)):
+        try:
+            cont.continued_eigenpairs(after, CoupledSystem(SEC, Transducer(mount, chi, r), flow16, 7.0))
+        except cont.ContinuationError:
+            pass
+    one, two = cont.continued_eigenpairs(alone, b), cont.continued_eigenpairs(after, b)
+    for x, y in zip(one, two):
+        assert np.array_equal(x, y)
+
+
+def test_the_reduced_model_on_continued_modes_is_the_arnoldi_one(flow32):
+    """plunge, chi 0.2, r 1 on 32x10: the same retained eigenvalues, operators and cycle."""
+    tr = Transducer("plunge", 0.2, 1.0)
+    system_at = lambda u: CoupledSystem(SEC, tr, flow32, u)  # noqa: E731
+    fast = build_rom(system_at, 7.0)
+    arnoldi = build_rom(system_at, 7.0, eigensolver=FlowEigen(flow32, **TABLE_EIGEN).eigensolver(freedoms=PAIRS))
+    assert fast.build["eigen_method"] == "continuation"
+    la = np.array([m.eigenvalue for _, m in fast.basis.modes])
+    lb = np.array([m.eigenvalue for _, m in arnoldi.basis.modes])
+    assert np.abs(la - lb).max() <= 1e-10
+    assert np.abs(fast.L - arnoldi.L).max() <= 1e-8 * np.abs(arnoldi.L).max()
+    a = fast.march(t_end=3000.0, dt=0.2, scheme="bdf2").q[-5000:, 1]
+    b = arnoldi.march(t_end=3000.0, dt=0.2, scheme="bdf2").q[-5000:, 1]
+    assert np.abs(a).max() == pytest.approx(np.abs(b).max(), rel=1e-5)
+
+
+def test_a_mode_out_of_reach_falls_back_to_the_arnoldi_path(flow32):
+    """pitch, chi 1, r 0.56 on 32x10 moves the second pair (a flow-dominated mode on this mesh)
+    beyond every centre's reach: the eigensolver says so and gives the Arnoldi basis."""
+    system = CoupledSystem(SEC, Transducer("pitch", 1.0, 0.5623), flow32, 7.0)
+    solve = flow32.eigen_analysis().eigensolver(freedoms=PAIRS)
+    lam, _, _ = solve(system)
+    assert solve.method.startswith("arnoldi (continuation: ")
+    expect = FlowEigen(flow32, **TABLE_EIGEN).eigensolver(freedoms=PAIRS)(system)[0]
+    assert np.array_equal(lam, expect)
