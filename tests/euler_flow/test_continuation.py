@@ -48,8 +48,14 @@ def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16):
     eigenvectors (J x = lambda x, p^H J = lambda p^H) to round-off of the series."""
     ref = cont.reference(flow16, SEC, 7.0, PAIRS, TABLE_EIGEN)
     system = CoupledSystem(SEC, Transducer("plunge", 0.5, 3.0), flow16, 7.0)
-    lam, phi, psi = cont.continued_eigenpairs(ref, system)
-    assert lam.size == len(ref.lam) >= 2
+    lam, phi, psi = cont.continued_eigenpairs(ref, system, pole=True)
+    assert lam.size == len(ref.lam) + 1 >= 3
+    # the transducer pole, continued from -1/(U* r) = -0.0476, moved by the coupling, still real and
+    # the mode of largest electrical participation (the reduced model's rule for it, at least 0.1)
+    part = np.abs(psi.conj() * phi)
+    electrical = part[system.iv] / part.sum(axis=0)
+    assert abs(lam[-1].imag) <= 1e-12 and lam[-1].real != pytest.approx(-1 / 21.0, rel=0.01)
+    assert electrical[-1] == electrical.max() > 0.1
     J = system.jacobian(system.equilibrium()).toarray()
     dense = np.linalg.eigvals(J)
     for k, z in enumerate(lam):
@@ -57,7 +63,7 @@ def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16):
         x, p = phi[:, k], psi[:, k]
         assert np.linalg.norm(J @ x - z * x) <= 1e-9 * np.linalg.norm(x)
         assert np.linalg.norm(J.T @ p.conj() - z * p.conj()) <= 1e-9 * np.linalg.norm(p)
-    moved = [abs(z - z0) for z, z0 in zip(lam, ref.lam)]
+    moved = [abs(z - z0) for z, z0 in zip(lam[:-1], ref.lam)]
     assert max(moved) > 1e-3  # the transducer moved them: the continuation did work
 
 

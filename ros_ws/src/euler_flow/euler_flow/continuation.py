@@ -29,8 +29,9 @@ At a cell (mounting j, chi, r) chi is raised from 0 in CHI_STEPS equal steps; ea
 in (s, lambda) from the previous one (the v entry started at q_j' / (lambda + 1/(U* r)), the
 transducer's own response at chi = 0).  Checks: Newton converges, each mode stays within its
 centre's reach, |(J - lambda I) x| / |x| <= RESIDUAL_MAX, and no two modes meet; otherwise
-ContinuationError, and the caller uses the Arnoldi path.  The transducer pole is not continued
-(its centre would move with r): bases that hold the electrical mode use the Arnoldi path.
+ContinuationError, and the caller uses the Arnoldi path.  The transducer pole, asked for, is
+continued the same way from its value at chi = 0, -1/(U* r) with the eigenvector e_v, about a
+centre there (one per r).
 """
 from __future__ import annotations
 
@@ -75,46 +76,52 @@ class ContinuationError(RuntimeError):
 
 
 class Reference:
-    """The baseline's structural modes at one U* (eigenvalue, structural part s, centre)."""
+    """The baseline's structural modes at one U* (eigenvalue, structural part s, centre), and the
+    centres made since (the lattice, the transducer poles'): all functions of the flow, the
+    section and U* alone."""
 
     def __init__(self, flow, section, ustar: float, shifts_of, settings: dict, real_modes: bool = False):
+        from .modes import STRUCTURAL_MIN
+
         base = CoupledSystem(section, Transducer("none"), flow, ustar)
         eigen = FlowEigen(flow, **settings)
         sp = eigen.spectrum(base, shifts_of(eigen, base), vectors=True, left=True)
         modes = modes_from_eigenvectors(base, sp.eigenvalues, sp.left, sp.right, real_imag=REAL_IMAG)
-        from .modes import STRUCTURAL_MIN
-
-        lam = sp.eigenvalues
-        self.ustar, self.section = ustar, section
+        self.flow, self.ustar, self.section = flow, ustar, section
         self.lam, self.s, self.transfers = [], [], []
+        self.lattice, self.poles = {}, {}
         for m in modes:  # least stable first, one per pair
             if m.participation["structural"] < STRUCTURAL_MIN or (m.type == "real" and not real_modes):
                 continue
-            k = int(np.argmin(np.abs(lam - m.eigenvalue)))
+            k = int(np.argmin(np.abs(sp.eigenvalues - m.eigenvalue)))
             s = sp.right[base.structure_indices(), k]
             self.lam.append(complex(m.eigenvalue))
             self.s.append(s / np.linalg.norm(s))
-            self.transfers.append(self._centre(flow, complex(m.eigenvalue)))
-        self.factorisations = eigen.factorisations + len({id(t) for t in self.transfers})
+            self.transfers.append(self._centre(complex(m.eigenvalue)))
 
-        self.flow, self.lattice = flow, {}
+    def _new(self, sigma: complex) -> FlowTransfer:
+        return FlowTransfer(ShiftedFlow(self.flow, sigma), SERIES_TERMS, SERIES_TOL, RADIUS_TERMS)
 
-    def _centre(self, flow, lam: complex) -> FlowTransfer:
+    def _centre(self, lam: complex) -> FlowTransfer:
         for t in self.transfers:
             if abs(lam - t.sigma) * t.inverse_radius() <= SHARE_Q and t.serves(lam):
                 return t
-        return FlowTransfer(ShiftedFlow(flow, lam), SERIES_TERMS, SERIES_TOL, RADIUS_TERMS)
+        return self._new(lam)
 
-    def transfer(self, mode: int, lam: complex) -> FlowTransfer:
-        """The centre that serves lam for reference mode `mode`: its own, else the lattice point
-        nearest lam (made on first use and kept): a function of (mode, lam) alone."""
-        own = self.transfers[mode]
+    def pole_centre(self, decay: float) -> FlowTransfer:
+        """The centre of the transducer pole of decay rate 1/(U* r): at -decay (made once per r)."""
+        if decay not in self.poles:
+            self.poles[decay] = self._new(complex(-decay))
+        return self.poles[decay]
+
+    def transfer(self, own: FlowTransfer, lam: complex) -> FlowTransfer:
+        """The centre that serves lam for a mode whose own centre is `own`: that one, else the
+        lattice point nearest lam (made on first use and kept): a function of (own, lam) alone."""
         if own.serves(lam):
             return own
         key = (round(lam.real / LATTICE), round(lam.imag / LATTICE))
         if key not in self.lattice:
-            self.lattice[key] = FlowTransfer(ShiftedFlow(self.flow, complex(*key) * LATTICE), SERIES_TERMS,
-                                             SERIES_TOL, RADIUS_TERMS)
+            self.lattice[key] = self._new(complex(*key) * LATTICE)
         t = self.lattice[key]
         if not t.serves(lam):
             raise ContinuationError(f"no centre reaches the mode at {lam:.6g}")
@@ -143,19 +150,28 @@ def _newton(system: CoupledSystem, lam: complex, s: np.ndarray, transfer) -> tup
     raise ContinuationError(f"Newton did not converge in {NEWTON_MAX} iterations near {lam:.6g}")
 
 
-def continued_eigenpairs(reference: Reference, system: CoupledSystem, pairs: int = 2
+def continued_eigenpairs(reference: Reference, system: CoupledSystem, pairs: int | None = 2, pole: bool = False
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(lam, Phi, Psi) of the system (the reference's flow, section and U*, any transducer): the
-    reference modes continued in chi (module docstring); raises ContinuationError.  A mode that
-    cannot be continued is left out where it cannot matter to a basis of `pairs` eligible pairs: its
-    reference eigenvalue at least DROP_MARGIN more damped than the pairs-th eligible pair continued."""
+    reference modes continued in chi (module docstring), and with `pole` the transducer pole
+    (continued from -1/(U* r), its value at chi = 0, about a centre there); raises
+    ContinuationError.  A mode that cannot be continued is left out where it cannot matter to a
+    basis of `pairs` eligible pairs (its reference eigenvalue at least DROP_MARGIN more damped than
+    the pairs-th eligible pair continued); pairs None: no mode may be left out."""
     if system.ustar != reference.ustar or system.section != reference.section:
         raise ValueError("the system must have the reference's section and U*")
+    starts = [(z, s, t, False) for z, s, t in zip(reference.lam, reference.s, reference.transfers)]
+    if pole and system.j is not None:
+        e_v = np.zeros(7, dtype=complex)
+        e_v[6] = 1.0
+        starts.append((complex(-system.decay_rate), e_v, reference.pole_centre(system.decay_rate), True))
     lams, Phi, Psi, dropped = [], [], [], []
-    for mode, lam0 in enumerate(reference.lam):
+    for lam0, s0, own, is_pole in starts:
         try:
-            lam, x, p = _continue(reference, system, mode)
+            lam, x, p = _continue(reference, system, lam0, s0, own, is_pole)
         except ContinuationError as err:
+            if pairs is None or is_pole:
+                raise
             dropped.append((lam0, err))
             continue
         if any(abs(lam - z) <= SAME_MODE * max(1.0, abs(lam)) for z in lams):
@@ -186,20 +202,22 @@ def _eligible_floor(lam: np.ndarray, phi: np.ndarray, pairs: int) -> float:
     return eligible[pairs - 1].real if len(eligible) >= pairs else -np.inf
 
 
-def _continue(reference: Reference, system: CoupledSystem, mode: int) -> tuple[complex, np.ndarray, np.ndarray]:
-    """(lambda, right, left eigenvector) of reference mode `mode` continued to the system."""
+def _continue(reference: Reference, system: CoupledSystem, lam: complex, s: np.ndarray, own: FlowTransfer,
+              is_pole: bool) -> tuple[complex, np.ndarray, np.ndarray]:
+    """(lambda, right, left eigenvector) of the mode (lam, s) of the baseline (or of the transducer
+    pole at chi = 0) continued to the system."""
     tr = system.transducer
-    lam, s = reference.lam[mode], reference.s[mode].copy()
+    s = s.copy()
 
     def transfer(z):
-        return reference.transfer(mode, z)
+        return reference.transfer(own, z)
 
     if tr.j is None:
         lam, s = _newton(system, lam, s, transfer)
     for k in range(CHI_STEPS if tr.j is not None else 0):
         step = CoupledSystem(system.section, Transducer(tr.mount, tr.chi * (k + 1) / CHI_STEPS, tr.r), system.aero,
                              system.ustar)
-        if k == 0:  # the transducer's response at chi = 0: v' = q_j' - v / (U* r)
+        if k == 0 and not is_pole:  # the transducer's response at chi = 0: v' = q_j' - v / (U* r)
             s[6] = s[3 + tr.j] / (lam + step.decay_rate)
         lam, s = _newton(step, lam, s, transfer)
     centre = transfer(lam)
@@ -229,7 +247,7 @@ def reference(flow, section, ustar: float, freedoms: tuple[str, ...], settings: 
         return tuple(z for z, f in zip(eigen.default_shifts(base), FREEDOMS) if f in freedoms)
 
     kept = _REFERENCES.setdefault(flow, {})
-    key = (section, float(ustar), tuple(freedoms), real_modes)
+    key = (section, float(ustar), tuple(freedoms), real_modes, tuple(sorted(settings.items())))
     if key not in kept:
         kept[key] = Reference(flow, section, ustar, shifts_of, settings, real_modes)
     return kept[key]

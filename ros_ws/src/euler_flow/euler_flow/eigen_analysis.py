@@ -55,18 +55,15 @@ class FlowEigenAnalysis:
         (FlowEigen with the mode table's ARPACK settings about the named freedoms' uncoupled
         frequencies, made once per flow model and U*) continued to the system's transducer
         (continuation.py): the pairs, and the real modes with real_modes (a basis with the lag
-        mode), for a basis of `pairs` eligible pairs; where that fails, or the basis needs the
-        transducer pole, FlowEigen's own solve about the same shifts (and the pole).  solve.method
+        mode) and the transducer pole with transducer_pole, for a basis of `pairs` eligible pairs;
+        where that fails, FlowEigen's own solve about the same shifts (and the pole).  solve.method
         says which served the last call."""
         arnoldi = FlowEigen(self.flow, **TABLE_EIGEN).eigensolver(transducer_pole=transducer_pole, freedoms=freedoms)
-        if transducer_pole:
-            arnoldi.method = "arnoldi"
-            return arnoldi
 
         def solve(system):
             try:
                 ref = reference(self.flow, system.section, system.ustar, tuple(freedoms), TABLE_EIGEN, real_modes)
-                out = continued_eigenpairs(ref, system, pairs)
+                out = continued_eigenpairs(ref, system, pairs, pole=transducer_pole)
                 solve.method = "continuation"
                 return out
             except ContinuationError as err:
