@@ -68,19 +68,23 @@ def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16):
 
 
 def test_a_cell_does_not_depend_on_the_cells_before_it(flow16):
-    """The reference and the lattice centres depend on the flow, the section and U* only: a cell after
-    other cells gives the same bits as the cell alone."""
-    b = CoupledSystem(SEC, Transducer("pitch", 0.5, 1.0), flow16, 7.0)
+    """The reference and the lattice centres depend on the flow, the section and U* only: a cell
+    (pitch, chi 0.2, r 1: one lattice centre on 16x6) after other cells, whose paths made lattice
+    centres and summed their series further, gives the same bits as the cell alone."""
+    b = CoupledSystem(SEC, Transducer("pitch", 0.2, 1.0), flow16, 7.0)
     alone = cont.Reference(flow16, SEC, 7.0, lambda e, s: e.default_shifts(s)[:2], TABLE_EIGEN)
     after = cont.Reference(flow16, SEC, 7.0, lambda e, s: e.default_shifts(s)[:2], TABLE_EIGEN)
-    for mount, chi, r in (("plunge", 1.0, 10.0), ("flap", 0.5, 1.0), ("pitch", 1.0, 0.3)):
+    first = cont.continued_eigenpairs(after, b)
+    for mount, chi, r in (("plunge", 1.0, 1.0), ("pitch", 0.5, 3.0), ("pitch", 0.25, 1.2), ("flap", 0.5, 1.0)):
         try:
             cont.continued_eigenpairs(after, CoupledSystem(SEC, Transducer(mount, chi, r), flow16, 7.0))
         except cont.ContinuationError:
             pass
-    one, two = cont.continued_eigenpairs(alone, b), cont.continued_eigenpairs(after, b)
-    for x, y in zip(one, two):
-        assert np.array_equal(x, y)
+    one = cont.continued_eigenpairs(alone, b)
+    assert alone.lattice and set(alone.lattice) < set(after.lattice)
+    for got in (first, cont.continued_eigenpairs(after, b)):
+        for x, y in zip(one, got):
+            assert np.array_equal(x, y)
 
 
 def test_the_reduced_model_on_continued_modes_is_the_arnoldi_one(flow32):

@@ -65,6 +65,9 @@ RADIUS_TERMS = 8
 #: where a mode leaves its own centre's reach, the centre is the nearest point of this lattice in
 #: the complex plane (kept, so cells share them)
 LATTICE = 0.005
+#: at most this many lattice centres on one mode's path at one cell (each costs a factorisation and
+#: its series the first time: a mode that wanders further takes the Arnoldi path)
+LATTICE_VISITS = 2
 #: a mode that cannot be continued is left out when its reference eigenvalue is at least this much
 #: more damped than the last eligible pair the basis needs (the transducer moves the modes by up to
 #: 0.01 over the power map's grid, measured on 96x32)
@@ -114,12 +117,18 @@ class Reference:
             self.poles[decay] = self._new(complex(-decay))
         return self.poles[decay]
 
-    def transfer(self, own: FlowTransfer, lam: complex) -> FlowTransfer:
+    def transfer(self, own: FlowTransfer, lam: complex, visited: set) -> FlowTransfer:
         """The centre that serves lam for a mode whose own centre is `own`: that one, else the
-        lattice point nearest lam (made on first use and kept): a function of (own, lam) alone."""
+        lattice point nearest lam (made on first use and kept): a function of (own, lam) alone.
+        visited: the lattice points this mode's path has used; at most LATTICE_VISITS (whether they
+        were made before or not, so the outcome does not depend on earlier cells)."""
         if own.serves(lam):
             return own
         key = (round(lam.real / LATTICE), round(lam.imag / LATTICE))
+        if key not in visited:
+            if len(visited) >= LATTICE_VISITS:
+                raise ContinuationError(f"the mode at {lam:.6g} needs more than {LATTICE_VISITS} lattice centres")
+            visited.add(key)
         if key not in self.lattice:
             self.lattice[key] = self._new(complex(*key) * LATTICE)
         t = self.lattice[key]
@@ -209,8 +218,10 @@ def _continue(reference: Reference, system: CoupledSystem, lam: complex, s: np.n
     tr = system.transducer
     s = s.copy()
 
+    visited = set()
+
     def transfer(z):
-        return reference.transfer(own, z)
+        return reference.transfer(own, z, visited)
 
     if tr.j is None:
         lam, s = _newton(system, lam, s, transfer)
