@@ -68,9 +68,9 @@ def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16):
 
 
 def test_a_cell_does_not_depend_on_the_cells_before_it(flow16):
-    """The reference and the lattice centres depend on the flow, the section and U* only: a cell
-    (pitch, chi 0.2, r 1: one lattice centre on 16x6) after other cells, whose paths made lattice
-    centres and summed their series further, gives the same bits as the cell alone."""
+    """The reference depends on the flow, the section and U* only and a cell's own centres are not
+    kept: a cell (pitch, chi 0.2, r 1: one centre of its own on 16x6) after other cells, whose paths
+    made centres and summed the reference's series further, gives the same bits as the cell alone."""
     b = CoupledSystem(SEC, Transducer("pitch", 0.2, 1.0), flow16, 7.0)
     alone = cont.Reference(flow16, SEC, 7.0, lambda e, s: e.default_shifts(s)[:2], TABLE_EIGEN)
     after = cont.Reference(flow16, SEC, 7.0, lambda e, s: e.default_shifts(s)[:2], TABLE_EIGEN)
@@ -81,7 +81,7 @@ def test_a_cell_does_not_depend_on_the_cells_before_it(flow16):
         except cont.ContinuationError:
             pass
     one = cont.continued_eigenpairs(alone, b)
-    assert alone.lattice and set(alone.lattice) < set(after.lattice)
+    assert alone.cell_centres == 1 and after.cell_centres > 2
     for got in (first, cont.continued_eigenpairs(after, b)):
         for x, y in zip(one, got):
             assert np.array_equal(x, y)
@@ -104,9 +104,9 @@ def test_the_reduced_model_on_continued_modes_is_the_arnoldi_one(flow32):
 
 
 def test_a_mode_out_of_reach_falls_back_to_the_arnoldi_path(flow32):
-    """pitch, chi 1, r 0.56 on 32x10 moves the second pair (a flow-dominated mode on this mesh)
-    beyond every centre's reach: the eigensolver says so and gives the Arnoldi basis."""
-    system = CoupledSystem(SEC, Transducer("pitch", 1.0, 0.5623), flow32, 7.0)
+    """pitch, chi 1, r 1 on 32x10 moves a mode beyond the reach of the centres its path may make:
+    the eigensolver says so and gives the Arnoldi basis."""
+    system = CoupledSystem(SEC, Transducer("pitch", 1.0, 1.0), flow32, 7.0)
     solve = flow32.eigen_analysis().eigensolver(freedoms=PAIRS)
     lam, _, _ = solve(system)
     assert solve.method.startswith("arnoldi (continuation: ")

@@ -27,11 +27,13 @@ depend on nothing else, so every cell's result is the same whatever was computed
 
 At a cell (mounting j, chi, r) chi is raised from 0 in CHI_STEPS equal steps; each step is Newton
 in (s, lambda) from the previous one (the v entry started at q_j' / (lambda + 1/(U* r)), the
-transducer's own response at chi = 0).  Checks: Newton converges, each mode stays within its
-centre's reach, |(J - lambda I) x| / |x| <= RESIDUAL_MAX, and no two modes meet; otherwise
-ContinuationError, and the caller uses the Arnoldi path.  The transducer pole, asked for, is
-continued the same way from its value at chi = 0, -1/(U* r) with the eigenvector e_v, about a
-centre there (one per r).
+transducer's own response at chi = 0).  A mode that leaves its own centre's reach makes a centre
+where it left, for this cell only (at most CELL_CENTRES), so a cell's result never depends on the
+cells computed before it.  Checks: Newton converges, |(J - lambda I) x| / |x| <= RESIDUAL_MAX, and
+no two modes meet; a mode that cannot be continued is left out only where it cannot matter to the
+basis (DROP_MARGIN); otherwise ContinuationError, and the caller uses the Arnoldi path.  The
+transducer pole, asked for, is continued the same way from its value at chi = 0, -1/(U* r) with the
+eigenvector e_v, about a centre there (one per r).
 """
 from __future__ import annotations
 
@@ -62,12 +64,10 @@ SERIES_TERMS, SERIES_TOL = 64, 1e-13
 #: the radius of a centre estimated from its first RADIUS_TERMS terms, so that whether a centre
 #: reaches a mode does not depend on how far its series was summed for earlier cells
 RADIUS_TERMS = 8
-#: where a mode leaves its own centre's reach, the centre is the nearest point of this lattice in
-#: the complex plane (kept, so cells share them)
-LATTICE = 0.005
-#: at most this many lattice centres on one mode's path at one cell (each costs a factorisation and
-#: its series the first time: a mode that wanders further takes the Arnoldi path)
-LATTICE_VISITS = 2
+#: where a mode leaves its own centre's reach, its path makes a centre of its own there, at most
+#: CELL_CENTRES per mode and cell (a factorisation and its series each: a mode that wanders further
+#: takes the Arnoldi path)
+CELL_CENTRES = 2
 #: a mode that cannot be continued is left out when its reference eigenvalue is at least this much
 #: more damped than the last eligible pair the basis needs (the transducer moves the modes by up to
 #: 0.01 over the power map's grid, measured on 96x32)
@@ -79,9 +79,8 @@ class ContinuationError(RuntimeError):
 
 
 class Reference:
-    """The baseline's structural modes at one U* (eigenvalue, structural part s, centre), and the
-    centres made since (the lattice, the transducer poles'): all functions of the flow, the
-    section and U* alone."""
+    """The baseline's structural modes at one U* (eigenvalue, structural part s, centre) and the
+    transducer poles' centres: all functions of the flow, the section and U* alone."""
 
     def __init__(self, flow, section, ustar: float, shifts_of, settings: dict, real_modes: bool = False):
         from .modes import STRUCTURAL_MIN
@@ -92,7 +91,7 @@ class Reference:
         modes = modes_from_eigenvectors(base, sp.eigenvalues, sp.left, sp.right, real_imag=REAL_IMAG)
         self.flow, self.ustar, self.section = flow, ustar, section
         self.lam, self.s, self.transfers = [], [], []
-        self.lattice, self.poles = {}, {}
+        self.poles, self.cell_centres = {}, 0
         for m in modes:  # least stable first, one per pair
             if m.participation["structural"] < STRUCTURAL_MIN or (m.type == "real" and not real_modes):
                 continue
@@ -117,24 +116,19 @@ class Reference:
             self.poles[decay] = self._new(complex(-decay))
         return self.poles[decay]
 
-    def transfer(self, own: FlowTransfer, lam: complex, visited: set) -> FlowTransfer:
-        """The centre that serves lam for a mode whose own centre is `own`: that one, else the
-        lattice point nearest lam (made on first use and kept): a function of (own, lam) alone.
-        visited: the lattice points this mode's path has used; at most LATTICE_VISITS (whether they
-        were made before or not, so the outcome does not depend on earlier cells)."""
-        if own.serves(lam):
-            return own
-        key = (round(lam.real / LATTICE), round(lam.imag / LATTICE))
-        if key not in visited:
-            if len(visited) >= LATTICE_VISITS:
-                raise ContinuationError(f"the mode at {lam:.6g} needs more than {LATTICE_VISITS} lattice centres")
-            visited.add(key)
-        if key not in self.lattice:
-            self.lattice[key] = self._new(complex(*key) * LATTICE)
-        t = self.lattice[key]
-        if not t.serves(lam):
-            raise ContinuationError(f"no centre reaches the mode at {lam:.6g}")
-        return t
+    def transfer(self, own: FlowTransfer, extra: list, lam: complex) -> FlowTransfer:
+        """The centre that serves lam for a mode whose own centre is `own`: that one, else one of
+        the centres this mode's path made at this cell (`extra`), else a new one at lam, at most
+        CELL_CENTRES per mode and cell.  They are not kept: a cell's result depends on the cell
+        alone, never on the cells computed before it."""
+        for t in (own, *extra):
+            if t.serves(lam):
+                return t
+        if len(extra) >= CELL_CENTRES:
+            raise ContinuationError(f"the mode at {lam:.6g} needs more than {CELL_CENTRES} centres of its own")
+        extra.append(self._new(lam))
+        self.cell_centres += 1
+        return extra[-1]
 
 
 def _newton(system: CoupledSystem, lam: complex, s: np.ndarray, transfer) -> tuple[complex, np.ndarray]:
@@ -218,10 +212,10 @@ def _continue(reference: Reference, system: CoupledSystem, lam: complex, s: np.n
     tr = system.transducer
     s = s.copy()
 
-    visited = set()
+    extra = []
 
     def transfer(z):
-        return reference.transfer(own, z, visited)
+        return reference.transfer(own, extra, z)
 
     if tr.j is None:
         lam, s = _newton(system, lam, s, transfer)
