@@ -48,7 +48,7 @@ def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16):
     eigenvectors (J x = lambda x, p^H J = lambda p^H) to round-off of the series."""
     ref = cont.reference(flow16, SEC, 7.0, PAIRS, TABLE_EIGEN)
     system = CoupledSystem(SEC, Transducer("plunge", 0.5, 3.0), flow16, 7.0)
-    lam, phi, psi = cont.continued_eigenpairs(ref, system, pole=True)
+    lam, phi, psi = cont.continued_eigenpairs(ref, system, pairs=None, pole=True)
     assert lam.size == len(ref.lam) + 1 >= 3
     # the transducer pole, continued from -1/(U* r) = -0.0476, moved by the coupling, still real and
     # the mode of largest electrical participation (the reduced model's rule for it, at least 0.1)

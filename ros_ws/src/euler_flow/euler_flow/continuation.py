@@ -58,16 +58,16 @@ RESIDUAL_MAX = 1e-9
 #: a reference mode shares an earlier centre whose series reaches it within this fraction of the radius
 SHARE_Q = 0.1
 #: the centres' series: at most SERIES_TERMS terms, summed to SERIES_TOL of the first (a mode may
-#: move up to about 0.6 of the centre's radius from the reference: a transducer at chi 1 moves the
-#: flutter pair by about 0.015 on 32x10); made once per process, so their solves are not per cell
-SERIES_TERMS, SERIES_TOL = 64, 1e-13
+#: move up to about 0.4 of the centre's radius from it; beyond, a new centre, a factorisation and 8
+#: terms, costs about as much as 20 more terms)
+SERIES_TERMS, SERIES_TOL = 32, 1e-13
 #: the radius of a centre estimated from its first RADIUS_TERMS terms, so that whether a centre
 #: reaches a mode does not depend on how far its series was summed for earlier cells
 RADIUS_TERMS = 8
 #: where a mode leaves its own centre's reach, its path makes a centre of its own there, at most
 #: CELL_CENTRES per mode and cell (a factorisation and its series each: a mode that wanders further
 #: takes the Arnoldi path)
-CELL_CENTRES = 2
+CELL_CENTRES = 3
 #: a mode that cannot be continued is left out when its reference eigenvalue is at least this much
 #: more damped than the last eligible pair the basis needs (the transducer moves the modes by up to
 #: 0.01 over the power map's grid, measured on 96x32)
@@ -158,9 +158,9 @@ def continued_eigenpairs(reference: Reference, system: CoupledSystem, pairs: int
     """(lam, Phi, Psi) of the system (the reference's flow, section and U*, any transducer): the
     reference modes continued in chi (module docstring), and with `pole` the transducer pole
     (continued from -1/(U* r), its value at chi = 0, about a centre there); raises
-    ContinuationError.  A mode that cannot be continued is left out where it cannot matter to a
-    basis of `pairs` eligible pairs (its reference eigenvalue at least DROP_MARGIN more damped than
-    the pairs-th eligible pair continued); pairs None: no mode may be left out."""
+    ContinuationError.  A mode that cannot matter to a basis of `pairs` eligible pairs (its
+    reference eigenvalue at least DROP_MARGIN more damped than the pairs-th eligible pair continued)
+    is left out, not continued or where it cannot be; pairs None: every mode is continued."""
     if system.ustar != reference.ustar or system.section != reference.section:
         raise ValueError("the system must have the reference's section and U*")
     starts = [(z, s, t, False) for z, s, t in zip(reference.lam, reference.s, reference.transfers)]
@@ -169,7 +169,10 @@ def continued_eigenpairs(reference: Reference, system: CoupledSystem, pairs: int
         e_v[6] = 1.0
         starts.append((complex(-system.decay_rate), e_v, reference.pole_centre(system.decay_rate), True))
     lams, Phi, Psi, dropped = [], [], [], []
+    floor = -np.inf  # Re of the pairs-th eligible pair continued so far (the modes come least damped first)
     for lam0, s0, own, is_pole in starts:
+        if pairs is not None and not is_pole and lam0.real <= floor - DROP_MARGIN:
+            continue  # it cannot become one of the pairs: not worth its centres
         try:
             lam, x, p = _continue(reference, system, lam0, s0, own, is_pole)
         except ContinuationError as err:
@@ -182,6 +185,8 @@ def continued_eigenpairs(reference: Reference, system: CoupledSystem, pairs: int
         lams.append(lam)
         Phi.append(x)
         Psi.append(p)
+        if pairs is not None:
+            floor = _eligible_floor(np.array(lams), np.array(Phi).T, pairs)
     if dropped:
         floor = _eligible_floor(np.array(lams), np.array(Phi).T, pairs)
         for lam0, err in dropped:
