@@ -46,6 +46,7 @@ from aero_struct.coupled import CoupledSystem
 from aero_struct.stability import REAL_IMAG, modes_from_eigenvectors
 
 from .hopf import FlowTransfer, HopfError, eigen_residual, flutter_matrix
+from .modes import STRUCTURAL_MIN
 from .shift_invert import ShiftedFlow, structural_block
 from .spectrum import SAME_MODE, FlowEigen
 
@@ -83,8 +84,6 @@ class Reference:
     transducer poles' centres: all functions of the flow, the section and U* alone."""
 
     def __init__(self, flow, section, ustar: float, shifts_of, settings: dict, real_modes: bool = False):
-        from .modes import STRUCTURAL_MIN
-
         base = CoupledSystem(section, Transducer("none"), flow, ustar)
         eigen = FlowEigen(flow, **settings)
         sp = eigen.spectrum(base, shifts_of(eigen, base), vectors=True, left=True)
