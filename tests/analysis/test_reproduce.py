@@ -131,6 +131,11 @@ def test_figures_index_and_a_rerun_that_computes_nothing(strip_run):
     assert p.returncode == 0, p.stderr
     assert ": 0 cases to run, 20 done before" in p.stderr.splitlines()[0]
     assert (out / "lco_table.csv").read_text() == before
+    # the estimate knows the maps' cases: left are the limit cycles of the 42 stable pitch cells,
+    # counted as if they would run (an upper bound), never run
+    plan = rp.Plan(out, {})
+    rp.plan_cases(plan, ("power",), ("strip",))
+    assert rp.estimate(plan, ("power",), ("strip",), jobs=1)[1:] == (42, 2 * (104 + 104 + 28) - 42)
 
 
 @pytest.mark.parametrize("argv, message", [

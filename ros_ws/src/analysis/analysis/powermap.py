@@ -71,7 +71,7 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
     d_chi, d_r = default_grid(mount)
     chis, rs = _grid(chis or d_chi, "chi"), _grid(rs or d_r, "r")
     out = Path(out)
-    common = {"aero": aero, "mount": mount, "ustar": ustar, **(options or {})}
+    common, lco = _common(aero, mount, model, ustar, options, march)
     cells = [(c, r) for c in chis for r in rs]
 
     def campaign(command: str, where: str, cells_, extra: dict) -> dict[tuple, dict]:
@@ -82,7 +82,6 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
 
     modes = campaign("modes", "modes", cells, {})
     unstable = [cell for cell in cells if _unstable(modes[cell])]
-    lco = {"model": model, **(march or {}), "window": WINDOW}
     first = campaign("lco", "lco", unstable, {**lco, "t_end": T_END}) if unstable else {}
     again = [cell for cell in unstable if _status(first[cell]) != "settled"]
     long = campaign("lco", "lco_long", again, {**lco, "t_end": T_LONG}) if again else {}
@@ -103,6 +102,23 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
     return {"aero": aero, "mount": mount, "model": model, "ustar": ustar, "chi": chis, "r": rs, "rows": rows,
             "optimum": best, "refined": refined, "counts": {s: sum(r["status"] == s for r in rows) for s in
                                                              ("stable", "settled", "growing", "decayed", "failed")}}
+
+
+def _common(aero: str, mount: str, model: str, ustar: float, options: dict | None, march: dict | None
+            ) -> tuple[dict, dict]:
+    """The options of every case of a map, and those of its limit-cycle cases besides."""
+    return ({"aero": aero, "mount": mount, "ustar": ustar, **(options or {})},
+            {"model": model, **(march or {}), "window": WINDOW})
+
+
+def first_cases(aero: str, mount: str, model: str = "fom", ustar: float = 7.0, options: dict | None = None,
+                march: dict | None = None) -> tuple[list[Case], list[Case]]:
+    """The modes case of every cell of the default grid and the 3000-tau limit cycle each would
+    have if it were unstable (for an estimate of a map's cost before it runs)."""
+    common, lco = _common(aero, mount, model, ustar, options, march)
+    cells = [(c, r) for c in default_grid(mount)[0] for r in default_grid(mount)[1]]
+    return ([Case("modes", {**common, "chi": c, "r": r}) for c, r in cells],
+            [Case("lco", {**common, **lco, "t_end": T_END, "chi": c, "r": r}) for c, r in cells])
 
 
 def _unstable(rec: dict) -> bool:

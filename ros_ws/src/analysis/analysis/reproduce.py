@@ -27,7 +27,6 @@ The paper's printed values (analysis.paper_values) stand beside ours with the di
 from __future__ import annotations
 
 import csv
-import math
 import re
 import time
 from dataclasses import dataclass, field
@@ -174,22 +173,22 @@ def _done(case: Case, store: Path, code: str) -> bool:
     return (store / f"{case.key(code)}.json").exists()
 
 
+def map_cases(plan: Plan, aero: str, mount: str) -> tuple[list[Case], list[Case]]:
+    """The power map's modes cases and the limit cycles its cells would have if all were unstable."""
+    return pm.first_cases(aero, mount, MAP_MODEL[aero], USTAR, plan.euler if aero == "euler" else None,
+                          MARCH[aero] if aero == "strip" else None)
+
+
 def estimate(plan: Plan, names, aeros, jobs: int) -> tuple[float, int, int]:
-    """(seconds, cases to run, cases done before) for the plan and the power maps, these counted as
-    if every cell were marched (an upper bound for them)."""
+    """(seconds, cases to run, cases done before) for the plan and the power maps, the maps' limit
+    cycles counted for every cell not done (an upper bound: a stable cell is not marched)."""
     store, code = plan.out / "cases", code_version()
-    todo = [c for c in {c.key(code): c for c in plan.cases.values()}.values() if not _done(c, store, code)]
-    seconds = sum(case_cost(c) for c in todo)
-    done = len(plan.cases) - len(todo)
+    cases = list(plan.cases.values())
     if "power" in names:
-        for aero in aeros:
-            for mount in MOUNTS:
-                n = math.prod(len(g) for g in pm.default_grid(mount))
-                modes = Case("modes", {**plan.common(aero), "ustar": USTAR})
-                lco = Case("lco", {**plan.common(aero), "model": MAP_MODEL[aero]})
-                seconds += n * (case_cost(modes) + case_cost(lco))
-                todo += [None] * (2 * n)
-    return seconds / jobs, len(todo), done
+        cases += [c for aero in aeros for mount in MOUNTS for group in map_cases(plan, aero, mount) for c in group]
+    unique = {c.key(code): c for c in cases}
+    todo = [c for c in unique.values() if not _done(c, store, code)]
+    return sum(case_cost(c) for c in todo) / jobs, len(todo), len(unique) - len(todo)
 
 
 def _fresh_histories(plan: Plan) -> None:
@@ -218,12 +217,12 @@ def reproduce(aero: str = "all", only=None, out: str | Path = "results/reproduce
     out = Path(out)
     plan = Plan(out, dict(euler or {}))
     plan_cases(plan, names, aeros)
+    _fresh_histories(plan)
     seconds, n_todo, n_done = estimate(plan, names, aeros, n_jobs)
     say(f"reproduce: {', '.join(names)} on {' and '.join(aeros)}: {n_todo} cases to run, {n_done} done before; "
         f"about {_duration(seconds)} on {n_jobs} worker{'s' * (n_jobs > 1)} (typical case costs on a 2-core machine"
-        + ("; every power-map cell counted as marched, an upper bound)" if "power" in names else ")"))
+        + ("; every power-map cell not done counted as marched, an upper bound)" if "power" in names else ")"))
     wall0 = time.perf_counter()
-    _fresh_histories(plan)
     res = run_cases(list(plan.cases.values()), [], out / "campaign", n_jobs, scheduler=scheduler,
                     store=out / "cases", name="reproduce")
     records = dict(zip(plan.cases, res["records"]))
