@@ -43,9 +43,11 @@ def test_the_adjoint_series_is_the_flow_resolvent_s_adjoint(flow16):
     assert np.linalg.norm(got - direct) <= 1e-10 * np.linalg.norm(direct)
 
 
-def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16):
-    """Each continued mode is an eigenvalue of the dense coupled Jacobian with its right and left
-    eigenvectors (J x = lambda x, p^H J = lambda p^H) to round-off of the series."""
+def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16, monkeypatch):
+    """Each continued mode, all of them and the pole, is an eigenvalue of the dense coupled Jacobian
+    with its right and left eigenvectors (J x = lambda x, p^H J = lambda p^H) to round-off of the
+    series (the cell's budget of centres raised: on 16x6 the deep modes need more than 2)."""
+    monkeypatch.setattr(cont, "CELL_CENTRES", 8)
     ref = cont.reference(flow16, SEC, 7.0, PAIRS, TABLE_EIGEN)
     system = CoupledSystem(SEC, Transducer("plunge", 0.5, 3.0), flow16, 7.0)
     lam, phi, psi = cont.continued_eigenpairs(ref, system, pairs=None, pole=True)

@@ -28,8 +28,8 @@ depend on nothing else, so every cell's result is the same whatever was computed
 At a cell (mounting j, chi, r) chi is raised from 0 in CHI_STEPS equal steps; each step is Newton
 in (s, lambda) from the previous one (the v entry started at q_j' / (lambda + 1/(U* r)), the
 transducer's own response at chi = 0).  A mode that leaves its own centre's reach makes a centre
-where it left, for this cell only (at most CELL_CENTRES), so a cell's result never depends on the
-cells computed before it.  Checks: Newton converges, |(J - lambda I) x| / |x| <= RESIDUAL_MAX, and
+where it left, for this cell only (at most CELL_CENTRES a cell), so a cell's result never depends
+on the cells computed before it.  Checks: Newton converges, |(J - lambda I) x| / |x| <= RESIDUAL_MAX, and
 no two modes meet; a mode that cannot be continued is left out only where it cannot matter to the
 basis (DROP_MARGIN); otherwise ContinuationError, and the caller uses the Arnoldi path.  The
 transducer pole, asked for, is continued the same way from its value at chi = 0, -1/(U* r) with the
@@ -66,9 +66,9 @@ SERIES_TERMS, SERIES_TOL = 32, 1e-13
 #: reaches a mode does not depend on how far its series was summed for earlier cells
 RADIUS_TERMS = 8
 #: where a mode leaves its own centre's reach, its path makes a centre of its own there, at most
-#: CELL_CENTRES per mode and cell (a factorisation and its series each: a mode that wanders further
-#: takes the Arnoldi path)
-CELL_CENTRES = 3
+#: CELL_CENTRES for all the modes of a cell (a factorisation and its first terms each, about 2 s on
+#: 96x32: a cell whose modes wander further takes the Arnoldi path, which costs about 10 s)
+CELL_CENTRES = 2
 #: a mode that cannot be continued is left out when its reference eigenvalue is at least this much
 #: more damped than the last eligible pair the basis needs (the transducer moves the modes by up to
 #: 0.01 over the power map's grid, measured on 96x32)
@@ -115,16 +115,17 @@ class Reference:
             self.poles[decay] = self._new(complex(-decay))
         return self.poles[decay]
 
-    def transfer(self, own: FlowTransfer, extra: list, lam: complex) -> FlowTransfer:
+    def transfer(self, own: FlowTransfer, extra: list, budget: list, lam: complex) -> FlowTransfer:
         """The centre that serves lam for a mode whose own centre is `own`: that one, else one of
         the centres this mode's path made at this cell (`extra`), else a new one at lam, at most
-        CELL_CENTRES per mode and cell.  They are not kept: a cell's result depends on the cell
-        alone, never on the cells computed before it."""
+        CELL_CENTRES for the cell (budget[0] of them left).  They are not kept: a cell's result
+        depends on the cell alone, never on the cells computed before it."""
         for t in (own, *extra):
             if t.serves(lam):
                 return t
-        if len(extra) >= CELL_CENTRES:
-            raise ContinuationError(f"the mode at {lam:.6g} needs more than {CELL_CENTRES} centres of its own")
+        if budget[0] <= 0:
+            raise ContinuationError(f"the mode at {lam:.6g} needs more than the cell's {CELL_CENTRES} centres")
+        budget[0] -= 1
         extra.append(self._new(lam))
         self.cell_centres += 1
         return extra[-1]
@@ -168,12 +169,13 @@ def continued_eigenpairs(reference: Reference, system: CoupledSystem, pairs: int
         e_v[6] = 1.0
         starts.append((complex(-system.decay_rate), e_v, reference.pole_centre(system.decay_rate), True))
     lams, Phi, Psi, dropped = [], [], [], []
+    budget = [CELL_CENTRES]
     floor = -np.inf  # Re of the pairs-th eligible pair continued so far (the modes come least damped first)
     for lam0, s0, own, is_pole in starts:
         if pairs is not None and not is_pole and lam0.real <= floor - DROP_MARGIN:
             continue  # it cannot become one of the pairs: not worth its centres
         try:
-            lam, x, p = _continue(reference, system, lam0, s0, own, is_pole)
+            lam, x, p = _continue(reference, system, lam0, s0, own, is_pole, budget)
         except ContinuationError as err:
             if pairs is None or is_pole:
                 raise
@@ -210,16 +212,16 @@ def _eligible_floor(lam: np.ndarray, phi: np.ndarray, pairs: int) -> float:
 
 
 def _continue(reference: Reference, system: CoupledSystem, lam: complex, s: np.ndarray, own: FlowTransfer,
-              is_pole: bool) -> tuple[complex, np.ndarray, np.ndarray]:
+              is_pole: bool, budget: list) -> tuple[complex, np.ndarray, np.ndarray]:
     """(lambda, right, left eigenvector) of the mode (lam, s) of the baseline (or of the transducer
-    pole at chi = 0) continued to the system."""
+    pole at chi = 0) continued to the system; budget: [the new centres the cell may still make]."""
     tr = system.transducer
     s = s.copy()
 
     extra = []
 
     def transfer(z):
-        return reference.transfer(own, extra, z)
+        return reference.transfer(own, extra, budget, z)
 
     if tr.j is None:
         lam, s = _newton(system, lam, s, transfer)

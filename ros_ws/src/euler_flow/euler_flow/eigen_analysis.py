@@ -6,6 +6,7 @@ aero_struct.stability.DenseEigenAnalysis is the same face for a small model.
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import replace
 
 from aero_struct.section import FREEDOMS
@@ -15,6 +16,17 @@ from .flutter import flutter_boundary
 from .hopf import HopfError, HopfSolver, hopf_boundary
 from .modes import TABLE_EIGEN, mode_table
 from .spectrum import FlowEigen
+
+_ARNOLDI: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def arnoldi_eigen(flow) -> FlowEigen:
+    """The flow model's FlowEigen with the mode table's settings, kept with it: the reduced model's
+    Arnoldi path factorises each shift once per flow model (its start vector is fixed, so a solve
+    does not depend on the ones before it)."""
+    if flow not in _ARNOLDI:
+        _ARNOLDI[flow] = FlowEigen(flow, **TABLE_EIGEN)
+    return _ARNOLDI[flow]
 
 
 class FlowEigenAnalysis:
@@ -58,7 +70,7 @@ class FlowEigenAnalysis:
         mode) and the transducer pole with transducer_pole, for a basis of `pairs` eligible pairs;
         where that fails, FlowEigen's own solve about the same shifts (and the pole).  solve.method
         says which served the last call."""
-        arnoldi = FlowEigen(self.flow, **TABLE_EIGEN).eigensolver(transducer_pole=transducer_pole, freedoms=freedoms)
+        arnoldi = arnoldi_eigen(self.flow).eigensolver(transducer_pole=transducer_pole, freedoms=freedoms)
 
         def solve(system):
             try:
