@@ -110,6 +110,24 @@ def test_flow_factorisation_reused_across_ustar(flow16):
     assert fe.factorisations == len(shifts)
 
 
+def test_the_kept_eigen_analysis_gives_each_cell_what_a_fresh_one_gives(flow16, monkeypatch):
+    """The mode table reuses the flow model's kept FlowEigen (its shifts factorised once, the last
+    KEEP_SHIFTS kept): cell by cell the same modes, bit for bit, as a fresh FlowEigen."""
+    from euler_flow import modes as m
+
+    monkeypatch.setattr(m, "KEEP_SHIFTS", 4)
+    monkeypatch.setattr(m, "_ARNOLDI", type(m._ARNOLDI)())
+    for mount, chi, r in (("plunge", 0.2, 1.0), ("pitch", 0.5, 3.0), ("plunge", 1.0, 0.3), ("plunge", 0.2, 1.0)):
+        system = CoupledSystem(SEC, Transducer(mount, chi, r), flow16, 7.0)
+        kept = m.mode_table(system)
+        fresh = m.mode_table(system, eigen=FlowEigen(flow16, **m.TABLE_EIGEN))
+        assert [x.eigenvalue for x in kept] == [y.eigenvalue for y in fresh]
+        assert [x.participation for x in kept] == [y.participation for y in fresh]
+    fe = m.arnoldi_eigen(flow16)
+    # 3 frequencies and 3 poles, and the first cell's pole again: it had been dropped
+    assert len(fe._shifted) == 4 and fe.factorisations == 7
+
+
 def test_transducer_shift_directions_small_mesh(flow16):
     """chi = 0.5, r = 10: plunge lowers the boundary and pitch raises it by tens of percent (the
     strip-theory directions, tests/aero_struct).  On 16x6 the boundary itself is 30 % high (8.21: the

@@ -69,6 +69,9 @@ RADIUS_TERMS = 8
 #: CELL_CENTRES for all the modes of a cell (a factorisation and its first terms each, about 2 s on
 #: 96x32: a cell whose modes wander further takes the Arnoldi path, which costs about 10 s)
 CELL_CENTRES = 2
+#: the references a flow model keeps (each holds its centres' factorisations and series, about
+#: 0.5 GB on 96x32), the least recently used dropped first
+KEEP_REFERENCES = 2
 #: a mode that cannot be continued is left out when its reference eigenvalue is at least this much
 #: more damped than the last eligible pair the basis needs (the transducer moves the modes by up to
 #: 0.01 over the power map's grid, measured on 96x32)
@@ -261,4 +264,7 @@ def reference(flow, section, ustar: float, freedoms: tuple[str, ...], settings: 
     key = (section, float(ustar), tuple(freedoms), real_modes, tuple(sorted(settings.items())))
     if key not in kept:
         kept[key] = Reference(flow, section, ustar, shifts_of, settings, real_modes)
+    kept[key] = kept.pop(key)  # the most recently used last; a dropped one is made again alike
+    while len(kept) > KEEP_REFERENCES:
+        kept.pop(next(iter(kept)))
     return kept[key]

@@ -6,7 +6,6 @@ aero_struct.stability.DenseEigenAnalysis is the same face for a small model.
 """
 from __future__ import annotations
 
-import weakref
 from dataclasses import replace
 
 from aero_struct.section import FREEDOMS
@@ -14,19 +13,7 @@ from aero_struct.section import FREEDOMS
 from .continuation import ContinuationError, continued_eigenpairs, reference
 from .flutter import flutter_boundary
 from .hopf import HopfError, HopfSolver, hopf_boundary
-from .modes import TABLE_EIGEN, mode_table
-from .spectrum import FlowEigen
-
-_ARNOLDI: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def arnoldi_eigen(flow) -> FlowEigen:
-    """The flow model's FlowEigen with the mode table's settings, kept with it: the reduced model's
-    Arnoldi path factorises each shift once per flow model (its start vector is fixed, so a solve
-    does not depend on the ones before it)."""
-    if flow not in _ARNOLDI:
-        _ARNOLDI[flow] = FlowEigen(flow, **TABLE_EIGEN)
-    return _ARNOLDI[flow]
+from .modes import TABLE_EIGEN, arnoldi_eigen, mode_table
 
 
 class FlowEigenAnalysis:

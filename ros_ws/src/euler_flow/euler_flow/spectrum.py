@@ -73,8 +73,10 @@ class FlowEigen:
     k eigenvalues are sought about each shift (ARPACK, ncv Lanczos/Arnoldi vectors, tol).
     """
 
-    def __init__(self, flow, k: int = 8, ncv: int | None = None, tol: float = 1e-12):
-        self.flow, self.k, self.ncv, self.tol = flow, k, ncv, tol
+    def __init__(self, flow, k: int = 8, ncv: int | None = None, tol: float = 1e-12, keep: int | None = None):
+        """keep: at most this many shifts' factorisations are kept, the least recently used dropped
+        first (None: all)."""
+        self.flow, self.k, self.ncv, self.tol, self.keep = flow, k, ncv, tol, keep
         self._shifted: dict[complex, ShiftedFlow] = {}
         self._v0: dict[complex, np.ndarray] = {}
         self.factorisations = 0
@@ -84,6 +86,9 @@ class FlowEigen:
         if key not in self._shifted:
             self._shifted[key] = ShiftedFlow(self.flow, key)
             self.factorisations += 1
+        self._shifted[key] = self._shifted.pop(key)  # the most recently used last
+        while self.keep is not None and len(self._shifted) > self.keep:
+            self._shifted.pop(next(iter(self._shifted)))
         return self._shifted[key]
 
     def kept_near(self, sigma: complex, rel: float) -> complex:
