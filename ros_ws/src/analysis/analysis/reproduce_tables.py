@@ -120,10 +120,13 @@ def _modes(res: Results, out: Path, aeros) -> list[Path]:
             continue
         ours = [m for m in got["modes"] if m["imag"] >= 0.0]
         paper = pv.MODES if aero == "euler" else ()
-        match = {}
-        for p in paper:  # each printed mode against the nearest of ours
-            k = min(range(len(ours)), key=lambda i: abs(complex(ours[i]["real"], ours[i]["imag"]) - complex(*p[:2])))
-            match[k] = p
+        match, used = {}, set()  # each printed mode against the nearest of ours, one to one, nearest pairs first
+        dist = sorted((abs(complex(o["real"], o["imag"]) - complex(*p[:2])), i, j)
+                      for i, o in enumerate(ours) for j, p in enumerate(paper))
+        for _, i, j in dist:
+            if i not in match and j not in used:
+                match[i] = paper[j]
+                used.add(j)
         for i, m in enumerate(ours):
             p = match.get(i)
             rows.append({"aero": aero, **{k: m[k] for k in ("real", "imag", "type", "kind", "share_plunge",
@@ -140,7 +143,7 @@ def _modes(res: Results, out: Path, aeros) -> list[Path]:
     return [csv, write_md(out / "modes_table.md", TITLES["modes"], (
         "model", "eigenvalue (ours)", "kind", "plunge / pitch / flap", "paper", "ours - paper"), md,
         "Plunge mounting, chi 0.2, r 1, U* 7, M 0.1; pairs once (+- i). Each printed mode (the paper's Table 1, "
-        "the flow model) stands beside the nearest of ours.")]
+        "the flow model) stands beside the nearest of ours, one to one (nearest pairs first).")]
 
 
 def _baseline(res: Results, out: Path, aeros) -> list[Path]:
