@@ -147,7 +147,10 @@ def _newton(system: CoupledSystem, lam: complex, s: np.ndarray, transfer) -> tup
             raise ContinuationError(str(err)) from None
         D = np.zeros((8, 8), dtype=complex)
         D[:7, :7], D[:7, 7], D[7, :7] = T, T_l @ s, c.conj()
-        step = np.linalg.solve(D, -np.concatenate([T @ s, [np.vdot(c, s) - 1.0]]))
+        try:
+            step = np.linalg.solve(D, -np.concatenate([T @ s, [np.vdot(c, s) - 1.0]]))
+        except np.linalg.LinAlgError:
+            raise ContinuationError(f"Newton's matrix is singular near {lam:.6g}") from None
         s, lam = s + step[:7], lam + step[7]
         if not np.isfinite(lam):
             raise ContinuationError("Newton diverged")
