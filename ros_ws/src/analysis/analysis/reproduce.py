@@ -66,10 +66,11 @@ COST_S = {("strip", "flutter"): 0.1, ("strip", "modes"): 0.05, ("strip", "lco", 
 
 @dataclass
 class Plan:
-    """The cases of a run by label (label -> Case), and what the power maps will add."""
+    """The cases of a run by label (label -> Case), the power maps' apart (they run after, in
+    stages); euler: the flow model's options given (mesh, far_field)."""
 
     out: Path
-    euler: dict  # the flow model's options given (mesh, far_field)
+    euler: dict
     cases: dict = field(default_factory=dict)
 
     def add(self, label: str, command: str, params: dict) -> str:
