@@ -21,11 +21,6 @@ PAIRS = ("plunge", "pitch")
 
 
 @pytest.fixture(scope="module")
-def flow16():
-    return EulerFlow(SEC, mach=0.10, mesh="16x6")
-
-
-@pytest.fixture(scope="module")
 def flow32():
     return EulerFlow(SEC, mach=0.10, mesh="32x10")
 

@@ -17,11 +17,6 @@ SEC = SectionParams()
 U, R = 7.0, 1.0
 
 
-@pytest.fixture(scope="module")
-def flow16():
-    return EulerFlow(SEC, mach=0.10, mesh="16x6")
-
-
 def _dense(system):
     return np.linalg.eigvals(system.jacobian(system.equilibrium()).toarray())
 

@@ -24,11 +24,6 @@ def _perturbed_state(mp, seed=0, amp=1e-2):
     return w * (1.0 + amp * rng.standard_normal(w.size))
 
 
-@pytest.fixture(scope="module")
-def flow16():
-    return EulerFlow(SEC, mach=0.10, mesh="16x6")
-
-
 @pytest.mark.parametrize("far_field", ["freestream", "vortex"])
 def test_coloured_equals_dense_complex_step(far_field):
     """16 colours x 4 components recover every column of R_w (no missing or mixed couplings); with

@@ -16,11 +16,6 @@ from euler_flow.shift_invert import ShiftedFlow
 SEC = SectionParams()
 
 
-@pytest.fixture(scope="module")
-def flow16():
-    return EulerFlow(SEC, mach=0.10, mesh="16x6")
-
-
 def _dense(system):
     return np.linalg.eigvals(system.jacobian(system.equilibrium()).toarray())
 

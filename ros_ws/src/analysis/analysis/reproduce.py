@@ -222,7 +222,7 @@ def reproduce(aero: str = "all", only=None, out: str | Path = "results/reproduce
     _fresh_histories(plan)
     seconds, n_todo, n_done = estimate(plan, names, aeros, n_jobs)
     say(f"reproduce: {', '.join(names)} on {' and '.join(aeros)}: {n_todo} cases to run, {n_done} done before; "
-        f"about {_duration(seconds)} on {n_jobs} worker{'s' * (n_jobs > 1)} (typical case costs on a 2-core machine"
+        f"about {duration(seconds)} on {n_jobs} worker{'s' * (n_jobs > 1)} (typical case costs on a 2-core machine"
         + ("; every power-map cell not done counted as marched, an upper bound)" if "power" in names else ")"))
     wall0 = time.perf_counter()
     res = run_cases(list(plan.cases.values()), [], out / "campaign", n_jobs, scheduler=scheduler,
@@ -240,13 +240,13 @@ def reproduce(aero: str = "all", only=None, out: str | Path = "results/reproduce
     wall = time.perf_counter() - wall0
     failed = sum(r["status"] != "ok" for r in records.values())
     index = tables.write_index(out, files, names, aeros, wall, seconds, failed, plan.euler)
-    say(f"reproduce: {sum(len(f) for f in files.values())} tables and figures in {out} ({_duration(wall)}); "
+    say(f"reproduce: {sum(len(f) for f in files.values())} tables and figures in {out} ({duration(wall)}); "
         f"{index}")
     return {"files": {k: [str(p) for p in v] for k, v in files.items()}, "failed": failed, "wall_s": wall,
             "estimate_s": seconds, "cases": len(plan.cases), "index": str(index)}
 
 
-def _duration(seconds: float) -> str:
+def duration(seconds: float) -> str:
     if seconds < 90:
         return f"{seconds:.0f} s"
     if seconds < 5400:

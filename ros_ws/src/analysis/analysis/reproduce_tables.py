@@ -234,7 +234,7 @@ def _power(res: Results, out: Path, aeros) -> list[Path]:
         png = out / f"figure_B_{aero}_{mount}.png"
         contours = res.maps.get(("strip", mount)) if aero == "euler" else None
         files.append(pm.plot(m, png, contours))
-        files.append(Path(m.get("csv", out / "power" / f"{aero}_{mount}" / "powermap.csv")))
+        files.append(out / "power" / f"{aero}_{mount}" / "powermap.csv")
     csv = write_csv(out / "power_table.csv", POWER_COLUMNS, rows)
     text = write_md(out / "power_table.md", TITLES["power"], (
         "mounting", "chi", "r", "strip, full", "flow, reduced (paper)", "flow, full (paper)", "full, flow to strip [%]",
@@ -297,7 +297,7 @@ def _variants(res: Results, out: Path, aeros) -> list[Path]:
         for basis, u in VARIANTS[aero]:
             fom, rom = res.lco(aero, "fom", u), res.lco(aero, "rom", u, basis)
             d = differences(rom, fom, ERRORS) if fom and rom else {}
-            words, n, paper = pv.VARIANTS[(basis, u)] if aero == "euler" else (basis, None, None)
+            words, _, paper = pv.VARIANTS[(basis, u)] if aero == "euler" else (basis, None, None)
             rows.append({"aero": aero, "basis": basis, "ustar": u, "rom_states": rom and rom["rom_modes"],
                          **{k: d.get(k) for k in ERRORS},
                          **{f"paper_{k}": (paper[i] if paper else None) for i, k in enumerate(ERRORS)}})
@@ -377,13 +377,13 @@ def _response(res: Results, out: Path, aeros) -> list[Path]:
 
 def write_index(out: Path, files: dict, names, aeros, wall: float, estimate: float, failed: int,
                 euler: dict) -> Path:
-    from .reproduce import _duration
+    from .reproduce import duration
 
     lines = ["# aeroharvest reproduce", "",
              f"The paper's results (section 4) on {' and '.join(NAMES[a] for a in aeros)}; code version "
              f"{code_version()}" + (f"; the flow model with {', '.join(f'{k} {v}' for k, v in euler.items())}"
                                     if euler else "") + ".",
-             f"Wall time {_duration(wall)} (estimated {_duration(estimate)}); "
+             f"Wall time {duration(wall)} (estimated {duration(estimate)}); "
              + (f"**{failed} cases failed** (their error lines in the tables and campaign/results.csv)."
                 if failed else "every case finished."), ""]
     for name in names:
