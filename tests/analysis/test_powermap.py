@@ -1,5 +1,5 @@
 """The power map (analysis.powermap, `aeroharvest powermap`) on strip theory: stable cells found
-from the eigenvalues and not marched, the limit cycle of the others, the optimum, the refined
+from their flutter boundaries and not marched, the limit cycle of the others, the optimum, the refined
 optimum, the CSV and the figure."""
 import csv
 import json
@@ -27,11 +27,13 @@ def test_stable_cells_are_blank_and_not_marched_the_others_have_their_cycle(tmp_
     assert res["chi"] == [0.2, 0.5] and res["r"] == [0.1, 10.0]  # sorted
     rows = {(row["chi"], row["r"]): row for row in res["rows"]}
     for cell, u_f in boundary.items():
+        assert rows[cell]["ustar_f"] == pytest.approx(u_f, abs=1e-8)  # the stage's range is [U/2, 2U]
         if u_f > U:  # the cell is below its flutter boundary
             assert rows[cell]["status"] == "stable" and rows[cell]["power_common"] is None, cell
         else:
             assert rows[cell]["status"] == "settled" and rows[cell]["power_common"] > 0, cell
     assert sum(u_f > U for u_f in boundary.values()) == 2 and res["counts"]["stable"] == 2
+    assert len(list((tmp_path / "flutter" / "cases").glob("*.json"))) == 4
     assert len(list((tmp_path / "lco" / "cases").glob("*.json"))) == 2  # only the unstable cells marched
     best = max((row for row in res["rows"] if row["status"] == "settled"), key=lambda row: row["power_common"])
     assert res["optimum"] == best and res["refined"] is None
@@ -76,3 +78,17 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args, words):
     assert out.returncode == 2, out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], out.stderr
+
+
+@pytest.mark.parametrize("result, status", [
+    ({"ustar_f": 6.3, "message": ""}, "unstable"),
+    ({"ustar_f": 7.4, "message": ""}, "stable"),
+    ({"ustar_f": None, "message": "already unstable at U* = 3.5"}, "unstable"),
+    ({"ustar_f": None, "message": "no flutter for U* in [3.5, 14]"}, "stable"),
+    # another mode unstable at a boundary above U*: it may have crossed below U*, so no answer
+    ({"ustar_f": 7.4, "message": "another oscillatory mode is unstable at the boundary: (0.01+0.3j)"}, "failed"),
+    ({"ustar_f": 6.3, "message": "another oscillatory mode is unstable at the boundary: (0.01+0.3j)"}, "unstable"),
+    (None, "failed"),  # the case did not run to an answer
+])
+def test_the_stability_stage_reads_the_flutter_case(result, status):
+    assert powermap._stability({"status": "ok", "result": result}, 7.0) == status

@@ -3,8 +3,14 @@ paper's Figure B and power table), as campaigns of the command line's own cases 
 so a map resumes and distributes).  No ROS.
 
 Per cell (chi, r):
-1. the linear stability from the eigenvalues of the coupled Jacobian (`modes`): a cell whose
-   eigenvalues all have a negative real part is stable, left blank and not marched;
+1. the linear stability at U* from the cell's flutter boundary (`flutter` over [U*/2, 2 U*]): a
+   cell is unstable when its least stable oscillatory mode has crossed below U* (U*_F < U*, or
+   already unstable at U*/2); the others are stable, left blank and not marched.  On the flow
+   model this is the Hopf point with its check that no other oscillatory mode is unstable there
+   (euler_flow.hopf), 2 to 5 s a cell against 25 to 50 s for the Arnoldi mode table at U*; on
+   strip theory's three default grids (236 cells) it marks the same cells unstable as the sign
+   of the eigenvalues at U* 7 does.  A mode that restabilised between U*_F and U* would be
+   marched and its cell marked decayed, never given a value;
 2. the limit cycle (`lco --model fom|rom`, 3000 tau measured over the last 1000; the reduced model
    rebuilt at the cell);
 3. a cell not settled at 3000 tau marched again to 12 000; one still growing is marked, not given
@@ -32,7 +38,7 @@ DEFAULT_CHI = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.75, 1.0)
 DEFAULT_R = tuple(10.0 ** (k / 4) for k in range(-4, 9))
 FLAP_CHI = (0.1, 0.3, 0.5, 1.0)
 FLAP_R = tuple(10.0 ** (k / 2) for k in range(-2, 5))
-COLUMNS = ("chi", "r", "status", "alpha", "xi", "v", "power", "power_common")
+COLUMNS = ("chi", "r", "status", "alpha", "xi", "v", "power", "power_common", "ustar_f")
 FIGURES = ("alpha", "xi", "v", "power", "power_common")
 T_END, T_LONG, WINDOW = 3000.0, 12000.0, 1000.0
 
@@ -58,7 +64,7 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
               options: dict | None = None, refine: int = 40, progress=print, march: dict | None = None,
               store: str | Path | None = None) -> dict:
     """The map (a row per cell), its optimum cell and the refined optimum; writes DIR/powermap.csv
-    and the campaigns' folders DIR/modes, DIR/lco, DIR/lco_long, DIR/refine.
+    and the campaigns' folders DIR/flutter, DIR/lco, DIR/lco_long, DIR/refine.
     options: further options of every case (mach, mesh, far_field, set ...); march: options of the
     limit-cycle cases only (basis, scheme, dt); store: one folder for the case files of every
     campaign (analysis.campaign.run_cases), default each campaign's own."""
@@ -74,23 +80,26 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
     common, lco = _common(aero, mount, model, ustar, options, march)
     cells = [(c, r) for c in chis for r in rs]
 
-    def campaign(command: str, where: str, cells_, extra: dict) -> dict[tuple, dict]:
-        cases = [Case(command, {**common, **extra, "chi": c, "r": r}) for c, r in cells_]
-        progress(f"power map: {len(cases)} {command} cases in {out / where}")
+    def campaign(cases: list[Case], where: str, note: str = "") -> dict[tuple, dict]:
+        progress(f"power map: {len(cases)} {cases[0].command} cases in {out / where}{note}")
         return _results(run_cases(cases, ["chi", "r"], out / where, jobs, scheduler=scheduler, store=store,
                                   name="power map"))
 
-    modes = campaign("modes", "modes", cells, {})
-    unstable = [cell for cell in cells if _unstable(modes[cell])]
-    first = campaign("lco", "lco", unstable, {**lco, "t_end": T_END}) if unstable else {}
+    boundary = campaign(stability_cases(common, cells), "flutter",
+                        f" (stability at U* {ustar:g}; a cell with no crossing in [{ustar / 2:g}, {2 * ustar:g}] "
+                        "is stable and counts as a failed case of this stage)")
+    stability = {cell: _stability(boundary[cell], ustar) for cell in cells}
+    unstable = [cell for cell in cells if stability[cell] == "unstable"]
+    first = campaign(lco_cases(common, lco, unstable, T_END), "lco") if unstable else {}
     again = [cell for cell in unstable if _status(first[cell]) != "settled"]
-    long = campaign("lco", "lco_long", again, {**lco, "t_end": T_LONG}) if again else {}
+    long = campaign(lco_cases(common, lco, again, T_LONG), "lco_long") if again else {}
     rows = []
     for cell in cells:
         rec = long.get(cell) or first.get(cell)
-        status = "stable" if rec is None else _status(rec)
+        status = stability[cell] if rec is None else _status(rec)
         values = rec["result"] if status == "settled" else {}
-        rows.append({"chi": cell[0], "r": cell[1], "status": status, **{k: values.get(k) for k in FIGURES}})
+        rows.append({"chi": cell[0], "r": cell[1], "status": status, **{k: values.get(k) for k in FIGURES},
+                     "ustar_f": (boundary[cell]["result"] or {}).get("ustar_f")})
     settled = [r for r in rows if r["status"] == "settled"]
     best = max(settled, key=lambda r: r["power_common"]) if settled else None
     refined = _refine(best, chis, rs, common, lco, out, jobs, refine, store) if best and refine else None
@@ -111,20 +120,36 @@ def _common(aero: str, mount: str, model: str, ustar: float, options: dict | Non
             {"model": model, **(march or {}), "window": WINDOW})
 
 
+def stability_cases(common: dict, cells) -> list[Case]:
+    """The flutter case of each cell over [U*/2, 2 U*] (the stage that decides which cells are marched)."""
+    ustar = common["ustar"]
+    fixed = {k: v for k, v in common.items() if k != "ustar"}
+    return [Case("flutter", {**fixed, "u_range": [ustar / 2, 2 * ustar], "chi": c, "r": r}) for c, r in cells]
+
+
+def lco_cases(common: dict, lco: dict, cells, t_end: float) -> list[Case]:
+    return [Case("lco", {**common, **lco, "t_end": t_end, "chi": c, "r": r}) for c, r in cells]
+
+
 def first_cases(aero: str, mount: str, model: str = "fom", ustar: float = 7.0, options: dict | None = None,
                 march: dict | None = None) -> tuple[list[Case], list[Case]]:
-    """The modes case of every cell of the default grid and the 3000-tau limit cycle each would
+    """The stability case of every cell of the default grid and the 3000-tau limit cycle each would
     have if it were unstable (for an estimate of a map's cost before it runs)."""
     common, lco = _common(aero, mount, model, ustar, options, march)
     cells = [(c, r) for c in default_grid(mount)[0] for r in default_grid(mount)[1]]
-    return ([Case("modes", {**common, "chi": c, "r": r}) for c, r in cells],
-            [Case("lco", {**common, **lco, "t_end": T_END, "chi": c, "r": r}) for c, r in cells])
+    return stability_cases(common, cells), lco_cases(common, lco, cells, T_END)
 
 
-def _unstable(rec: dict) -> bool:
-    if rec["status"] != "ok":
-        raise InputError(f"modes at chi {rec['params']['chi']:g}, r {rec['params']['r']:g} failed: {rec['error']}")
-    return any(m["real"] > 0.0 for m in rec["result"]["modes"])
+def _stability(rec: dict, ustar: float) -> str:
+    """unstable or stable at U* from a cell's flutter case (module docstring), failed where the
+    search did not end with an answer."""
+    res = rec["result"] if isinstance(rec["result"], dict) else {}
+    u_f, message = res.get("ustar_f"), res.get("message") or ""
+    if u_f is not None:  # a message beside it: another mode unstable there, which may have crossed below U*
+        return "unstable" if u_f < ustar else "failed" if message else "stable"
+    if message.startswith("already unstable"):
+        return "unstable"
+    return "stable" if message.startswith("no flutter") else "failed"
 
 
 def _status(rec: dict) -> str:
@@ -149,8 +174,8 @@ def _refine(best: dict, chis, rs, common: dict, lco: dict, out: Path, jobs, eval
         chi, r = float(x[0]), float(10.0 ** x[1])
         key = (round(chi, 12), round(r, 12))
         if key not in seen:
-            case = Case("lco", {**common, **lco, "t_end": T_END, "chi": key[0], "r": key[1]})
-            rec = run_cases([case], ["chi", "r"], out / "refine", jobs, progress=False, store=store)["records"][0]
+            rec = run_cases(lco_cases(common, lco, [key], T_END), ["chi", "r"], out / "refine", jobs, progress=False,
+                            store=store)["records"][0]
             ok = _status(rec) == "settled"
             seen[key] = rec["result"]["power_common"] if ok else 0.0
         return -seen[key]

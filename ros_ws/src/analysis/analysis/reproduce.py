@@ -176,7 +176,7 @@ def _done(case: Case, store: Path, code: str) -> bool:
 
 
 def map_cases(plan: Plan, aero: str, mount: str) -> tuple[list[Case], list[Case]]:
-    """The power map's modes cases and the limit cycles its cells would have if all were unstable."""
+    """The power map's stability cases and the limit cycles its cells would have if all were unstable."""
     return pm.first_cases(aero, mount, MAP_MODEL[aero], USTAR, plan.euler if aero == "euler" else None,
                           MARCH[aero] if aero == "strip" else None)
 
