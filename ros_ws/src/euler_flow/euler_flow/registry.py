@@ -2,6 +2,7 @@
 where a name becomes a model.
 
   make_aero("strip", section)                                   strip theory (no options)
+  make_aero("strip", section, gust=aero_struct.gust.parse_gust("1-cos:amp=0.01,length=20"))   driven by a gust
   make_aero("euler", section, mach=0.10, mesh="96x32", far_field="freestream", ...)   the Euler flow model
 
 Options of "euler" are those of EulerFlow (mach, mesh, far_field, flow, blend_x, blend_r, steady,
@@ -41,13 +42,17 @@ def check_name(name: str) -> str:
     return name
 
 
-def make_aero(name: str, section: SectionParams, progress=None, **options) -> AeroModel:
-    """The aerodynamic model called `name` for this section (options given as None are unset)."""
+def make_aero(name: str, section: SectionParams, progress=None, gust=None, **options) -> AeroModel:
+    """The aerodynamic model called `name` for this section (options given as None are unset),
+    driven by `gust` (aero_struct.gust.Gust, or None)."""
     options = {k: v for k, v in options.items() if v is not None}
     if name == "strip":
         case_options(name, **options)  # it takes none
-        return StripTheory(section)
+        return StripTheory(section, gust=gust)
     check_name(name)
+    if gust is not None:
+        raise InputError("--gust: the flow model's gust input (the field-velocity method) is not implemented; "
+                         "strip theory takes it (--aero strip)")
     unknown = sorted(set(options) - set(EULER_OPTIONS))
     if unknown:
         raise InputError(f"unknown option {unknown[0]!r} of the euler model; known: {', '.join(EULER_OPTIONS)}")

@@ -11,6 +11,7 @@ import aero_struct
 from aero_struct import CoupledSystem, InputError, SectionParams, Transducer
 from aero_struct.aero_model import AeroModel
 from aero_struct.checks import check_ustar
+from aero_struct.gust import parse_gust
 from euler_flow.registry import case_options, make_aero
 
 from .. import __version__
@@ -59,13 +60,18 @@ class Case:
         worker runs many: the flow model's steady state, Jacobian and eigen-analysis references are
         made once)."""
         quiet = getattr(self.args, "json", False)
-        key = (self.model, self.section, tuple(sorted(self.options.items())))
+        key = (self.model, self.section, tuple(sorted(self.options.items())), self.gust)
         if key not in _KEPT:
             _KEPT[key] = make_aero(self.model, self.section, progress=None if quiet else steady_progress,
-                                   **self.options)
+                                   gust=parse_gust(self.gust), **self.options)
             while len(_KEPT) > KEEP_MODELS:
                 _KEPT.pop(next(iter(_KEPT)))
         return _KEPT[key]
+
+    @property
+    def gust(self) -> str | None:
+        """The command's --gust SPEC (aero_struct.gust), or None."""
+        return getattr(self.args, "gust", None)
 
     @property
     def ustar(self) -> float:
@@ -86,6 +92,8 @@ class Case:
                "aero_struct_version": aero_struct.__version__}
         if "ustar" in vars(self.args):  # flutter has none
             out["ustar"] = self.args.ustar
+        if self.gust is not None:
+            out["gust"] = self.gust
         return {**out, **self.options}
 
     def label(self) -> str:

@@ -37,6 +37,8 @@ def cmd_lco(args) -> int:
     case = Case.from_args(args)
     if args.cubic != "residual" and args.model != "rom":
         raise InputError("--cubic is for the reduced model (--model rom)")
+    if args.gust is not None and args.model == "rom":
+        raise InputError("--gust is for the full model (--model fom): the reduced model has no gust input")
     system = case.system()
     long_march = system.aero.has_flow_states
     if args.history and not args.history.endswith(".npz"):

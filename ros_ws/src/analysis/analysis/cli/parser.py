@@ -81,6 +81,13 @@ def _cubic_option(p: argparse.ArgumentParser) -> None:
                         "cubic spring's part alone, B_r = 0: what the flow's own cubic terms do)")
 
 
+def _gust_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--gust", metavar="SPEC", default=None,
+                   help="strip theory, full model: drive the section with a gust w_G/U, e.g. "
+                        "1-cos:amp=0.01,length=20,start=10, sine:amp=A,k=K[,start,stop], step:amp=A[,start], "
+                        "dryden:sigma=S,scale=L,seed=N or vonkarman:... (lengths in semichords; docs/strip_theory.md)")
+
+
 def build_parser() -> Parser:
     top = Parser(prog="aeroharvest", description="Piezoelectric harvesting from the post-flutter limit cycle "
                  "of a pitch-plunge-flap aerofoil.")
@@ -105,6 +112,7 @@ def build_parser() -> Parser:
     p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
     p.add_argument("--plot", metavar="PNG", help="write the response (alpha, xi, v against tau) to this PNG")
     p.add_argument("--history", metavar="NPZ", help="write the history (t, xi, alpha, delta, v, power) to this .npz")
+    _gust_option(p)
     p.add_argument("--checkpoint", metavar="FILE", default=None,
                    help="flow model: checkpoint file (both BDF2 levels) written every 500 steps; an existing one of "
                         "the same case is continued")
