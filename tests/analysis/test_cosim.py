@@ -222,3 +222,40 @@ def test_the_euler_backend_runs_on_the_paper_mesh(tmp_path):
     res = analyse(tmp_path / "run", window=5.0)
     assert res["windows"] == res["windows_expected"] == 50 and res["gaps"] == 0
     assert res["interface_residual_max"] < 1e-10
+
+
+def test_a_gust_drives_the_cosimulation_as_it_drives_the_monolithic_march_and_is_recorded(tmp_path):
+    """U* 6 (below the boundary), the section at rest, a 1-cos gust (amp 0.01, 20 b, from tau 10) as
+    flow_node's input: the committed motion equals the monolithic BDF2 march with the same gust to
+    1e-6 of its largest pitch (the coupling's tolerance), and the recording holds the gust of every
+    window, w_G/U at the window's tau to the bit."""
+    from aero_struct.gust import parse_gust
+    from analysis.recording.reader import read_messages
+
+    spec = "1-cos:amp=0.01,length=20,start=10"
+    s = StructureConfig(ustar=6.0, mount="plunge", chi=0.2, r=1.0, section=SEC.as_dict(), t_end=200.0, alpha0=0.0,
+                        wait_ready=("recorder",))
+    f = FlowConfig(aero="strip", section=SEC.as_dict(), gust=spec)
+    record = launch(tmp_path / "run", s, f, domain_id=domain(20), quiet=True)
+    assert record["status"] == "ok", record
+    bag = tmp_path / "run" / "bag"
+    st = recording.committed_states(bag)
+    gust = parse_gust(spec)
+    mono = run_lco(system_factory("strip", SEC, TR, gust=gust)(6.0), "bdf2", 0.2, t_end=200.0, window=100.0,
+                   alpha0=0.0)
+    scale = np.abs(mono.q[:, 1]).max()
+    assert scale > 1e-3  # the gust moved the section
+    assert np.abs(st.q - mono.q).max() <= 1e-6 * scale
+    msgs = [m for _, _, m in read_messages(bag, ["/aeroharvest/gust"])]
+    assert [m.step for m in msgs] == list(range(1, 1001))
+    assert all(m.w_g == gust(m.tau) and m.tau == pytest.approx(0.2 * m.step, rel=1e-12) for m in msgs)
+    assert max(m.w_g for m in msgs) == pytest.approx(0.01, rel=1e-3)
+
+
+def test_cosim_refuses_a_gust_the_model_or_the_twin_cannot_take():
+    refusals = ((["--aero", "euler"], "the flow model's gust input"), (["--twin", "free"], "--gust with --twin"))
+    for args, words in refusals:
+        out = subprocess.run([str(BIN / "aeroharvest"), "cosim", "--gust", "step:amp=0.01", "--bag", "/tmp/never",
+                              *args], capture_output=True, text=True, timeout=120)
+        lines = out.stderr.strip().splitlines()
+        assert out.returncode == 2 and len(lines) == 1 and words in lines[0], out.stderr

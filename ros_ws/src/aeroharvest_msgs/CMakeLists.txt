@@ -5,7 +5,7 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Motion.msg" "msg/Loads.msg" "msg/CommittedState.msg" "msg/FlowInfo.msg" "msg/RunInfo.msg" "msg/Event.msg"
-  "msg/TwinMetrics.msg"
+  "msg/TwinMetrics.msg" "msg/Gust.msg"
   DEPENDENCIES std_msgs)
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

@@ -42,6 +42,14 @@ def check_name(name: str) -> str:
     return name
 
 
+def check_gust(name: str, gust) -> None:
+    """Refuse a gust for a model that takes none (the flow model's field-velocity gust is not implemented)."""
+    check_name(name)
+    if gust is not None and name != "strip":
+        raise InputError("--gust: the flow model's gust input (the field-velocity method) is not implemented; "
+                         "strip theory takes it (--aero strip)")
+
+
 def make_aero(name: str, section: SectionParams, progress=None, gust=None, **options) -> AeroModel:
     """The aerodynamic model called `name` for this section (options given as None are unset),
     driven by `gust` (aero_struct.gust.Gust, or None)."""
@@ -49,10 +57,7 @@ def make_aero(name: str, section: SectionParams, progress=None, gust=None, **opt
     if name == "strip":
         case_options(name, **options)  # it takes none
         return StripTheory(section, gust=gust)
-    check_name(name)
-    if gust is not None:
-        raise InputError("--gust: the flow model's gust input (the field-velocity method) is not implemented; "
-                         "strip theory takes it (--aero strip)")
+    check_gust(name, gust)
     unknown = sorted(set(options) - set(EULER_OPTIONS))
     if unknown:
         raise InputError(f"unknown option {unknown[0]!r} of the euler model; known: {', '.join(EULER_OPTIONS)}")

@@ -21,6 +21,8 @@ EVENTS = f"{NAMESPACE}/events"
 CLOCK = "/clock"
 TWIN_STATE = f"{NAMESPACE}/twin/state"
 TWIN_METRICS = f"{NAMESPACE}/twin/metrics"
+#: The gust of each window (flow_node, only in a run with a gust)
+GUST = f"{NAMESPACE}/gust"
 #: The recorder's progress (Event kind 'recorded', step: the last committed window written, 0
 #: before the first), ten times a second; structure_node watches it.  Not recorded.
 RECORDER_PROGRESS = f"{NAMESPACE}/recorder/progress"
@@ -36,6 +38,7 @@ TOPIC_TYPES = {
     CLOCK: "rosgraph_msgs/msg/Clock",
     TWIN_STATE: "aeroharvest_msgs/msg/CommittedState",
     TWIN_METRICS: "aeroharvest_msgs/msg/TwinMetrics",
+    GUST: "aeroharvest_msgs/msg/Gust",
 }
 
 #: Data topics: reliable, keep the last 5000 for a late-joining recorder (transient local).

@@ -144,6 +144,7 @@ def build_parser() -> Parser:
     p.add_argument("--t-end", type=finite, default=3000.0, help="length of the run (default 3000)")
     p.add_argument("--window", type=finite, default=1000.0, help="measured tail for the summary (default 1000)")
     p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
+    _gust_option(p)
     p.add_argument("--coupling", choices=COUPLINGS, default="implicit")
     p.add_argument("--accel", choices=ACCELERATIONS, default="iqn-ils", help="interface acceleration (implicit)")
     p.add_argument("--tol", type=finite, default=1e-10, help="interface residual tolerance (default 1e-10)")

@@ -30,8 +30,10 @@ def cmd_cosim(args) -> int:
                            section=section, dt=args.dt, t_end=args.t_end, alpha0=args.alpha0,
                            coupling=args.coupling, accel=args.accel, tol=args.tol,
                            max_iterations=args.max_iterations, peer_timeout=args.peer_timeout, wait_ready=("recorder",))
+    if args.gust is not None and args.twin != "off":
+        raise InputError("--gust with --twin: the reduced model has no gust input (--twin off)")
     fcfg = FlowConfig(aero=args.aero, section=section, dt=args.dt, peer_timeout=args.peer_timeout,
-                      mach=args.mach, mesh=args.mesh, far_field=args.far_field)
+                      mach=args.mach, mesh=args.mesh, far_field=args.far_field, gust=args.gust)
     twin = None
     if args.twin != "off":
         from harvester_rom.nodes.rom_node import RomConfig

@@ -3,7 +3,9 @@
 It announces itself with FlowInfo (the terms its model folds into the structure), then answers
 every Motion(step, iteration) with the Loads of the same step and iteration: it advances its
 aerodynamic state over the window for that motion from its committed levels (so a repeated
-iteration rolls back), and commits its last trial when the next window starts.  A wrong step
+iteration rolls back), and commits its last trial when the next window starts.  With a gust
+(`gust`: an aero_struct.gust SPEC) its model is driven by it and the gust of every window is
+published on protocol.GUST at the window's first iteration.  A wrong step
 or iteration, a duplicate, a NaN or a silent structure beyond the timeout stops the run.
 
     aeroharvest-flow --params FILE.yaml [--domain-id N]
@@ -18,13 +20,14 @@ from rclpy.executors import ExternalShutdownException
 
 from aero_struct import SectionParams, __version__
 from aero_struct.cosim import FlowPartition
+from aero_struct.gust import parse_gust
 from aero_struct.integrate import MarchError
 from aero_struct.nodes import protocol
 from aero_struct.nodes.runfolder import RunSession
 from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 from aero_struct.nodes.window import LATE, NEXT, REPEAT, START, MotionGate
 
-from ..registry import case_options, make_aero
+from ..registry import case_options, check_gust, make_aero
 
 NAME = "flow_node"
 
@@ -39,28 +42,33 @@ class FlowConfig(NodeConfig):
     mach: float | None = None  # euler: Mach number (default 0.10)
     mesh: str | None = None  # euler: mesh label NIxNJ (default 96x32)
     far_field: str | None = None  # euler: far-field reference state (default freestream)
+    gust: str | None = None  # the gust SPEC (aero_struct.gust) that drives the model, or None
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0
 
     def __post_init__(self) -> None:
         case_options(self.aero, mach=self.mach, mesh=self.mesh, far_field=self.far_field)  # name and options
         SectionParams().with_values(**self.section)
+        check_gust(self.aero, parse_gust(self.gust))
         self.check_positive("dt", "peer_timeout", "startup_timeout")
 
 
 class FlowNode:
     def __init__(self, cfg: FlowConfig, domain_id: int | None = None, session: RunSession | None = None):
-        from aeroharvest_msgs.msg import FlowInfo, Loads, Motion, RunInfo
+        from aeroharvest_msgs.msg import FlowInfo, Gust, Loads, Motion, RunInfo
 
         self.cfg = cfg
+        self.gust = parse_gust(cfg.gust)
         self.aero = make_aero(cfg.aero, SectionParams().with_values(**cfg.section), mach=cfg.mach, mesh=cfg.mesh,
-                              far_field=cfg.far_field)
+                              far_field=cfg.far_field, gust=self.gust)
         # the model's own Newton: on the flow model its tuned LU of the flow block, the march's tolerance
         # (at the default 1e-10 and 8 iterations Newton fails at tau 0.4 on 96x32) and its factor library
         self.part = FlowPartition(self.aero, cfg.dt)
         self.rt = NodeRuntime(NAME, domain_id, session=session)
         self._Loads = Loads
         self.loads_pub = self.rt.publisher(Loads, protocol.LOADS, protocol.DATA_QOS)
+        self._Gust = Gust
+        self.gust_pub = None if self.gust is None else self.rt.publisher(Gust, protocol.GUST, protocol.DATA_QOS)
         info_pub = self.rt.publisher(FlowInfo, protocol.FLOW_INFO, protocol.LATCHED_QOS)
         run_pub = self.rt.publisher(RunInfo, protocol.RUN_INFO, protocol.LATCHED_QOS)
         self.inbox: list = []
@@ -96,9 +104,17 @@ class FlowNode:
                 self.part.commit(*self.pending)  # the previous window is committed
             self.pending = None
         self.gate.check_tau(msg.tau, self.part.stepper.t)
+        if kind == NEXT and self.gust_pub is not None:
+            self.publish_gust(msg)
         w_new, f, its, res = self.part.trial(q, qd)
         self.pending = (w_new, q, qd)
         self.reply(msg, f, its, res)
+
+    def publish_gust(self, motion) -> None:
+        """Gust(step, tau, w_G/U at tau) of the window motion opens."""
+        msg = self._Gust(step=int(motion.step), tau=float(motion.tau), w_g=float(self.gust(motion.tau)))
+        msg.header.stamp = motion.header.stamp
+        self.gust_pub.publish(msg)
 
     def reply(self, motion, f, iterations: int, residual: float) -> None:
         """Loads(f) answering motion: the same step, iteration, tau and stamp."""
