@@ -228,12 +228,13 @@ def test_a_gust_drives_the_cosimulation_as_it_drives_the_monolithic_march_and_is
     """U* 6 (below the boundary), the section at rest, a 1-cos gust (amp 0.01, 20 b, from tau 10) as
     flow_node's input: the committed motion equals the monolithic BDF2 march with the same gust to
     1e-6 of its largest pitch (the coupling's tolerance), and the recording holds the gust of every
-    window, w_G/U at the window's tau to the bit."""
+    window, w_G/U at the window's tau to the bit; `identify` on the recording finds the flutter mode
+    (the least damped pitch-plunge pair) within 0.5 % in omega and 5 % in zeta of its eigenvalue."""
     from aero_struct.gust import parse_gust
     from analysis.recording.reader import read_messages
 
     spec = "1-cos:amp=0.01,length=20,start=10"
-    s = StructureConfig(ustar=6.0, mount="plunge", chi=0.2, r=1.0, section=SEC.as_dict(), t_end=200.0, alpha0=0.0,
+    s = StructureConfig(ustar=6.0, mount="plunge", chi=0.2, r=1.0, section=SEC.as_dict(), t_end=1200.0, alpha0=0.0,
                         wait_ready=("recorder",))
     f = FlowConfig(aero="strip", section=SEC.as_dict(), gust=spec)
     record = launch(tmp_path / "run", s, f, domain_id=domain(20), quiet=True)
@@ -241,15 +242,23 @@ def test_a_gust_drives_the_cosimulation_as_it_drives_the_monolithic_march_and_is
     bag = tmp_path / "run" / "bag"
     st = recording.committed_states(bag)
     gust = parse_gust(spec)
-    mono = run_lco(system_factory("strip", SEC, TR, gust=gust)(6.0), "bdf2", 0.2, t_end=200.0, window=100.0,
+    mono = run_lco(system_factory("strip", SEC, TR, gust=gust)(6.0), "bdf2", 0.2, t_end=1200.0, window=100.0,
                    alpha0=0.0)
     scale = np.abs(mono.q[:, 1]).max()
     assert scale > 1e-3  # the gust moved the section
     assert np.abs(st.q - mono.q).max() <= 1e-6 * scale
     msgs = [m for _, _, m in read_messages(bag, ["/aeroharvest/gust"])]
-    assert [m.step for m in msgs] == list(range(1, 1001))
+    assert [m.step for m in msgs] == list(range(1, 6001))
     assert all(m.w_g == gust(m.tau) and m.tau == pytest.approx(0.2 * m.step, rel=1e-12) for m in msgs)
     assert max(m.w_g for m in msgs) == pytest.approx(0.01, rel=1e-3)
+    from analysis.identify import identify
+
+    res = identify(tmp_path / "run")
+    assert res["from"] == pytest.approx(29.8) and res["case"]["gust"] == spec  # the free response after the gust
+    eig = [complex(*e) for e in res["eigen"]]
+    flutter = max((z for z in eig if z.imag < 0.3), key=lambda z: z.real)  # not the flap pair (0.67i)
+    mode = next(m for m in res["modes"] if m["eigen_imag"] == flutter.imag)
+    assert abs(mode["omega_diff_pct"]) <= 0.5 and abs(mode["zeta_diff_pct"]) <= 5.0, mode
 
 
 def test_cosim_refuses_a_gust_the_model_or_the_twin_cannot_take():

@@ -41,12 +41,12 @@ from .model_commands import (
     cmd_sweep,
 )
 from .parser import build_parser
-from .run_commands import cmd_compare, cmd_cosim, cmd_repair, cmd_replay, cmd_report, cmd_status, cmd_stop
+from .run_commands import cmd_compare, cmd_cosim, cmd_identify, cmd_repair, cmd_replay, cmd_report, cmd_status, cmd_stop
 
 COMMANDS = {"flutter": cmd_flutter, "lco": cmd_lco, "modes": cmd_modes, "rom": cmd_rom, "project": cmd_project,
             "cosim": cmd_cosim, "compare": cmd_compare, "report": cmd_report, "replay": cmd_replay,
             "repair": cmd_repair, "study": cmd_study, "status": cmd_status, "stop": cmd_stop, "sweep": cmd_sweep,
-            "powermap": cmd_powermap, "reproduce": cmd_reproduce}
+            "powermap": cmd_powermap, "reproduce": cmd_reproduce, "identify": cmd_identify}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,6 +1,7 @@
 """The commands that compute on a model: flutter, modes, lco, rom, project and study."""
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -60,7 +61,7 @@ def cmd_lco(args) -> int:
     wall = time.perf_counter() - wall
     m = run.measure
     if args.history:
-        write_history(args.history, run)
+        write_history(args.history, run, {**case.record(), "model": args.model, "scheme": args.scheme, "dt": args.dt})
     if args.plot:
         from ..plots import plot_response
 
@@ -76,12 +77,14 @@ def cmd_lco(args) -> int:
     return 0
 
 
-def write_history(path: str, run) -> None:
-    """The march's history as a .npz (arrays t, xi, alpha, delta, v, power), written atomically."""
+def write_history(path: str, run, case: dict) -> None:
+    """The march's history as a .npz (arrays t, xi, alpha, delta, v, power, and case: the case's
+    JSON record, what `identify` reads), written atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp.npz")
-    np.savez(tmp, t=run.t, xi=run.q[:, 0], alpha=run.q[:, 1], delta=run.q[:, 2], v=run.v, power=run.power)
+    np.savez(tmp, t=run.t, xi=run.q[:, 0], alpha=run.q[:, 1], delta=run.q[:, 2], v=run.v, power=run.power,
+             case=json.dumps(case))
     os.replace(tmp, path)
 
 

@@ -182,6 +182,17 @@ def build_parser() -> Parser:
     p.add_argument("--plot", metavar="PNG", default=None, help="response PNG (default DIR/report.png)")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("identify", help="the modes of a recorded free response (ERA), beside the eigen-analysis")
+    p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim (or its bag/), or an lco --history .npz")
+    p.add_argument("--from", dest="t_from", type=finite, default=None, metavar="T0",
+                   help="start of the free response in tau (default: where the gust ends, else the start)")
+    p.add_argument("--to", dest="t_to", type=finite, default=None, metavar="T1", help="its end (default: the end)")
+    p.add_argument("--order", type=int, default=None, help="model order (default: the singular values', at most 24)")
+    p.add_argument("--noise", type=finite, default=None, metavar="SNR_DB",
+                   help="add white measurement noise at this signal-to-noise ratio in dB first")
+    p.add_argument("--plot", metavar="PNG", default=None, help="write the stabilisation diagram to this PNG")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("replay", help="republish a recording with /clock in sim time")
     p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim, or its bag/ directory")
     p.add_argument("--rate", type=finite, default=None,

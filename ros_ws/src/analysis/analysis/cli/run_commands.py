@@ -179,3 +179,24 @@ def cmd_repair(args) -> int:
         return output.emit_json(info)
     print(f"repaired {bdir} into {args.out}: {info['message_count']} messages, finalised {info['finalised']}")
     return 0
+
+
+def cmd_identify(args) -> int:
+    from ..identify import identify, plot
+
+    res = identify(args.dir, args.t_from, args.t_to, args.order, args.noise)
+    if args.plot:
+        res["plot"] = str(plot(res, args.plot))
+    if args.json:
+        return output.emit_json(res)
+    noise = "" if args.noise is None else f", noise at {args.noise:g} dB"
+    print(f"identified from {res['source']} ({res['samples']} samples every {res['step']:g} tau over "
+          f"[{res['from']:g}, {res['to']:g}]{noise}): order {res['order']}")
+    print(f"  {'omega':>9s} {'zeta':>9s} {'share':>8s}   {'eigen-analysis':<24s} {'d omega %':>9s} {'d zeta %':>9s}")
+    for m in res["modes"]:
+        eig = "--" if m["eigen_imag"] is None else f"{m['eigen_real']:+.6f} {m['eigen_imag']:+.6f}i"
+        dw = "" if m["omega_diff_pct"] is None else f"{m['omega_diff_pct']:+9.3f} {m['zeta_diff_pct']:+9.2f}"
+        print(f"  {m['omega']:9.6f} {m['zeta']:+9.5f} {m['share']:8.1e}   {eig:<24s} {dw}")
+    if args.plot:
+        print(f"  stabilisation diagram: {res['plot']}")
+    return 0
