@@ -70,7 +70,7 @@ PACKAGES = ("aero_struct", "euler_flow", "harvester_rom", "analysis")
 #: a case (a case runs through analysis.cli): left out of the code version, so that a change to a
 #: table or a figure does not recompute hours of cases
 ORCHESTRATION = ("campaign.py", "powermap.py", "reproduce.py", "reproduce_tables.py", "reproduce_figures.py",
-                 "paper_values.py")
+                 "paper_values.py", "flutter_test.py", "identify.py")
 
 
 def code_version() -> str:
@@ -87,6 +87,15 @@ def code_version() -> str:
             h.update(str(path.relative_to(root.parent)).encode())
             h.update(path.read_bytes())
     return h.hexdigest()[:12]
+
+
+def forget_lost_histories(cases, store: Path) -> None:
+    """Forget a finished case whose `history` file is gone, so that it runs again."""
+    code = code_version()
+    for case in cases:
+        hist = case.params.get("history")
+        if hist and not Path(hist).exists():
+            (Path(store) / f"{case.key(code)}.json").unlink(missing_ok=True)
 
 
 def _axis(name: str, values) -> list:

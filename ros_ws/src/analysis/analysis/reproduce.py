@@ -36,7 +36,7 @@ from aero_struct import InputError
 
 from . import paper_values as pv
 from . import powermap as pm
-from .campaign import Case, _jobs, code_version, run_cases
+from .campaign import Case, _jobs, code_version, forget_lost_histories, run_cases
 
 ARTIFACTS = ("modes", "baseline", "flutter", "power", "lco", "variants", "span", "shape", "response")
 AEROS = ("strip", "euler")
@@ -193,15 +193,6 @@ def estimate(plan: Plan, names, aeros, jobs: int) -> tuple[float, int, int]:
     return sum(case_cost(c) for c in todo) / jobs, len(todo), len(unique) - len(todo)
 
 
-def _fresh_histories(plan: Plan) -> None:
-    """Forget a finished case whose history file is gone, so that it runs again."""
-    code = code_version()
-    for case in plan.cases.values():
-        hist = case.params.get("history")
-        if hist and not Path(hist).exists():
-            (plan.out / "cases" / f"{case.key(code)}.json").unlink(missing_ok=True)
-
-
 def reproduce(aero: str = "all", only=None, out: str | Path = "results/reproduce", jobs: int | None = None,
               scheduler: str | None = None, euler: dict | None = None, say=print) -> dict:
     """Run every case the artifacts need, then write their tables (CSV and markdown), figures (PNG)
@@ -219,7 +210,7 @@ def reproduce(aero: str = "all", only=None, out: str | Path = "results/reproduce
     out = Path(out)
     plan = Plan(out, dict(euler or {}))
     plan_cases(plan, names, aeros)
-    _fresh_histories(plan)
+    forget_lost_histories(plan.cases.values(), out / "cases")
     seconds, n_todo, n_done = estimate(plan, names, aeros, n_jobs)
     say(f"reproduce: {', '.join(names)} on {' and '.join(aeros)}: {n_todo} cases to run, {n_done} done before; "
         f"about {duration(seconds)} on {n_jobs} worker{'s' * (n_jobs > 1)} (typical case costs on a 2-core machine"

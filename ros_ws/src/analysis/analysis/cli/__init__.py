@@ -31,6 +31,7 @@ from aero_struct.integrate import MarchError
 
 from .model_commands import (
     cmd_flutter,
+    cmd_flutter_test,
     cmd_lco,
     cmd_modes,
     cmd_powermap,
@@ -46,7 +47,8 @@ from .run_commands import cmd_compare, cmd_cosim, cmd_identify, cmd_repair, cmd_
 COMMANDS = {"flutter": cmd_flutter, "lco": cmd_lco, "modes": cmd_modes, "rom": cmd_rom, "project": cmd_project,
             "cosim": cmd_cosim, "compare": cmd_compare, "report": cmd_report, "replay": cmd_replay,
             "repair": cmd_repair, "study": cmd_study, "status": cmd_status, "stop": cmd_stop, "sweep": cmd_sweep,
-            "powermap": cmd_powermap, "reproduce": cmd_reproduce, "identify": cmd_identify}
+            "powermap": cmd_powermap, "reproduce": cmd_reproduce, "identify": cmd_identify,
+            "flutter-test": cmd_flutter_test}
 
 
 def main(argv: list[str] | None = None) -> int:

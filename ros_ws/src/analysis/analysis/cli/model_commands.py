@@ -199,3 +199,35 @@ def cmd_reproduce(args) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def cmd_flutter_test(args) -> int:
+    from .. import flutter_test as ft
+
+    options = {k: v for k, v in (("mach", args.mach), ("mesh", args.mesh), ("far_field", args.far_field))
+               if v is not None}
+    if options and args.aero == "strip":
+        raise InputError("--mach, --mesh and --far-field are options of the flow model (--aero euler)")
+    say = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
+    res = ft.flutter_test(args.aero, args.mount, args.chi, args.r, args.ustar, args.gust, args.out, args.jobs,
+                          args.scheduler, options, say)
+    curves = ft.eigen_curves(res) if args.aero == "strip" else None
+    res["plot"] = str(ft.plot(res, Path(args.out) / "flutter_test.png", curves))
+    if args.json:
+        return output.emit_json(res)
+
+    def fmt(x, pct=None):
+        return "--" if x is None else f"{x:.5f}" + ("" if pct is None else f" ({pct:+.2f} %)")
+
+    print(f"flutter test ({args.aero}, {args.mount}, chi {args.chi:g}, r {args.r:g}; "
+          f"{'gust ' + res['gust'] if res['gust'] else 'free decay from alpha(0)'})")
+    print(f"  {'U*':>6s}  {'lower mode: omega, zeta':<26s} {'higher mode: omega, zeta':<26s} {'margin F':>11s}")
+    for p in res["points"]:
+        lo, hi = p["modes"]
+        print(f"  {p['ustar']:6.3f}  {lo['omega']:.5f} {lo['zeta']:+.5f}         {hi['omega']:.5f} {hi['zeta']:+.5f}"
+              f"         {p['flutter_margin']:11.4e}")
+    print(f"  boundary: eigen-analysis {fmt(res['ustar_f_eigen'])}; flutter margin "
+          f"{fmt(res['ustar_f_margin'], res['margin_error_pct'])}; damping extrapolation "
+          f"{fmt(res['ustar_f_damping'], res['damping_error_pct'])}")
+    print(f"  figure: {res['plot']}")
+    return 0

@@ -235,6 +235,23 @@ def build_parser() -> Parser:
     p.add_argument("--out", required=True, metavar="DIR", help="powermap.csv, powermap.png and the campaigns")
     p.add_argument("--json", action="store_true")
 
+    p = sub.add_parser("flutter-test", help="the boundary predicted from identified subcritical gust responses")
+    p.add_argument("--aero", choices=AERO_MODELS, default="strip", help="aerodynamic model (default strip)")
+    p.add_argument("--mach", type=finite, default=None, help="euler: Mach number (default 0.10)")
+    p.add_argument("--mesh", default=None, metavar="NIxNJ", help="euler: the mesh label (default 96x32)")
+    p.add_argument("--far-field", choices=FAR_FIELDS, default=None, help="euler: far-field reference state")
+    p.add_argument("--mount", choices=tuple(MOUNTS), default=PAPER["mount"], help="freedom carrying the transducer")
+    p.add_argument("--chi", type=finite, default=PAPER["chi"], help="coupling chi (default 0.2)")
+    p.add_argument("--r", type=finite, default=PAPER["r"], help="load resistance (default 1.0)")
+    p.add_argument("--ustar", type=finite, nargs="+", required=True, metavar="U", help="the subcritical U* of the runs")
+    p.add_argument("--gust", metavar="SPEC", default=None,
+                   help="strip theory: the exciting gust (default 1-cos:amp=0.01,length=20,start=10); the flow "
+                        "model takes none and decays from alpha(0) = 0.01")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default the number of cores)")
+    p.add_argument("--scheduler", metavar="ADDR", default=None, help="a running Dask scheduler")
+    p.add_argument("--out", required=True, metavar="DIR", help="the runs, their histories and flutter_test.png")
+    p.add_argument("--json", action="store_true")
+
     p = sub.add_parser("reproduce", help="every table and figure of the paper's results, as campaigns")
     p.add_argument("--aero", choices=("strip", "euler", "all"), default="all",
                    help="strip theory, the flow model or both (default all)")
