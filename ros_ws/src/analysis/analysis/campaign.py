@@ -70,7 +70,7 @@ PACKAGES = ("aero_struct", "euler_flow", "harvester_rom", "analysis")
 #: a case (a case runs through analysis.cli): left out of the code version, so that a change to a
 #: table or a figure does not recompute hours of cases
 ORCHESTRATION = ("campaign.py", "powermap.py", "reproduce.py", "reproduce_tables.py", "reproduce_figures.py",
-                 "paper_values.py", "flutter_test.py", "identify.py")
+                 "paper_values.py", "flutter_test.py", "identify.py", "bifurcation.py")
 
 
 def code_version() -> str:

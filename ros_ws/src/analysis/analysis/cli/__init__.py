@@ -30,6 +30,7 @@ from aero_struct import InputError
 from aero_struct.integrate import MarchError
 
 from .model_commands import (
+    cmd_bifurcation,
     cmd_flutter,
     cmd_flutter_test,
     cmd_lco,
@@ -48,7 +49,7 @@ COMMANDS = {"flutter": cmd_flutter, "lco": cmd_lco, "modes": cmd_modes, "rom": c
             "cosim": cmd_cosim, "compare": cmd_compare, "report": cmd_report, "replay": cmd_replay,
             "repair": cmd_repair, "study": cmd_study, "status": cmd_status, "stop": cmd_stop, "sweep": cmd_sweep,
             "powermap": cmd_powermap, "reproduce": cmd_reproduce, "identify": cmd_identify,
-            "flutter-test": cmd_flutter_test}
+            "flutter-test": cmd_flutter_test, "bifurcation": cmd_bifurcation}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -201,14 +201,19 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
-def cmd_flutter_test(args) -> int:
-    from .. import flutter_test as ft
-
+def _test_setup(args) -> tuple[dict, object]:
+    """The flow model's options and the progress sink of flutter-test and bifurcation."""
     options = {k: v for k, v in (("mach", args.mach), ("mesh", args.mesh), ("far_field", args.far_field))
                if v is not None}
     if options and args.aero == "strip":
         raise InputError("--mach, --mesh and --far-field are options of the flow model (--aero euler)")
-    say = (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
+    return options, (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
+
+
+def cmd_flutter_test(args) -> int:
+    from .. import flutter_test as ft
+
+    options, say = _test_setup(args)
     res = ft.flutter_test(args.aero, args.mount, args.chi, args.r, args.ustar, args.gust, args.out, args.jobs,
                           args.scheduler, options, say)
     curves = ft.eigen_curves(res) if args.aero == "strip" else None
@@ -229,5 +234,32 @@ def cmd_flutter_test(args) -> int:
     print(f"  boundary: eigen-analysis {fmt(res['ustar_f_eigen'])}; flutter margin "
           f"{fmt(res['ustar_f_margin'], res['margin_error_pct'])}; damping extrapolation "
           f"{fmt(res['ustar_f_damping'], res['damping_error_pct'])}")
+    print(f"  figure: {res['plot']}")
+    return 0
+
+
+def cmd_bifurcation(args) -> int:
+    from .. import bifurcation as bf
+
+    options, say = _test_setup(args)
+    res = bf.bifurcation(args.aero, args.mount, args.chi, args.r, args.ustar, args.out, args.jobs, args.scheduler,
+                         options, say)
+    res["plot"] = str(bf.plot(res, Path(args.out) / "bifurcation.png"))
+    if args.json:
+        return output.emit_json(res)
+    print(f"bifurcation ({args.aero}, {args.mount}, chi {args.chi:g}, r {args.r:g}; {bf.T_END:g} tau from "
+          f"alpha(0) = 0.01)")
+    print(f"  {'U*':>6s}  {'status':<8s} {'alpha':>9s} {'xi':>9s} {'v':>9s} {'power_common':>12s}")
+    for p in res["points"]:
+        vals = [p[k] for k in ("alpha", "xi", "v", "power_common")]
+        text = " ".join("--".rjust(9) if x is None else f"{x:9.5f}" for x in vals[:3])
+        print(f"  {p['ustar']:6.3f}  {p['status']:<8s} {text} {'--' if vals[3] is None else f'{vals[3]:12.4e}'}")
+    u_a, err = res["ustar_f_amplitude"], res["amplitude_error_pct"]
+    e = "--" if res["ustar_f_eigen"] is None else f"{res['ustar_f_eigen']:.5f}"
+    print(f"  boundary: eigen-analysis {e}; from the amplitudes (alpha^2 linear in U*) "
+          + ("--" if u_a is None else f"{u_a:.5f}" + ("" if err is None else f" ({err:+.2f} %)")))
+    if res["l1"] is not None:
+        print(f"  first Lyapunov coefficient at the boundary {res['l1']:.4e}: "
+              f"{'supercritical' if res['supercritical'] else 'not supercritical'}")
     print(f"  figure: {res['plot']}")
     return 0

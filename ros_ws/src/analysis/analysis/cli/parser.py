@@ -88,6 +88,22 @@ def _gust_option(p: argparse.ArgumentParser) -> None:
                         "dryden:sigma=S,scale=L,seed=N or vonkarman:... (lengths in semichords; docs/strip_theory.md)")
 
 
+def _test_options(p: argparse.ArgumentParser, ustar_help: str, out_help: str) -> None:
+    """The options of flutter-test and bifurcation: the model, the case, the U* of the runs, the campaign."""
+    p.add_argument("--aero", choices=AERO_MODELS, default="strip", help="aerodynamic model (default strip)")
+    p.add_argument("--mach", type=finite, default=None, help="euler: Mach number (default 0.10)")
+    p.add_argument("--mesh", default=None, metavar="NIxNJ", help="euler: the mesh label (default 96x32)")
+    p.add_argument("--far-field", choices=FAR_FIELDS, default=None, help="euler: far-field reference state")
+    p.add_argument("--mount", choices=tuple(MOUNTS), default=PAPER["mount"], help="freedom carrying the transducer")
+    p.add_argument("--chi", type=finite, default=PAPER["chi"], help="coupling chi (default 0.2)")
+    p.add_argument("--r", type=finite, default=PAPER["r"], help="load resistance (default 1.0)")
+    p.add_argument("--ustar", type=finite, nargs="+", required=True, metavar="U", help=ustar_help)
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default the number of cores)")
+    p.add_argument("--scheduler", metavar="ADDR", default=None, help="a running Dask scheduler")
+    p.add_argument("--out", required=True, metavar="DIR", help=out_help)
+    p.add_argument("--json", action="store_true")
+
+
 def build_parser() -> Parser:
     top = Parser(prog="aeroharvest", description="Piezoelectric harvesting from the post-flutter limit cycle "
                  "of a pitch-plunge-flap aerofoil.")
@@ -236,21 +252,13 @@ def build_parser() -> Parser:
     p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("flutter-test", help="the boundary predicted from identified subcritical gust responses")
-    p.add_argument("--aero", choices=AERO_MODELS, default="strip", help="aerodynamic model (default strip)")
-    p.add_argument("--mach", type=finite, default=None, help="euler: Mach number (default 0.10)")
-    p.add_argument("--mesh", default=None, metavar="NIxNJ", help="euler: the mesh label (default 96x32)")
-    p.add_argument("--far-field", choices=FAR_FIELDS, default=None, help="euler: far-field reference state")
-    p.add_argument("--mount", choices=tuple(MOUNTS), default=PAPER["mount"], help="freedom carrying the transducer")
-    p.add_argument("--chi", type=finite, default=PAPER["chi"], help="coupling chi (default 0.2)")
-    p.add_argument("--r", type=finite, default=PAPER["r"], help="load resistance (default 1.0)")
-    p.add_argument("--ustar", type=finite, nargs="+", required=True, metavar="U", help="the subcritical U* of the runs")
+    _test_options(p, "the subcritical U* of the runs", "the runs, their histories and flutter_test.png")
     p.add_argument("--gust", metavar="SPEC", default=None,
                    help="strip theory: the exciting gust (default 1-cos:amp=0.01,length=20,start=10); the flow "
                         "model takes none and decays from alpha(0) = 0.01")
-    p.add_argument("--jobs", type=int, default=None, help="worker processes (default the number of cores)")
-    p.add_argument("--scheduler", metavar="ADDR", default=None, help="a running Dask scheduler")
-    p.add_argument("--out", required=True, metavar="DIR", help="the runs, their histories and flutter_test.png")
-    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("bifurcation", help="cycle amplitude against U* above the boundary, the boundary from it")
+    _test_options(p, "the U* of the runs, above the boundary", "the runs and bifurcation.png")
 
     p = sub.add_parser("reproduce", help="every table and figure of the paper's results, as campaigns")
     p.add_argument("--aero", choices=("strip", "euler", "all"), default="all",
