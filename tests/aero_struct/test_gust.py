@@ -127,12 +127,9 @@ def test_a_bad_spec_is_one_line_and_exit_code_2(spec, words):
     assert out.returncode == 2 and len(lines) == 1 and words in lines[0], out.stderr
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--aero", "euler"], "the flow model's gust input (the field-velocity method) is not implemented"),
-    (["--model", "rom"], "--gust is for the full model"),
-])
-def test_what_takes_no_gust_says_so(args, words):
-    out = subprocess.run([str(BIN / "aeroharvest"), "lco", "--gust", "step:amp=0.01", *args],
+def test_the_reduced_model_takes_no_gust_and_says_so():
+    words = "--gust is for the full model"
+    out = subprocess.run([str(BIN / "aeroharvest"), "lco", "--gust", "step:amp=0.01", "--model", "rom"],
                          capture_output=True, text=True, timeout=120)
     lines = out.stderr.strip().splitlines()
     assert out.returncode == 2 and len(lines) == 1 and words in lines[0], out.stderr

@@ -261,10 +261,9 @@ def test_a_gust_drives_the_cosimulation_as_it_drives_the_monolithic_march_and_is
     assert abs(mode["omega_diff_pct"]) <= 0.5 and abs(mode["zeta_diff_pct"]) <= 5.0, mode
 
 
-def test_cosim_refuses_a_gust_the_model_or_the_twin_cannot_take():
-    refusals = ((["--aero", "euler"], "the flow model's gust input"), (["--twin", "free"], "--gust with --twin"))
-    for args, words in refusals:
-        out = subprocess.run([str(BIN / "aeroharvest"), "cosim", "--gust", "step:amp=0.01", "--bag", "/tmp/never",
-                              *args], capture_output=True, text=True, timeout=120)
-        lines = out.stderr.strip().splitlines()
-        assert out.returncode == 2 and len(lines) == 1 and words in lines[0], out.stderr
+def test_cosim_refuses_a_gust_the_twin_cannot_take(tmp_path):
+    out = subprocess.run([str(BIN / "aeroharvest"), "cosim", "--gust", "step:amp=0.01", "--bag", str(tmp_path / "run"),
+                          "--twin", "free"], capture_output=True, text=True, timeout=120)
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 2 and len(lines) == 1 and "--gust with --twin" in lines[0], out.stderr
+    assert not (tmp_path / "run").exists()

@@ -65,7 +65,7 @@ def test_the_flutter_margin_from_three_subcritical_gust_responses(tmp_path):
 @pytest.mark.parametrize("args, words", [
     (["--ustar", "5.0"], "at least two --ustar values"),
     (["--ustar", "5.0", "-1"], "--ustar values must be finite and > 0"),
-    (["--ustar", "5.0", "5.5", "--aero", "euler", "--gust", "step:amp=0.01"], "the flow model's gust input"),
+    (["--ustar", "5.0", "5.5", "--gust", "step:0.01"], "is not KEY=VALUE"),
     (["--ustar", "5.0", "5.5", "--mesh", "32x10"], "options of the flow model"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args, words):

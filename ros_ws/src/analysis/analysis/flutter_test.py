@@ -2,9 +2,8 @@
 modes identified from the recorded response alone (analysis.identify), and the boundary predicted
 from those points, beside the eigen-analysis.  No ROS.
 
-Per U*: a case of the command line, `lco --ustar U --gust SPEC --alpha0 0 --history FILE` (the
-flow model, whose gust is not implemented: the free decay from alpha(0) = alpha0), run through the
-campaign layer (cached, on the pool or on Dask), and `identify` on its history.  The two coupled
+Per U*: a case of the command line, `lco --ustar U --gust SPEC --alpha0 0 --history FILE`, run
+through the campaign layer (cached, on the pool or on Dask), and `identify` on its history.  The two coupled
 pitch-plunge modes are the two identified pairs of largest share below FLAP_OMEGA, ordered by
 frequency.  The predictions, from those points alone:
 
@@ -93,14 +92,13 @@ def flutter_test(aero: str, mount: str, chi: float, r: float, ustars, gust: str 
         raise InputError("flutter-test needs at least two --ustar values")
     if not all(math.isfinite(u) and u > 0 for u in ustars):
         raise InputError(f"--ustar values must be finite and > 0, got {ustars}")
+    from aero_struct.gust import parse_gust
+
+    parse_gust(gust)  # a bad SPEC is refused before any run
     out = Path(out)
     hist = out / "histories"
-    common = {"aero": aero, "mount": mount, "chi": chi, "r": r, "t_end": T_END, "window": 200.0, **(options or {})}
-    if aero == "strip":
-        common.update(gust=gust or DEFAULT_GUST, alpha0=0.0)
-    elif gust is not None:
-        raise InputError("--gust: the flow model's gust input (the field-velocity method) is not implemented; "
-                         "its flutter test uses the free decay from alpha(0)")
+    common = {"aero": aero, "mount": mount, "chi": chi, "r": r, "t_end": T_END, "window": 200.0,
+              "gust": gust or DEFAULT_GUST, "alpha0": 0.0, **(options or {})}
     cases = [Case("lco", {**common, "ustar": u, "history": str(hist / f"ustar_{u!r}.npz")}) for u in ustars]
     progress(f"flutter-test: {len(cases)} runs of {T_END:g} tau in {out}")
     forget_lost_histories(cases, out / "runs" / "cases")

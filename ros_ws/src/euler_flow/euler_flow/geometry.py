@@ -14,6 +14,12 @@ condition, and the face midpoints their position about the moving quarter chord 
 
 Wall: unit normal n into the fluid, face velocity x'_f, and the virtual displacements
 g_k = S_f . dx_f/dq_k of the generalised loads (loads.py).
+
+Gust, by the field-velocity method (Parameswaran and Baeder 1997; Zaide and Raveh 2006; SU2's
+gust option): the gust's vertical velocity w_G at each node (per U) is subtracted from the grid
+velocity in every face flux, at the wall and in the far field's characteristic selection, so the
+flow sees the air move up by w_G relative to the mesh.  The cell area rate stays the mesh's own
+(the gust moves no face), so the GCL still holds.
 """
 from __future__ import annotations
 
@@ -59,7 +65,8 @@ class MeshMotion:
     def nodes(self, q) -> tuple[np.ndarray, np.ndarray]:
         return node_motion(self.x0, self.weight, self.motion, q)
 
-    def geometry(self, q, qd) -> Geometry:
+    def geometry(self, q, qd, gust=None) -> Geometry:
+        """The geometry at (q, q'); gust: x (NI, NJ, 2) -> w_G/U at the nodes (field velocity), or None."""
         q = np.asarray(q)
         qd = np.asarray(qd)
         x, dx = self.nodes(q)
@@ -69,6 +76,10 @@ class MeshMotion:
         vSi = vi[..., 0] * Six + vi[..., 1] * Siy
         vSj = vj[..., 0] * Sjx + vj[..., 1] * Sjy
         V = msh.cell_areas(x)
+        if gust is not None:  # the field velocity: the air's w_G less in every grid velocity
+            gi, gj = msh.face_average(gust(x)[..., None])
+            vSi, vSj = vSi - gi[..., 0] * Siy, vSj - gj[..., 0] * Sjy
+            vj = vj - np.stack([np.zeros_like(gj[..., 0]), gj[..., 0]], axis=-1)
         Vdot = vSi[1:] - vSi[:-1] + vSj[:, 1:] - vSj[:, :-1]
         # wall (j = 0) and far field (j = NJ - 1)
         Sw = np.sqrt(Sjx[:, 0] ** 2 + Sjy[:, 0] ** 2)

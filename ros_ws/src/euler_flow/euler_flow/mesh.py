@@ -39,6 +39,9 @@ from aero_struct.checks import InputError
 
 from .params import MeshParams
 
+#: x of the leading edge (semichords from mid-chord)
+LEADING_EDGE_X = -1.0
+
 
 def naca00_half_thickness(X: np.ndarray, t: float) -> np.ndarray:
     """y_t / c at X = x / c for a closed-trailing-edge NACA 00xx of thickness t."""

@@ -29,6 +29,7 @@ from .geometry import Geometry, MeshMotion
 from .jacobian import H_CS, ColouredJacobian, circulation, circulation_w, loads_w
 from .linsolve import TunedFactory, coupled_permutation, flow_permutation
 from .march import NEWTON_MAX_ITER, NEWTON_RTOL
+from .mesh import LEADING_EDGE_X
 from .params import FlowParams, MeshParams, MotionParams
 from .residual import residual, virtual_work_loads
 from .shift_invert import ShiftedFlow, ShiftInvert
@@ -69,8 +70,10 @@ class EulerFlow(AeroModel):
         steady: SteadyOptions = SteadyOptions(),
         use_cache: bool = True,
         progress=None,
+        gust=None,
     ):
         self.section = section
+        self.gust = gust  # aero_struct.gust.Gust, or None: the field velocity of geometry()
         self.flow = FlowParams(mach=mach, far_field=far_field) if flow is None else flow
         self.mesh = mesh if isinstance(mesh, MeshParams) else MeshParams.from_label(mesh)
         self.motion = MotionParams(a_h=section.a_h, c_hinge=section.c, blend_x=blend_x, blend_r=blend_r)
@@ -89,7 +92,7 @@ class EulerFlow(AeroModel):
         self.g0 = self.geometry(np.zeros(3), np.zeros(3))
         self.steady_options = steady
         key = cache.cache_key(asdict(self.mesh), asdict(self.flow), asdict(self.motion), asdict(steady))
-        self.fingerprint = key
+        self.fingerprint = key if gust is None else f"{key}+gust:{gust.spec}"
         data = cache.load(key) if use_cache else None
         self.from_cache = data is not None
         if data is None:
@@ -113,16 +116,24 @@ class EulerFlow(AeroModel):
         return np.concatenate([flow_permutation(self.ni, self.ncj, ordering), np.arange(self.nc, self.n)])
 
     # -- geometry -----------------------------------------------------------------------------
-    def geometry(self, q, qd) -> Geometry:
-        """Geometry at (q, q'), memoised for the last real (q, q')."""
+    def geometry(self, q, qd, tau: float | None = None) -> Geometry:
+        """Geometry at (q, q'), with the gust at tau where the model has one and tau is given;
+        memoised for the last real (q, q', tau)."""
         q, qd = np.asarray(q), np.asarray(qd)
+        field = None if self.gust is None or tau is None else self._gust_field(tau)
         if np.iscomplexobj(q) or np.iscomplexobj(qd):
-            return self.mm.geometry(q, qd)
-        key = (q.astype(float).tobytes(), qd.astype(float).tobytes())
+            return self.mm.geometry(q, qd, field)
+        key = (q.astype(float).tobytes(), qd.astype(float).tobytes(), None if field is None else float(tau))
         if key != self._geom_key:
-            self._geom = self.mm.geometry(q.astype(float), qd.astype(float))
+            self._geom = self.mm.geometry(q.astype(float), qd.astype(float), field)
             self._geom_key = key
         return self._geom
+
+    def _gust_field(self, tau: float):
+        """x -> w_G/U at the nodes at tau: the gust that reached the leading edge (x = -1) at
+        tau - (x + 1), convected with the free stream (lengths in b, U = 1 per b per tau)."""
+        gust = self.gust
+        return lambda x: gust(tau - (np.real(x[..., 0]) - LEADING_EDGE_X))
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -142,7 +153,7 @@ class EulerFlow(AeroModel):
         return self.w_s.copy()
 
     def rhs(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray, tau: float = 0.0) -> np.ndarray:
-        g = self.geometry(q, qd)
+        g = self.geometry(q, qd, tau)
         if self.wake is None:
             return residual(w, g, self.flow)
         wc = w[..., : self.nc]

@@ -2,7 +2,7 @@
 where a name becomes a model.
 
   make_aero("strip", section)                                   strip theory (no options)
-  make_aero("strip", section, gust=aero_struct.gust.parse_gust("1-cos:amp=0.01,length=20"))   driven by a gust
+  make_aero(name, section, gust=aero_struct.gust.parse_gust("1-cos:amp=0.01,length=20"))   driven by a gust
   make_aero("euler", section, mach=0.10, mesh="96x32", far_field="freestream", ...)   the Euler flow model
 
 Options of "euler" are those of EulerFlow (mach, mesh, far_field, flow, blend_x, blend_r, steady,
@@ -42,14 +42,6 @@ def check_name(name: str) -> str:
     return name
 
 
-def check_gust(name: str, gust) -> None:
-    """Refuse a gust for a model that takes none (the flow model's field-velocity gust is not implemented)."""
-    check_name(name)
-    if gust is not None and name != "strip":
-        raise InputError("--gust: the flow model's gust input (the field-velocity method) is not implemented; "
-                         "strip theory takes it (--aero strip)")
-
-
 def make_aero(name: str, section: SectionParams, progress=None, gust=None, **options) -> AeroModel:
     """The aerodynamic model called `name` for this section (options given as None are unset),
     driven by `gust` (aero_struct.gust.Gust, or None)."""
@@ -57,10 +49,10 @@ def make_aero(name: str, section: SectionParams, progress=None, gust=None, **opt
     if name == "strip":
         case_options(name, **options)  # it takes none
         return StripTheory(section, gust=gust)
-    check_gust(name, gust)
+    check_name(name)
     unknown = sorted(set(options) - set(EULER_OPTIONS))
     if unknown:
         raise InputError(f"unknown option {unknown[0]!r} of the euler model; known: {', '.join(EULER_OPTIONS)}")
     from .model import EulerFlow
 
-    return EulerFlow(section, **{**CASE_OPTIONS["euler"], **options}, progress=progress)
+    return EulerFlow(section, **{**CASE_OPTIONS["euler"], **options}, progress=progress, gust=gust)

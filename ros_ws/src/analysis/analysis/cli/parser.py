@@ -83,7 +83,7 @@ def _cubic_option(p: argparse.ArgumentParser) -> None:
 
 def _gust_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gust", metavar="SPEC", default=None,
-                   help="strip theory, full model: drive the section with a gust w_G/U, e.g. "
+                   help="full model: drive the section with a gust w_G/U, e.g. "
                         "1-cos:amp=0.01,length=20,start=10, sine:amp=A,k=K[,start,stop], step:amp=A[,start], "
                         "dryden:sigma=S,scale=L,seed=N or vonkarman:... (lengths in semichords; docs/strip_theory.md)")
 
@@ -254,8 +254,7 @@ def build_parser() -> Parser:
     p = sub.add_parser("flutter-test", help="the boundary predicted from identified subcritical gust responses")
     _test_options(p, "the subcritical U* of the runs", "the runs, their histories and flutter_test.png")
     p.add_argument("--gust", metavar="SPEC", default=None,
-                   help="strip theory: the exciting gust (default 1-cos:amp=0.01,length=20,start=10); the flow "
-                        "model takes none and decays from alpha(0) = 0.01")
+                   help="the exciting gust (default 1-cos:amp=0.01,length=20,start=10)")
 
     p = sub.add_parser("bifurcation", help="cycle amplitude against U* above the boundary, the boundary from it")
     _test_options(p, "the U* of the runs, above the boundary", "the runs and bifurcation.png")

@@ -27,7 +27,7 @@ from aero_struct.nodes.runfolder import RunSession
 from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 from aero_struct.nodes.window import LATE, NEXT, REPEAT, START, MotionGate
 
-from ..registry import case_options, check_gust, make_aero
+from ..registry import case_options, make_aero
 
 NAME = "flow_node"
 
@@ -49,7 +49,7 @@ class FlowConfig(NodeConfig):
     def __post_init__(self) -> None:
         case_options(self.aero, mach=self.mach, mesh=self.mesh, far_field=self.far_field)  # name and options
         SectionParams().with_values(**self.section)
-        check_gust(self.aero, parse_gust(self.gust))
+        parse_gust(self.gust)
         self.check_positive("dt", "peer_timeout", "startup_timeout")
 
 
