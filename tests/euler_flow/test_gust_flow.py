@@ -61,3 +61,18 @@ def test_the_lift_after_a_sharp_edged_gust_follows_the_kussner_function():
 def test_the_kussner_function_on_the_paper_mesh():
     """96x32: within 5 % from s = 5 on (measured 4.5 %)."""
     assert kussner_error("96x32") <= 0.05
+
+
+def test_the_free_section_s_response_to_a_1_cos_gust_converges_at_second_order():
+    """32x10, U* 6 (below the boundary), plunge chi 0.2 r 1, the section at rest, a 1-cos gust of
+    0.01 over 20 b from tau 5: the state at tau 40 from BDF2 at dt 0.4, 0.2, 0.1, 0.05; the
+    differences of successive halvings fall by 4 (measured 4.01 and 4.13)."""
+    from aero_struct import CoupledSystem, Transducer
+    from euler_flow.march import march
+
+    flow = EulerFlow(SEC, mesh="32x10", gust=parse_gust("1-cos:amp=0.01,length=20,start=5"))
+    system = CoupledSystem(SEC, Transducer("plunge", 0.2, 1.0), flow, 6.0)
+    q = [march(system, dt, int(round(40.0 / dt)), x0=system.equilibrium()).x[0:3] for dt in (0.4, 0.2, 0.1, 0.05)]
+    d = [np.abs(a - b).max() for a, b in zip(q, q[1:])]
+    assert abs(q[-1][0]) > 1e-2  # the gust moved the section
+    assert 3.5 < d[0] / d[1] < 4.5 and 3.5 < d[1] / d[2] < 4.5, d
