@@ -109,3 +109,17 @@ def test_a_mode_out_of_reach_falls_back_to_the_arnoldi_path(flow32):
     assert solve.method.startswith("arnoldi (continuation: ")
     expect = FlowEigen(flow32, **TABLE_EIGEN).eigensolver(freedoms=PAIRS)(system)[0]
     assert np.array_equal(lam, expect)
+
+
+def test_a_basis_of_more_pairs_than_the_search_found_widens_it(flow16):
+    """16x6 at U* 8: the 10 eigenvalues about each of the plunge and pitch frequencies hold fewer
+    than 4 eligible pairs, so pairs:4 searches again with 20 and finds its fourth (on 96x32: 3 with
+    10, 4 with 20); pairs:6 cannot be had and says how many the wider search found."""
+    from harvester_rom.selection import FewPairsError
+
+    at = lambda u: CoupledSystem(SEC, Transducer("plunge", 0.2, 1.0), flow16, u)  # noqa: E731
+    rom = build_rom(at, 8.0, basis="pairs:4")
+    assert rom.build["eigen_method"] == "arnoldi (k = 20)" and rom.m == 8
+    with pytest.raises(FewPairsError, match="needs 6 eligible pairs; the spectrum has 4"):
+        build_rom(at, 8.0, basis="pairs:6")
+    assert build_rom(at, 7.0, basis="pairs:4").build["eigen_method"] == "continuation"

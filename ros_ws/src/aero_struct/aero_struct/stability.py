@@ -222,7 +222,7 @@ class DenseEigenAnalysis:
         return modes(system)
 
     def eigensolver(self, freedoms=None, transducer_pole: bool = False, real_modes: bool = False,
-                    pairs: int = 2) -> Callable:
+                    pairs: int = 2, widen: int = 1) -> Callable:
         """The eigen-solver of the reduced model's basis: the dense solve (it finds every mode, the
         flap pair, the real modes and the transducer pole among them, so the arguments change nothing)."""
         return dense_eigensolver

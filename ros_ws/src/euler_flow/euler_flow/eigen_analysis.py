@@ -14,6 +14,7 @@ from .continuation import ContinuationError, continued_eigenpairs, reference
 from .flutter import flutter_boundary
 from .hopf import HopfError, HopfSolver, hopf_boundary
 from .modes import TABLE_EIGEN, arnoldi_eigen, mode_table
+from .spectrum import FlowEigen
 
 
 class FlowEigenAnalysis:
@@ -49,14 +50,22 @@ class FlowEigenAnalysis:
         return mode_table(system)
 
     def eigensolver(self, freedoms: tuple[str, ...] = FREEDOMS, transducer_pole: bool = False,
-                    real_modes: bool = False, pairs: int = 2):
+                    real_modes: bool = False, pairs: int = 2, widen: int = 1):
         """The reduced model's eigensolver: the structural modes of the baseline at the system's U*
         (FlowEigen with the mode table's ARPACK settings about the named freedoms' uncoupled
         frequencies, made once per flow model and U*) continued to the system's transducer
         (continuation.py): the pairs, and the real modes with real_modes (a basis with the lag
         mode) and the transducer pole with transducer_pole, for a basis of `pairs` eligible pairs;
-        where that fails, FlowEigen's own solve about the same shifts (and the pole).  solve.method
-        says which served the last call."""
+        where that fails, FlowEigen's own solve about the same shifts (and the pole).  widen > 1:
+        the Arnoldi solve alone with widen times the eigenvalues about each shift (a basis of more
+        pairs than the reference holds: on 96x32 at U* 8, 10 about the plunge and pitch frequencies
+        hold 3 eligible pairs, 20 hold 4).  solve.method says which served the last call."""
+        if widen > 1:
+            k = TABLE_EIGEN["k"] * widen
+            wide = FlowEigen(self.flow, k=k, ncv=max(TABLE_EIGEN["ncv"], 2 * k + 1), tol=TABLE_EIGEN["tol"])
+            solve = wide.eigensolver(transducer_pole=transducer_pole, freedoms=freedoms)
+            solve.method = f"arnoldi (k = {k})"
+            return solve
         arnoldi = arnoldi_eigen(self.flow).eigensolver(transducer_pole=transducer_pole, freedoms=freedoms)
 
         def solve(system):

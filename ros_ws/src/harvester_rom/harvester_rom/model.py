@@ -32,7 +32,7 @@ from . import compiled
 from .basis import Basis, Outputs, make_basis, outputs
 from .eigen import Eigensolver, eigenpairs
 from .harmonic import CubicTerms, Harmonic, cubic_terms, first_harmonic, full_response, reduced_response
-from .selection import SelectionParams, classify, parse_basis, select
+from .selection import FewPairsError, SelectionParams, classify, parse_basis, select
 from .tensors import DifferenceParams, power_sums, reduced_tensors, spring_tensor
 
 #: What the reduced cubic holds: "residual", the directional differences of F (the paper's method),
@@ -189,16 +189,23 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     u0 = ustar if basis_at is None else check_finite("basis-at", basis_at)
     system = system_at(ustar)
     construction = system if u0 == ustar else system_at(u0)
-    if eigensolver is None:
-        n_pairs, added = parse_basis(basis)
-        eigensolver = construction.aero.eigen_analysis().eigensolver(
-            freedoms=FREEDOMS if "flap" in added else FREEDOMS[:2],
-            transducer_pole="electrical" in added and construction.j is not None, real_modes="lag" in added,
-            pairs=n_pairs)
+    own = eigensolver is None
+    n_pairs, added = parse_basis(basis)
     t_eig = time.perf_counter()
-    eig = eigenpairs(construction, eigensolver)
+    for widen in (1, 2):  # a basis of more eligible pairs than the search found: once more, twice as wide
+        if own:
+            eigensolver = construction.aero.eigen_analysis().eigensolver(
+                freedoms=FREEDOMS if "flap" in added else FREEDOMS[:2],
+                transducer_pole="electrical" in added and construction.j is not None, real_modes="lag" in added,
+                pairs=n_pairs, widen=widen)
+        eig = eigenpairs(construction, eigensolver)
+        try:
+            retained = select(classify(eig, construction, weights, measure), basis, selection)
+            break
+        except FewPairsError:
+            if not own or widen == 2:
+                raise
     t_eig = time.perf_counter() - t_eig
-    retained = select(classify(eig, construction, weights, measure), basis, selection)
     b = make_basis(construction, eig, retained)
     L = reduced_linear(system, b)
     t_ten = time.perf_counter()

@@ -52,6 +52,10 @@ class ModeSelectionError(InputError):
     line reports it in one line with exit code 2)."""
 
 
+class FewPairsError(ModeSelectionError):
+    """The spectrum holds fewer eligible pairs than the basis asks for (a wider eigen-search may find them)."""
+
+
 @dataclass(frozen=True)
 class SelectionParams:
     """structural_min: smallest structural fraction of a structural mode; frequency_fraction:
@@ -204,7 +208,7 @@ def select(modes: list[ModeInfo], basis: str = "paper",
     n_pairs, added = parse_basis(basis)
     elig = eligible_pairs(modes, params)
     if len(elig) < n_pairs:
-        raise ModeSelectionError(f"basis {basis!r} needs {n_pairs} eligible pairs; the spectrum has {len(elig)}")
+        raise FewPairsError(f"basis {basis!r} needs {n_pairs} eligible pairs; the spectrum has {len(elig)}")
     names = ["flutter", "second"] + [f"pair {k}" for k in range(3, n_pairs + 1)]
     out = list(zip(names, elig[:n_pairs]))
     structural = [m for m in modes if params.is_structural(m)]
