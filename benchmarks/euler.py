@@ -16,11 +16,14 @@ U* (the unexploited full rebuild); with --march, the 3000-tau limit-cycle march 
 chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle (and with --march-baseline the same march
 keeping only the factor in use, with --march-before the same march with the geometric ordering of
 before, with plain and with transposed solves, each in the same process, with the ratio and the
-cycle's difference).
+cycle's difference).  With --map-stability: the power map's stability stage at power-map cells,
+the cell's flutter boundary (today's path, the Hopf solver keeping its centres across the cells)
+against the Arnoldi mode table at U* 7 (the path before), in the same process, with whether they
+agree on the cell's stability.
 
   .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--far-field F] [--repeat 5]
                                       [--march [--march-baseline] [--march-before]]
-                                      [--no-eigen] [--no-kernels]
+                                      [--no-eigen] [--no-kernels] [--map-stability]
 """
 from __future__ import annotations
 
@@ -70,6 +73,8 @@ def main():
                          "solves of before (6 more minutes)")
     ap.add_argument("--no-eigen", action="store_true", help="skip the spectrum and flutter benchmarks")
     ap.add_argument("--no-kernels", action="store_true", help="skip the kernel, LU and step benchmarks")
+    ap.add_argument("--map-stability", action="store_true",
+                    help="the power map's stability stage: flutter boundary against the Arnoldi mode table (minutes)")
     a = ap.parse_args()
     sec = SectionParams()
     t0 = time.perf_counter()
@@ -84,6 +89,36 @@ def main():
         eigen_benchmarks(fl, sec)
     if a.march:
         march_benchmark(fl, sec, a.march_baseline, a.march_before)
+    if a.map_stability:
+        map_stability_benchmark(fl, sec)
+
+
+#: power-map cells (mount, chi, r): both ends of the grid on each mounting, a stable pitch cell
+MAP_CELLS = (("plunge", 0.05, 0.1), ("plunge", 1.0, 1.78), ("pitch", 0.2, 1.0), ("pitch", 1.0, 0.562),
+             ("pitch", 0.75, 10.0), ("flap", 0.3, 1.0), ("flap", 1.0, 100.0))
+
+
+def map_stability_benchmark(fl, sec, ustar: float = 7.0):
+    from euler_flow.modes import mode_table
+
+    print(f"power-map stability at U* {ustar:g}: the cell's flutter boundary (Hopf point and its check) against "
+          "the Arnoldi mode table (analysis/powermap.py)")
+    print(f"  {'cell':<22s} {'boundary':>9s} {'U*_F':>8s} {'table':>8s} {'max Re':>10s}  agree")
+    ea = fl.eigen_analysis()
+    t_b, t_t = [], []
+    for mount, chi, r in MAP_CELLS:
+        tr = Transducer(mount, chi, r)
+        t0 = time.perf_counter()
+        res = ea.flutter_boundary(sec, tr, ustar / 2, 2 * ustar, ea.scan[2])
+        t_b.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        worst = max(m.eigenvalue.real for m in mode_table(CoupledSystem(sec, tr, fl, ustar)))
+        t_t.append(time.perf_counter() - t0)
+        unstable = res.ustar_f is not None and res.ustar_f < ustar
+        print(f"  {mount} {chi:4.2f} {r:7.3f}      {t_b[-1]:8.2f}s {res.ustar_f or float('nan'):8.4f} "
+              f"{t_t[-1]:7.2f}s {worst:+10.5f}  {'yes' if unstable == (worst > 0) else 'NO'}")
+    print(f"  mean: boundary {statistics.mean(t_b):.2f} s, mode table {statistics.mean(t_t):.2f} s a cell "
+          f"(ratio {statistics.mean(t_t) / statistics.mean(t_b):.1f})")
 
 
 def kernels(fl, sec, a, rep):
