@@ -95,3 +95,16 @@ def test_a_missing_record_or_one_without_its_case(tmp_path):
     assert out.returncode == 2 and "holds no case" in out.stderr.strip().splitlines()[-1]
     out = aeroharvest("identify", str(tmp_path), check=False)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+def test_the_free_decay_from_the_initial_disturbance_on_the_reduced_model(tmp_path):
+    """The reduced model (no gust input) decaying from alpha(0) = 0.01 at U* 6: its two pairs are
+    the full model's eigenvalues it retains, and identify finds the flutter mode within 0.5 % in
+    omega and 5 % in zeta of the full model's eigenvalue (the record starts at tau 0)."""
+    path = tmp_path / "rom.npz"
+    aeroharvest("lco", "--model", "rom", "--ustar", "6.0", "--t-end", "1200", "--window", "200", "--history", str(path),
+                "--json")
+    res = identify(path)
+    assert res["from"] == 0.0 and res["case"]["gust"] is None
+    m = flutter_mode(res)
+    assert abs(m["omega_diff_pct"]) <= 0.5 and abs(m["zeta_diff_pct"]) <= 5.0, m
