@@ -18,8 +18,10 @@ g_k = S_f . dx_f/dq_k of the generalised loads (loads.py).
 Gust, by the field-velocity method (Parameswaran and Baeder 1997; Zaide and Raveh 2006; SU2's
 gust option): the gust's vertical velocity w_G at each node (per U) is subtracted from the grid
 velocity in every face flux, at the wall and in the far field's characteristic selection, so the
-flow sees the air move up by w_G relative to the mesh.  The cell area rate stays the mesh's own
-(the gust moves no face), so the GCL still holds.
+flow sees the air move up by w_G relative to the mesh.  The area rate Vdot is the sum of these
+face fluxes, so a uniform flow stays uniform under any gust field (for a gust that varies in x
+alone the sum of its face fluxes is the discretisation error of a divergence-free field, which
+this cancels).
 """
 from __future__ import annotations
 
