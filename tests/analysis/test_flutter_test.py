@@ -73,3 +73,16 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args, words):
                          capture_output=True, text=True, timeout=120)
     lines = out.stderr.strip().splitlines()
     assert out.returncode == 2 and len(lines) == 1 and words in lines[0], out.stderr
+
+
+def test_two_tests_in_one_folder_keep_their_own_runs(tmp_path):
+    """Two couplings in the same DIR: six histories, and each test's modes are its own case's."""
+    from analysis.flutter_test import flutter_test
+
+    for chi in (0.2, 0.5):
+        res = flutter_test("strip", "plunge", chi, 1.0, (4.8, 5.6), None, tmp_path, jobs=1, progress=lambda s: None)
+        for p in res["points"]:
+            eig = [complex(*e) for e in p["eigen"]]
+            for m in p["modes"]:
+                assert min(abs(z.imag / m["omega"] - 1.0) for z in eig) <= 1e-3
+    assert len(list((tmp_path / "histories").glob("*.npz"))) == 4

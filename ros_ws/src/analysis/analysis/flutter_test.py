@@ -21,6 +21,8 @@ frequency.  The predictions, from those points alone:
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from pathlib import Path
 
@@ -99,7 +101,10 @@ def flutter_test(aero: str, mount: str, chi: float, r: float, ustars, gust: str 
     hist = out / "histories"
     common = {"aero": aero, "mount": mount, "chi": chi, "r": r, "t_end": T_END, "window": 200.0,
               "gust": gust or DEFAULT_GUST, "alpha0": 0.0, **(options or {})}
-    cases = [Case("lco", {**common, "ustar": u, "history": str(hist / f"ustar_{u!r}.npz")}) for u in ustars]
+    # a history per case: named by the case's options too, so that another test in the same DIR
+    # never reads this one's
+    tag = hashlib.sha256(json.dumps(common, sort_keys=True).encode()).hexdigest()[:10]
+    cases = [Case("lco", {**common, "ustar": u, "history": str(hist / f"ustar_{u!r}_{tag}.npz")}) for u in ustars]
     progress(f"flutter-test: {len(cases)} runs of {T_END:g} tau in {out}")
     forget_lost_histories(cases, out / "runs" / "cases")
     res = run_cases(cases, ["ustar"], out / "runs", jobs, scheduler=scheduler, name="flutter-test")
