@@ -127,7 +127,8 @@ def build_parser() -> Parser:
     p.add_argument("--window", type=finite, default=1000.0, help="measured tail of the march (default 1000)")
     p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
     p.add_argument("--plot", metavar="PNG", help="write the response (alpha, xi, v against tau) to this PNG")
-    p.add_argument("--history", metavar="NPZ", help="write the history (t, xi, alpha, delta, v, power) to this .npz")
+    p.add_argument("--history", metavar="NPZ",
+                   help="write the history (t, xi, alpha, delta, v, power and the case) to this .npz")
     _gust_option(p)
     p.add_argument("--checkpoint", metavar="FILE", default=None,
                    help="flow model: checkpoint file (both BDF2 levels) written every 500 steps; an existing one of "
