@@ -12,6 +12,7 @@ import pytest
 from lifecycle import BASE_DOMAIN, BIN, check_run_folder, node_pid, run_pids, wait_for, window_reached
 
 from aero_struct.nodes.runfolder import shm_names
+from aero_struct.nodes.structure_node import RECORDER_LAG
 from analysis import recording
 
 pytestmark = pytest.mark.ros
@@ -37,7 +38,10 @@ def test_a_killed_launcher_stops_every_node_and_the_run_folder_says_how_it_ended
     proc = subprocess.Popen(cosim(run_dir, domain(0)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:
-        wait_for(lambda: window_reached(run_dir, 500), 120, "window 500")
+        # structure_node runs at most RECORDER_LAG windows ahead of what the recorder has written, so
+        # at this window the recording holds window 500 whatever the recorder's lag (it lagged the
+        # structure by 430 windows in one run of this test that waited for window 500 alone)
+        wait_for(lambda: window_reached(run_dir, 500 + RECORDER_LAG), 120, f"window {500 + RECORDER_LAG}")
         proc.send_signal(signal.SIGKILL)
         proc.wait(30)
         took = wait_for(lambda: not run_pids(run_dir), 2 * PEER, "every node gone")
