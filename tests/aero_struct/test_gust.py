@@ -83,14 +83,22 @@ def test_profiles():
 
 @pytest.mark.parametrize("kind", ["dryden", "vonkarman"])
 def test_turbulence_has_the_spectrum_s_variance_and_one_signal_per_seed(kind):
-    """The filter's stationary variance is sigma^2 for Dryden (exact) and 0.962 sigma^2 for the von
-    Karman fit (its roll-off above L omega = 10); 100 000 tau of samples at L = 20 b (5000 scale
-    lengths: the standard error of the variance about 3 %) within 10 %; the signal at a time does not
-    depend on what was asked before."""
+    """The filter's stationary variance (the Lyapunov solution) is (1/pi) int_0^inf |H(i omega)|^2
+    d omega, by quadrature: sigma^2 for Dryden, whose filter is its spectrum exactly (the von Karman
+    fit rolls off above L omega = 10 and gives 0.962 sigma^2); 100 000 tau of samples at L = 20 b
+    (5000 scale lengths: the standard error of the variance about 3 %) within 10 %; the signal at a
+    time does not depend on what was asked before."""
+    from scipy.integrate import quad
+
     spec = f"{kind}:sigma=0.004,scale=20,seed=7"
     g = parse_gust(spec)
+    A, B, C = g.filter()
+    h2 = lambda w: abs(C @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, B)) ** 2  # noqa: E731
+    quadrature = sum(quad(h2, a, b, limit=200)[0] for a, b in ((0.0, 0.05), (0.05, 1.0), (1.0, np.inf))) / np.pi
     var = g.variance() / 0.004**2
-    assert var == pytest.approx(1.0 if kind == "dryden" else 0.962, abs=2e-3)
+    assert g.variance() == pytest.approx(quadrature, rel=1e-6)
+    if kind == "dryden":
+        assert var == pytest.approx(1.0, rel=1e-10)
     y = g(np.arange(0.0, 100_000.0, 0.5))
     assert np.var(y) / 0.004**2 == pytest.approx(var, rel=0.10)
     late_first = parse_gust(spec)

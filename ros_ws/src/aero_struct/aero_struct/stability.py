@@ -9,6 +9,7 @@ halves the retained end's value).  DenseEigenAnalysis is the eigen-analysis of a
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -98,6 +99,18 @@ def modes_from_eigenvectors(system: CoupledSystem, lam: np.ndarray, left: np.nda
             )
         )
     out.sort(key=lambda m: -m.eigenvalue.real)
+    return out
+
+
+def match_one_to_one(found, targets, max_rel: float = math.inf) -> dict[int, int]:
+    """{index in found: index in targets}, each target matched to at most one of found, the nearest
+    pairs |found - target| first, none farther than max_rel |target|."""
+    cand = sorted((abs(z - e), i, j) for i, z in enumerate(found) for j, e in enumerate(targets))
+    out, used = {}, set()
+    for d, i, j in cand:
+        if d <= max_rel * abs(targets[j]) and i not in out and j not in used:
+            out[i] = j
+            used.add(j)
     return out
 
 

@@ -11,12 +11,9 @@ reduced model's flutter pair built there).
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
-
-from aero_struct import InputError
 
 from .campaign import Case, run_cases
 
@@ -32,17 +29,12 @@ def amplitude_boundary(ustar: np.ndarray, alpha: np.ndarray) -> tuple[float, flo
 
 def bifurcation(aero: str, mount: str, chi: float, r: float, ustars, out: str | Path, jobs: int | None = None,
                 scheduler: str | None = None, options: dict | None = None, progress=print) -> dict:
-    from aero_struct import CoupledSystem, SectionParams, Transducer
-    from euler_flow.registry import make_aero
+    from aero_struct import CoupledSystem, Transducer
     from harvester_rom import build_rom
 
-    from .runs import flutter as eigen_boundary
+    from .runs import case_boundary, speeds
 
-    ustars = sorted({float(u) for u in ustars})
-    if not all(math.isfinite(u) and u > 0 for u in ustars):
-        raise InputError(f"--ustar values must be finite and > 0, got {ustars}")
-    if len(ustars) < 2:
-        raise InputError("bifurcation needs at least two --ustar values")
+    ustars = speeds(ustars, "bifurcation")
     out = Path(out)
     common = {"aero": aero, "mount": mount, "chi": chi, "r": r, "t_end": T_END, "window": WINDOW, **(options or {})}
     cases = [Case("lco", {**common, "ustar": u}) for u in ustars]
@@ -54,10 +46,8 @@ def bifurcation(aero: str, mount: str, chi: float, r: float, ustars, out: str | 
         points.append({"ustar": u, "status": m.get("status", "failed"), "alpha": m.get("alpha"), "xi": m.get("xi"),
                        "v": m.get("v"), "power_common": m.get("power_common"), "period": m.get("period")})
     settled = [p for p in points if p["status"] == "settled"]
-    section = SectionParams()
-    model = make_aero(aero, section, **{k: v for k, v in (options or {}).items() if k in ("mach", "mesh", "far_field")})
     tr = Transducer(mount, chi, r)
-    boundary = eigen_boundary(model, section, tr)
+    model, section, boundary = case_boundary(aero, tr, options)
     out_d = {"ustar_f_eigen": boundary.ustar_f, "omega_f_eigen": boundary.omega_f, "points": points,
              "aero": aero, "mount": mount, "chi": chi, "r": r, "ustar_f_amplitude": None, "slope": None,
              "amplitude_error_pct": None, "l1": None, "supercritical": None}

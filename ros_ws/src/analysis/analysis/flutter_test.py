@@ -86,15 +86,13 @@ def flutter_test(aero: str, mount: str, chi: float, r: float, ustars, gust: str 
                  jobs: int | None = None, scheduler: str | None = None, options: dict | None = None,
                  progress=print) -> dict:
     """The runs, their identification, the predictions and the eigen-analysis's boundary."""
-    from .identify import identify
-    from .runs import flutter as eigen_boundary
-
-    ustars = sorted({float(u) for u in ustars})
-    if len(ustars) < 2:
-        raise InputError("flutter-test needs at least two --ustar values")
-    if not all(math.isfinite(u) and u > 0 for u in ustars):
-        raise InputError(f"--ustar values must be finite and > 0, got {ustars}")
+    from aero_struct import Transducer
     from aero_struct.gust import parse_gust
+
+    from .identify import identify
+    from .runs import case_boundary, speeds
+
+    ustars = speeds(ustars, "flutter-test")
 
     parse_gust(gust)  # a bad SPEC is refused before any run
     out = Path(out)
@@ -119,12 +117,7 @@ def flutter_test(aero: str, mount: str, chi: float, r: float, ustars, gust: str 
                        "flutter_margin": flutter_margin(u * complex(low["decay"], low["omega"]),
                                                         u * complex(high["decay"], high["omega"])),
                        "eigen": ident["eigen"]})
-    from aero_struct import SectionParams, Transducer
-    from euler_flow.registry import make_aero
-
-    section = SectionParams()
-    model = make_aero(aero, section, **{k: v for k, v in (options or {}).items() if k in ("mach", "mesh", "far_field")})
-    boundary = eigen_boundary(model, section, Transducer(mount, chi, r))
+    _, _, boundary = case_boundary(aero, Transducer(mount, chi, r), options)
     pred = predict(points)
     e = boundary.ustar_f
 

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from aero_struct import InputError
+from aero_struct.stability import match_one_to_one
 
 #: sampling step of the identification in tau (the record decimated to it)
 STEP = 1.0
@@ -156,18 +157,6 @@ def pairs(lam: np.ndarray) -> list[complex]:
     return sorted((complex(z) for z in lam if z.imag > 1e-6), key=lambda z: z.imag)
 
 
-def match(found: list[complex], model: np.ndarray) -> dict[complex, complex]:
-    """Each eigenvalue of the model to at most one identified mode, nearest first (relative
-    distance, at most MATCH_REL): {identified: eigenvalue}."""
-    cand = sorted((abs(z - e) / abs(e), i, j) for i, z in enumerate(found) for j, e in enumerate(model))
-    out, used = {}, set()
-    for d, i, j in cand:
-        if d <= MATCH_REL and found[i] not in out and j not in used:
-            out[found[i]] = complex(model[j])
-            used.add(j)
-    return out
-
-
 def zeta(z: complex) -> float:
     return -z.real / abs(z)
 
@@ -222,10 +211,10 @@ def identify(path: str | Path, t_from: float | None = None, t_to: float | None =
     model = model_eigenvalues(rec.case)
     share = {complex(z): float(w) for z, w in zip(res["lam"], res["share"])}
     found = [z for z in pairs(res["lam"]) if share[z] >= SHARE_MIN]
-    counterpart = match(found, model)
+    counterpart = match_one_to_one(found, model, MATCH_REL)
     modes = []
-    for z in found:
-        e = counterpart.get(z)
+    for i, z in enumerate(found):
+        e = complex(model[counterpart[i]]) if i in counterpart else None
         modes.append({"omega": z.imag, "zeta": zeta(z), "decay": z.real, "share": share[z],
                       "eigen_real": None if e is None else e.real, "eigen_imag": None if e is None else e.imag,
                       "omega_diff_pct": None if e is None else 100.0 * (z.imag / e.imag - 1.0),

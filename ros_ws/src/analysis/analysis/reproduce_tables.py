@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 from aero_struct.cycles import differences
+from aero_struct.stability import match_one_to_one
 
 from . import paper_values as pv
 from . import powermap as pm
@@ -120,13 +121,9 @@ def _modes(res: Results, out: Path, aeros) -> list[Path]:
             continue
         ours = [m for m in got["modes"] if m["imag"] >= 0.0]
         paper = pv.MODES if aero == "euler" else ()
-        match, used = {}, set()  # each printed mode against the nearest of ours, one to one, nearest pairs first
-        dist = sorted((abs(complex(o["real"], o["imag"]) - complex(*p[:2])), i, j)
-                      for i, o in enumerate(ours) for j, p in enumerate(paper))
-        for _, i, j in dist:
-            if i not in match and j not in used:
-                match[i] = paper[j]
-                used.add(j)
+        # each printed mode against the nearest of ours, one to one, nearest pairs first
+        pairs = match_one_to_one([complex(o["real"], o["imag"]) for o in ours], [complex(*p[:2]) for p in paper])
+        match = {i: paper[j] for i, j in pairs.items()}
         for i, m in enumerate(ours):
             p = match.get(i)
             rows.append({"aero": aero, **{k: m[k] for k in ("real", "imag", "type", "kind", "share_plunge",

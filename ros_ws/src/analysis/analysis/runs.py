@@ -41,6 +41,25 @@ def flutter(aero: AeroModel, section: SectionParams, transducer: Transducer,
     return analysis.flutter_boundary(section, transducer, lo, hi, du)
 
 
+def speeds(values, command: str) -> list[float]:
+    """The sorted distinct U* of a campaign's runs (at least two, each finite and > 0)."""
+    ustars = sorted({float(u) for u in values})
+    if not all(math.isfinite(u) and u > 0 for u in ustars):
+        raise InputError(f"--ustar values must be finite and > 0, got {ustars}")
+    if len(ustars) < 2:
+        raise InputError(f"{command} needs at least two --ustar values")
+    return ustars
+
+
+def case_boundary(aero: str, transducer: Transducer, options: dict | None = None
+                  ) -> tuple[AeroModel, SectionParams, FlutterResult]:
+    """The model named (the paper's section, the flow model's options), the section and the
+    eigen-analysis's boundary with this transducer."""
+    section = SectionParams()
+    model = make_aero(aero, section, **(options or {}))
+    return model, section, flutter(model, section, transducer)
+
+
 @dataclass
 class LcoRun:
     measure: CycleMeasure

@@ -156,8 +156,7 @@ def cmd_sweep(args) -> int:
 def cmd_powermap(args) -> int:
     from .. import powermap as pm
 
-    options = {k: v for k, v in (("mach", args.mach), ("mesh", args.mesh), ("far_field", args.far_field))
-               if v is not None}
+    options = flow_options(args)
     if args.basis is not None and args.model != "rom":
         raise InputError("--basis is for the reduced model (--model rom)")
     if args.set:
@@ -183,7 +182,7 @@ def cmd_powermap(args) -> int:
 def cmd_reproduce(args) -> int:
     from ..reproduce import reproduce
 
-    euler = {k: v for k, v in (("mesh", args.mesh), ("far_field", args.far_field)) if v is not None}
+    euler = flow_options(args, ("mesh", "far_field"))
     if euler and args.aero == "strip":
         raise InputError("--mesh and --far-field are options of the flow model (--aero euler or all)")
     if "mesh" in euler:
@@ -201,10 +200,14 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def flow_options(args, names=("mach", "mesh", "far_field")) -> dict:
+    """The flow model's options the command line gave (--mach, --mesh, --far-field)."""
+    return {k: getattr(args, k) for k in names if getattr(args, k) is not None}
+
+
 def _test_setup(args) -> tuple[dict, object]:
     """The flow model's options and the progress sink of flutter-test and bifurcation."""
-    options = {k: v for k, v in (("mach", args.mach), ("mesh", args.mesh), ("far_field", args.far_field))
-               if v is not None}
+    options = flow_options(args)
     if options and args.aero == "strip":
         raise InputError("--mach, --mesh and --far-field are options of the flow model (--aero euler)")
     return options, (lambda line: None) if args.json else (lambda line: print(line, file=sys.stderr, flush=True))
