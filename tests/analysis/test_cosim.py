@@ -116,15 +116,19 @@ def test_replay_republishes_the_recording_with_sim_time(implicit_run):
     ex = EventsExecutor(context=ctx)
     ex.add_node(node)
     got = []
-    node.create_subscription(CommittedState, protocol.STATE, got.append, protocol.DATA_QOS)
+    # keep-all, as a subscriber that must lose nothing takes it (protocol.keep_all): with keep-last
+    # 5000 a listener slower than the replay loses states (seen on a loaded CI machine: 268 missing)
+    node.create_subscription(CommittedState, protocol.STATE, got.append, protocol.keep_all(protocol.DATA_QOS))
     try:
         proc = subprocess.Popen([str(BIN / "aeroharvest"), "replay", str(run_dir), "--topics", protocol.STATE,
                                  "--domain-id", str(dom)], stderr=subprocess.PIPE, text=True)
-        deadline = time.monotonic() + 120
+        deadline, seen, quiet_until = time.monotonic() + 300, 0, time.monotonic() + 60.0
         while len(got) < 15001 and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
-            if proc.poll() is not None:  # replay finished: take what is still in flight
-                deadline = min(deadline, time.monotonic() + 5.0)
+            if len(got) > seen:  # still arriving
+                seen, quiet_until = len(got), time.monotonic() + 10.0
+            if proc.poll() is not None and time.monotonic() > quiet_until:  # replay done, nothing more for 10 s
+                break
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 0, err
     finally:

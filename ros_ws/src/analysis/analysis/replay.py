@@ -6,9 +6,12 @@ is republished as recorded, or made from those stamps when /clock is not among t
 `rate` is sim time (tau) per wall second; without it the replay goes as fast as its subscribers
 acknowledge: a reliable keep-last writer drops its oldest unacknowledged sample when its history
 is full, so each publisher waits for acknowledgement once half its history depth is in flight
-(2500 messages of the data topics and /clock, 50 of the latched ones), and a subscriber that
-receives more slowly loses nothing.  Waiting more often costs the writer's heartbeat period
-(3 s with Fast DDS's defaults, measured) per wait: every 50 messages, 3000 windows took 180 s.
+(2500 messages of the data topics and /clock, 50 of the latched ones).  A subscriber with KEEP_ALL
+history (protocol.keep_all; the recorder and the twin have it) then loses nothing however slowly
+it takes; one with KEEP_LAST N loses what arrives while it is N messages behind, because DDS
+acknowledges on arrival in the reader's cache, not on take.  Waiting more often costs the writer's
+heartbeat period (3 s with Fast DDS's defaults, measured) per wait: every 50 messages, 3000
+windows took 180 s.
 Replay reads MCAP directly, which makes it deterministic: the same bytes in the same order every
 time.
 """

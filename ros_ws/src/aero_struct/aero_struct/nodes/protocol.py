@@ -58,6 +58,19 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=
                        durability=DurabilityPolicy.VOLATILE)
 
 
+def keep_all(qos: QoSProfile) -> QoSProfile:
+    """qos with KEEP_ALL history: the subscription of a consumer that must lose nothing.
+
+    DDS acknowledges a sample when it enters the reader's cache, not when the application takes
+    it, so a KEEP_LAST reader that falls its depth behind overwrites unread samples however the
+    writer paces itself; a KEEP_ALL reader refuses (and does not acknowledge) what it cannot hold,
+    and the writer sends it again.  Measured on a replay of 15001 states to a listener slowed to
+    1 ms a message: KEEP_LAST 5000 lost 7753, KEEP_ALL none.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=qos.depth, reliability=qos.reliability,
+                      durability=qos.durability)
+
+
 def publisher_qos(topic: str) -> QoSProfile:
     """The QoS of the protocol's publishers on topic (DATA_QOS for a topic outside the protocol):
     what the nodes offer, the recording stores and replay offers again."""

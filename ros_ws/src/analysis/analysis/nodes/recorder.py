@@ -138,17 +138,12 @@ def _parse(argv: list[str] | None):
 
 
 def subscription_qos(topic: str):
-    """The recorder's subscription QoS: DATA_QOS (CLOCK_QOS for /clock) with KEEP_ALL history.
-
-    Reliability and durability are the protocol's (so it matches every protocol publisher and gets
-    the transient-local history of a late start); KEEP_ALL instead of KEEP_LAST 5000 means a
-    recorder that falls behind a burst holds the samples (and acknowledges only what it holds)
-    instead of overwriting unread ones: measured, a consumer slowed to 0.5 ms/message lost 58% of
-    30000 messages with KEEP_LAST 5000 and none with KEEP_ALL when the publisher waited for acks.
-    """
-    base = P.CLOCK_QOS if topic == P.CLOCK else P.DATA_QOS
-    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=base.depth, reliability=base.reliability,
-                      durability=base.durability)
+    """The recorder's subscription QoS: the protocol's (CLOCK_QOS for /clock, else DATA_QOS, so it
+    matches every protocol publisher and gets the transient-local history of a late start) with
+    KEEP_ALL history (protocol.keep_all): a recorder that falls behind a burst holds the samples
+    instead of overwriting unread ones (measured: a consumer slowed to 0.5 ms/message lost 58% of
+    30000 messages with KEEP_LAST 5000 and none with KEEP_ALL)."""
+    return P.keep_all(P.CLOCK_QOS if topic == P.CLOCK else P.DATA_QOS)
 
 
 def qos_to_dict(qos) -> dict:

@@ -74,7 +74,8 @@ class RomNode:
         self.state_pub = self.rt.publisher(CommittedState, protocol.TWIN_STATE, protocol.DATA_QOS)
         self.metrics_pub = self.rt.publisher(TwinMetrics, protocol.TWIN_METRICS, protocol.DATA_QOS)
         self.inbox: list = []
-        self.rt.subscription(CommittedState, protocol.STATE, self.inbox.append, protocol.DATA_QOS)
+        # keep-all: a replay that runs ahead of the twin must not overwrite windows it has not taken
+        self.rt.subscription(CommittedState, protocol.STATE, self.inbox.append, protocol.keep_all(protocol.DATA_QOS))
         self.rt.publisher(RunInfo, protocol.RUN_INFO, protocol.LATCHED_QOS).publish(
             RunInfo(node=NAME, role="twin", parameters_json=json_line(asdict(cfg)), version=__version__,
                     git_commit=git_commit()))
