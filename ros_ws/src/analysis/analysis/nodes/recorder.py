@@ -39,7 +39,7 @@ from functools import partial
 from pathlib import Path
 
 from rclpy.executors import ExternalShutdownException
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from aero_struct.nodes import protocol as P
