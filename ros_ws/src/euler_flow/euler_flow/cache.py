@@ -16,7 +16,8 @@ import numpy as np
 
 SCHEMA = "euler_flow-steady-jacobian-v1"
 #: modules whose source defines the cached arrays
-SOURCES = ("params.py", "mesh.py", "motion.py", "geometry.py", "residual.py", "jacobian.py", "steady.py")
+SOURCES = ("params.py", "mesh.py", "motion.py", "geometry.py", "residual.py", "jacobian.py", "steady.py",
+           "farfield.py", "model.py")
 
 
 def cache_dir() -> Path:
