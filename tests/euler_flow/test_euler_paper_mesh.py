@@ -139,12 +139,13 @@ def test_limit_cycle_at_the_construction_point(flow96):
     assert max(peaks[:10]) > m.alpha  # the response overshoots on its way up to the cycle
 
 
-def test_wake_far_field_removes_most_of_the_radius_dependence():
+def test_wake_far_field_removes_the_radius_dependence():
     """The wall spacing held (first 0.0032 b, square outer cells), 96x32 at the paper's 40 b against
     96x40 at 160 b, where every far field has settled (python -m analysis.farfield_study): the free
     stream's boundary moves by 0.70 % and its frequency by 4.4 % (6.33336 / 0.08256 against
-    6.28983 / 0.08637), the wake far field's by 0.18 % and 0.48 % (6.30052 / 0.08678 against
-    6.28907 / 0.08636), and at 160 b the two agree to 0.02 %."""
+    6.28983 / 0.08637), the wake far field's by 0.03 % and 0.34 % (6.29080 / 0.08665 against
+    6.28890 / 0.08636; the acceptance: 0.1 % and 0.5 % of the limit R -> infinity), and at 160 b the
+    two agree to 0.02 %."""
     from euler_flow.params import FlowParams
 
     out = {}
@@ -155,5 +156,5 @@ def test_wake_far_field_removes_most_of_the_radius_dependence():
             out[far_field, label[:5]] = np.array([res.ustar_f, res.omega_f])
     moved = {f: np.abs(out[f, "96x32"] / out[f, "96x40"] - 1.0) for f in ("freestream", "wake")}
     assert moved["freestream"][0] > 0.005 and moved["freestream"][1] > 0.03
-    assert moved["wake"][0] < 0.0025 and moved["wake"][1] < 0.006
+    assert moved["wake"][0] < 0.001 and moved["wake"][1] < 0.005
     assert np.abs(out["wake", "96x40"] / out["freestream", "96x40"] - 1.0).max() < 0.001

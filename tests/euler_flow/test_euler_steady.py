@@ -158,16 +158,16 @@ def test_lift_slope_paper_mesh():
 
 
 def test_wake_line_carries_the_circulation_history():
-    """The wake states follow Gamma(tau - (xi - x_TE)/U): at the flutter frequency 0.086 their
+    """The wake states follow Gamma(tau - (xi - x_s)/U): at the flutter frequency 0.086 their
     harmonic response is within 1 % in amplitude and 0.02 rad in phase of the exact delay out to
     twice the radius (second-order upwind, 1 b cells; measured 0.4 % and 0.016 rad), the bound
     vortex it gives within 0.5 % of Gamma itself (measured 0.25 %, 2.5e-4 rad), and the line is stable."""
     from euler_flow.farfield import WakeLine
 
-    line = WakeLine(radius=40.0, far_height=2.62)
+    line = WakeLine(radius=40.0, far_height=2.62, x_start=1.56)
     lam = 0.086j
     g = np.linalg.solve(lam * np.eye(line.n) - line.D, line.e)
-    exact = np.exp(-lam * (line.xi - line.x_te))
+    exact = np.exp(-lam * (line.xi - line.x_start))
     near = np.flatnonzero(line.xi < 80.0)
     assert np.abs(np.abs(g[near]) - 1.0).max() < 0.01
     assert np.abs(np.angle(g[near] / exact[near])).max() < 0.02
@@ -181,16 +181,78 @@ def test_wake_line_carries_the_circulation_history():
     assert np.allclose(line.D @ np.ones(line.n) + line.e, 0.0) and s[0] == 1.0 and np.abs(s[1:]).max() < 1e-15
 
 
+def test_wake_reference_pressure_is_the_unsteady_bernoulli_of_its_vortices():
+    """The wake far field's pressure is -rho (d/dtau + d/dx) phi of its own vortex system: the bound
+    vortex's velocity and the potential rate of the vortex entering the line (WakeLine.potential_rate)
+    stand for the sum over every vortex, phi_t = -sum_j s_j' theta_j / (2 pi) plus u.  Harmonic wake at
+    the flutter frequency on the 40 b line, points of the upper half of the far-field circle from 45 to
+    165 degrees (clear of the sheet and of the angles' cut, up to a constant: the line's end adds one):
+    within 5 % of the variation of (d/dtau + d/dx) phi (measured 3.4 %; without the potential rate
+    17 %, and with its sign reversed worse still)."""
+    import types
+
+    from euler_flow.farfield import WakeLine, induced
+
+    fp = FlowParams(mach=0.10, far_field="wake")
+    line = WakeLine(radius=40.0, far_height=2.62, x_start=1.56)
+    lam = 0.0865j
+    gw = np.linalg.solve(lam * np.eye(line.n) - line.D, line.e)  # the response to Gamma = exp(lam tau)
+    s = line.S @ gw
+    xs = np.concatenate([[-0.5], line.xi, [line.x_end]])
+    ang = np.radians(np.arange(45.0, 166.0, 5.0))
+    px, py = 40.0 * np.cos(ang), 40.0 * np.sin(ang)
+    theta = np.arctan2(fp.prandtl_glauert() * py[:, None], px[:, None] - xs[None, :])
+    delta = np.r_[0.0, np.full(line.n, line.delta)]
+    u = induced(s[None, :], px[:, None] - xs[None, :], py[:, None], fp, delta)[0].sum(1)
+    exact = (lam * s * (-theta / (2 * np.pi))).sum(1) + u
+    ub = induced(s[0], px + 0.5, py, fp)[0]
+    rate = line.potential_rate(gw, px, py, types.SimpleNamespace(vortex_x=(-0.5, 0.0)), fp)
+
+    def off(model):
+        d = exact - model
+        return np.abs(d - d.mean()).max() / np.abs(exact - exact.mean()).max()
+
+    assert off(ub + rate) < 0.05
+    assert off(ub) > 0.12 and off(ub - rate) > off(ub)
+
+
 def test_wake_far_field_equilibrium_is_the_vortex_one():
     """In steady flow the wake carries no vortex: the equilibrium is the point-vortex far field's."""
     vortex = EulerFlow(SEC, mesh="32x10", flow=FlowParams(far_field="vortex"), use_cache=False)
     wake = EulerFlow(SEC, mesh="32x10", flow=FlowParams(far_field="wake"), use_cache=False)
     assert np.array_equal(wake.w_s[: wake.nc], vortex.w_s)
     assert np.all(wake.w_s[wake.nc:] == wake.w_s[-1])
-    # and its lift slope too: a steady change of circulation moves every wake value and the mean alike
-    assert wake.steady_load_slopes() == pytest.approx(vortex.steady_load_slopes(), rel=1e-10)
+    # and its lift slope nearly: a steady change of circulation moves every wake value and the mean
+    # alike, to the contour's circulation where the vortex far field takes the lift's (Kutta-Joukowski,
+    # test_bound_circulation_is_the_lift_s_in_steady_flow; measured 2.9e-4 apart on 32x10, 2.4e-7 on 64x24)
+    assert wake.steady_load_slopes() == pytest.approx(vortex.steady_load_slopes(), rel=1e-3)
     R = wake.rhs(wake.w_s, np.zeros(3), np.zeros(3))
     # equal to round-off: the wake values equal Gamma(w) to the last place, so its vortices are zero to
     # ~1e-17 (measured 8.4e-15 on a converged residual of 7.8e-12)
     np.testing.assert_allclose(R[: wake.nc], vortex.rhs(vortex.w_s, np.zeros(3), np.zeros(3)), rtol=0, atol=1e-13)
     assert np.abs(R[wake.nc:]).max() < 1e-14
+
+
+def test_bound_circulation_is_the_lift_s_in_steady_flow():
+    """Kutta-Joukowski and Stokes: in the steady response to incidence the circulation around the
+    section (jacobian.bound_circulation, the wake far field's inflow) equals the lift's, F_y / (rho U b),
+    and does not depend on the contour.  64x24, M 0.1: on the model's contour (0.61 b behind the
+    trailing edge) within 0.2 % (measured 0.04 %); on every contour from 0.25 b to 20 b within 1.5 %
+    (measured 0.989 to 1.0066: the discretisation's, tighter on 96x32, 0.993 to 1.003).  Nearer
+    the wall the first cells' tangential velocity is the scheme's (0.85 at 0.004 b), so the
+    contour keeps away from it."""
+    from euler_flow.jacobian import bound_circulation, bound_circulation_w, circulation_w
+
+    vortex = EulerFlow(SEC, mesh="64x24", flow=FlowParams(far_field="vortex"))
+    wake = EulerFlow(SEC, mesh="64x24", flow=FlowParams(far_field="wake"))
+    b = vortex._blocks0
+    dw = vortex.flow_factor(b["R_w"].tocsc()).solve(-b["R_q"][:, 1])  # per radian of incidence
+    lift = (circulation_w(vortex.w_s, vortex.g0, vortex.flow) @ dw)[0]
+    x_behind = vortex.mm.x0[0, :, 0] - 1.0
+    ratio = {j: (bound_circulation_w(vortex.w_s, vortex.g0, j) @ dw)[0] / lift for j in range(1, vortex.ncj)}
+    assert x_behind[wake.contour] >= 0.5 > x_behind[wake.contour - 1]
+    assert ratio[wake.contour] == pytest.approx(1.0, abs=0.002)
+    assert all(abs(r - 1.0) < 0.015 for j, r in ratio.items() if 0.25 <= x_behind[j] <= 20.0)
+    assert abs(ratio[1] - 1.0) > 0.1  # the contour on the first cells would not do
+    # the symmetric section at zero incidence carries none
+    assert abs(bound_circulation(vortex.w_s, vortex.g0, wake.contour)) < 1e-12

@@ -24,9 +24,10 @@ and R_p = L_p^-1.  The reference state is chosen by FlowParams.far_field:
   Gamma = F_y / (rho U b), the Kutta-Joukowski circulation of the instantaneous vertical force
   F_y = -sum_wall (p_w - p_inf) S_y in units of rho U^2 b (= C_L, since c/2 = b).
 * ``wake``: the bound vortex and the vortex wake it has shed (WakeLine): the velocity of the bound
-  vortex plus that of the wake, convected with the free stream along y = 0 from the trailing edge,
-  inside the domain and beyond it; the pressure and density those of the bound vortex alone (a free
-  vortex wake carries no load: in linear theory its (d/dtau + d/dx) phi vanishes).  The wake's
+  vortex plus that of the wake, convected with the free stream along y = 0 from behind the trailing edge,
+  inside the domain and beyond it; the pressure and density by the unsteady Bernoulli equation with
+  the bound vortex's velocity and the potential rate of the vortex being shed (WakeLine.potential_rate:
+  in linear theory the convected wake's (d/dtau + d/dx) phi vanishes but for it).  The wake's
   circulation values are states of the flow model, so the boundary keeps the memory of the
   circulation's history that the instantaneous vortex lacks.
 
@@ -95,10 +96,12 @@ def induced(strength, dx, dy, fp: FlowParams, delta: float = 0.0):
     return k * dy, -k * dx
 
 
-def _state(u, v, ub, vb, fp: FlowParams) -> np.ndarray:
-    """Conserved (4, ...) with velocity (1 + u, v) and the isentropic rho, p of velocity (1 + ub, vb)."""
+def _state(u, v, ub, vb, fp: FlowParams, phi_t=0.0) -> np.ndarray:
+    """Conserved (4, ...) with velocity (1 + u, v) and rho, p isentropic by the unsteady Bernoulli
+    equation with velocity (1 + ub, vb) and potential rate phi_t:
+    c^2 / c_inf^2 = 1 + (gamma - 1) M^2 ((1 - |1 + ub, vb|^2) / 2 - phi_t)."""
     u, ub = 1.0 + u, 1.0 + ub
-    c2 = 1.0 + 0.5 * (fp.gamma - 1.0) * fp.mach**2 * (1.0 - ub * ub - vb * vb)  # (c / c_inf)^2
+    c2 = 1.0 + (fp.gamma - 1.0) * fp.mach**2 * (0.5 * (1.0 - ub * ub - vb * vb) - phi_t)  # (c / c_inf)^2
     rho = c2 ** (1.0 / (fp.gamma - 1.0))
     p = rho * c2 * fp.p_inf  # p = rho c^2 / gamma with c_inf^2 = 1 / M^2
     return np.stack([rho, rho * u, rho * v, p / (fp.gamma - 1.0) + 0.5 * rho * (u * u + v * v)])
@@ -130,16 +133,19 @@ def ghost(W_last: np.ndarray, ref: np.ndarray, g) -> np.ndarray:
 
 
 class WakeLine:
-    """The shed vortex wake as circulation values g_k(tau) ~ Gamma(tau - (xi_k - x_TE)/U) at the
-    centres xi_k = x_TE + (k + 1/2) dxi of N cells of the line y = 0 behind the trailing edge,
-    convected by the free stream (U = 1) with second-order upwind finite volumes and the inflow Gamma:
+    """The shed vortex wake as circulation values g_k(tau) ~ Gamma_B(tau - (xi_k - x_s)/U) at the
+    centres xi_k = x_s + (k + 1/2) dxi of N cells of the line y = 0 from x_s, where the bound
+    circulation's contour crosses it (jacobian.bound_circulation; a quarter chord behind the trailing
+    edge), convected by the free stream (U = 1) with second-order upwind finite volumes and the
+    inflow Gamma = Gamma_B, the circulation inside the contour (Kelvin: what crosses the contour is
+    what the circulation inside loses; the wake inside the contour is resolved by the cells):
 
       g_k' = -(G_{k+1/2} - G_{k-1/2}) / dxi,   G_{-1/2} = Gamma,  G_{1/2} = 2 g_0 - Gamma,
       G_{k+1/2} = 3/2 g_k - 1/2 g_{k-1}   (k >= 1: upwind linear extrapolation to the face).
 
     The line runs LENGTH_WAVES flutter wavelengths beyond the far field (its eigenvalues, -2/dxi
     and -1.5/dxi, stay clear of the flutter frequencies).  Vortices of the reference: the bound
-    vortex at x_v of strength s_B = 3/2 g_0 - 1/2 g_1 (Gamma at the trailing edge, second order);
+    vortex at x_v of strength s_B = 3/2 g_0 - 1/2 g_1 (Gamma at x_s, second order);
     at each xi_k the wake vortex of strength H_{k+1/2} - H_{k-1/2} (H_{-1/2} = s_B,
     H_{k+1/2} = (g_k + g_{k+1})/2, H_{N-1/2} = g_{N-1}), desingularised by the far-field cell height
     delta (the boundary's resolution of the sheet); and at the end of the line the rest of the wake
@@ -154,13 +160,13 @@ class WakeLine:
     WAVELENGTH = 73.0  # b, 2 pi U / omega_F at omega_F = 0.086
     MEAN_TIME = 20.0 * WAVELENGTH  # tau: twenty flutter periods
 
-    def __init__(self, radius: float, far_height: float, x_te: float = 1.0):
-        self.x_te = x_te
+    def __init__(self, radius: float, far_height: float, x_start: float):
+        self.x_start = x_start
         self.delta = far_height
-        n = int(math.ceil((radius + self.LENGTH_WAVES * self.WAVELENGTH - x_te) / self.DXI))
+        n = int(math.ceil((radius + self.LENGTH_WAVES * self.WAVELENGTH - x_start) / self.DXI))
         self.n = n + 1  # the values g_0..g_{N-1} and the mean m
-        self.xi = x_te + (np.arange(n) + 0.5) * self.DXI
-        self.x_end = x_te + n * self.DXI
+        self.xi = x_start + (np.arange(n) + 0.5) * self.DXI
+        self.x_end = x_start + n * self.DXI
         # (g, m)' = D (g, m) + e Gamma
         k = np.arange(2, n)
         D = np.zeros((n + 1, n + 1))
@@ -195,4 +201,23 @@ class WakeLine:
         uw, vw = induced(1.0, fx[:, None] - xs[None, :], fy[:, None], fp, self.delta)  # (NI, N + 1)
         u = ub + s[..., 1:] @ uw.T
         v = vb + s[..., 1:] @ vw.T
-        return _state(u, v, ub, vb, fp)
+        return _state(u, v, ub, vb, fp, self.potential_rate(gw, fx, fy, g, fp))
+
+    def potential_rate(self, gw: np.ndarray, fx, fy, g, fp: FlowParams):
+        """phi_t of the vortex system at the far-field points (fx, fy): -Gamma' (theta_B - theta_s) / (2 pi).
+
+        In linear theory the pressure is -rho (d/dtau + d/dx) phi.  The wake's vortices are convected
+        with the free stream, so their (d/dtau + d/dx) phi cancels along the line but for the vortex
+        entering it at x_s, -Gamma' dtau (Kelvin), whose potential adds +Gamma' theta_s / (2 pi); the
+        bound vortex adds d/dx phi_B (its velocity, in the isentropic pressure) and
+        -Gamma' theta_B / (2 pi).  theta is the Prandtl-Glauert angle atan2(beta d_y, d_x) (the
+        potential of induced()); theta_B - theta_s, the angle between the two points' vectors, is
+        small and continuous in the fluid.  Gamma' = (2 g_0 - 3 g_1 + g_2) / dxi, the rate of the
+        circulation the wake carries away (second order, from the values at delays 1/2, 3/2, 5/2 dxi).
+        """
+        rate = (2.0 * gw[..., 0] - 3.0 * gw[..., 1] + gw[..., 2]) / self.DXI
+        beta = fp.prandtl_glauert()
+        ax, ay = fx - self.x_start, beta * fy  # from the line's start
+        bx, by = fx - g.vortex_x[0], beta * (fy - g.vortex_x[1])  # from the bound vortex
+        dtheta = np.arctan((ax * by - ay * bx) / (ax * bx + ay * by))
+        return -rate[..., None] * dtheta / (2.0 * np.pi)

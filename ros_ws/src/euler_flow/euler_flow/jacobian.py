@@ -153,6 +153,56 @@ def circulation_w(w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
     return _wall_rows(w, g, fp, g.wall_Sy[None, :])
 
 
+#: The bound circulation's contour lies at least this far behind the trailing edge (b): the first
+#: j-face line that does (docs/euler_model.md, Far field).
+CONTOUR_DISTANCE = 0.5
+
+
+def contour_layer(x0: np.ndarray) -> int:
+    """The j-face line of the bound circulation's contour on the mesh nodes x0 (NI, NJ, 2): the first
+    that crosses the line behind the trailing edge (node column i = 0) CONTOUR_DISTANCE or more
+    behind it."""
+    behind = x0[0, :, 0] - x0[0, 0, 0]
+    far = behind >= CONTOUR_DISTANCE
+    # between two cell layers: from the second j-face line to the last but one
+    return int(np.clip(np.argmax(far) if far.any() else x0.shape[1] - 2, 1, x0.shape[1] - 2))
+
+
+def _contour(w: np.ndarray, g: Geometry, layer: int):
+    """Velocities (u, v) of the two cell layers either side of the contour (j-faces `layer`), each
+    (..., NI, 2), and its face vectors (S_x, S_y), each (NI,), outward."""
+    ni, ncj = g.V.shape
+    W = w.reshape(w.shape[:-1] + (ni, ncj, 4))[..., :, layer - 1 : layer + 1, :]
+    return W[..., 1] / W[..., 0], W[..., 2] / W[..., 0], g.Sjx[:, layer], g.Sjy[:, layer]
+
+
+def bound_circulation(w: np.ndarray, g: Geometry, layer: int):
+    """Gamma_B = -(counterclockwise integral of u . dl) around the section (positive clockwise, as
+    the lift's), on the contour of j-faces with the face velocity the mean of its two cells:
+
+      Gamma_B = sum_i (u_f S_y - v_f S_x)_i      (dl = (-S_y, S_x) counterclockwise).
+
+    It is the circulation of everything inside the contour, the section's bound vorticity and the
+    wake not yet past the contour, whatever the flow's unsteadiness: what Kelvin's theorem sheds
+    across the contour into the wake.  In steady flow it equals the Kutta-Joukowski circulation of
+    the lift (circulation() above); in unsteady flow they differ by the lift's non-circulatory and
+    wake-induced parts (measured at the flutter frequency on 96x32: by 12 % out of phase)."""
+    u, v, Sx, Sy = _contour(w, g, layer)
+    return 0.5 * ((u.sum(-1) * Sy).sum(-1) - (v.sum(-1) * Sx).sum(-1))
+
+
+def bound_circulation_w(w: np.ndarray, g: Geometry, layer: int) -> sp.csr_matrix:
+    """dGamma_B/dw (1 x n; nonzero on the two cell layers of the contour)."""
+    ni, ncj = g.V.shape
+    u, v, Sx, Sy = _contour(w, g, layer)
+    rho = w.reshape(ni, ncj, 4)[:, layer - 1 : layer + 1, 0]
+    sx, sy = Sx[:, None], Sy[:, None]
+    vals = 0.5 * np.stack([(v * sx - u * sy) / rho, sy / rho, -sx / rho, np.zeros_like(rho)], -1)  # (NI, 2, 4)
+    cells = np.arange(ni)[:, None] * ncj + np.arange(layer - 1, layer + 1)[None, :]
+    cols = (4 * cells[..., None] + np.arange(4)).ravel()
+    return sp.csr_matrix((vals.ravel(), (np.zeros(cols.size, int), cols)), shape=(1, 4 * ni * ncj))
+
+
 def loads_w(w: np.ndarray, g: Geometry, fp: FlowParams) -> sp.csr_matrix:
     """df/dw of the virtual-work loads (3 x n; nonzero on the first cell layer only)."""
     return _wall_rows(w, g, fp, g.wall_g)

@@ -26,7 +26,7 @@ from .eigen_analysis import FlowEigenAnalysis
 from .factors import FactorLibrary
 from .farfield import WakeLine
 from .geometry import Geometry, MeshMotion
-from .jacobian import H_CS, ColouredJacobian, circulation, circulation_w, loads_w
+from .jacobian import H_CS, ColouredJacobian, bound_circulation, bound_circulation_w, contour_layer, loads_w
 from .linsolve import TunedFactory, coupled_permutation, flow_permutation
 from .march import NEWTON_MAX_ITER, NEWTON_RTOL
 from .mesh import LEADING_EDGE_X
@@ -80,7 +80,10 @@ class EulerFlow(AeroModel):
         self.mm = MeshMotion(self.mesh, self.motion, self.flow)
         self.ni, self.ncj = self.mesh.ni, self.mesh.ncj
         self.nc = 4 * self.mesh.n_cells  # the cells' unknowns; the wake far field's states follow them
-        self.wake = WakeLine(self.mesh.radius, self.mesh.far_height) if self.flow.far_field == "wake" else None
+        self.wake = None
+        if self.flow.far_field == "wake":  # the wake line starts where the bound circulation's contour crosses it
+            self.contour = contour_layer(self.mm.x0)
+            self.wake = WakeLine(self.mesh.radius, self.mesh.far_height, float(self.mm.x0[0, self.contour, 0]))
         self.n = self.nc + (self.wake.n if self.wake else 0)
         self.cj = ColouredJacobian(self.ni, self.ncj)
         self.flow_perm = self.flow_permutation()
@@ -99,7 +102,7 @@ class EulerFlow(AeroModel):
             res = steady_state(self.g0, self.flow, self.cj, self.flow_perm[: self.nc], opts=steady, progress=progress)
             w_s = res.w
             if self.wake:  # every wake value and the mean at the steady circulation
-                w_s = np.concatenate([w_s, np.full(self.wake.n, float(circulation(w_s, self.g0, self.flow)))])
+                w_s = np.concatenate([w_s, np.full(self.wake.n, float(bound_circulation(w_s, self.g0, self.contour)))])
             C = self.cj.compressed(w_s[: self.nc], self.g0, self.flow, self._reference(w_s, self.g0))
             Rq, Rqd, fq = self._motion_columns(w_s, np.zeros(3), np.zeros(3))
             data = {"w": w_s, "C": C, "R_q": Rq, "R_qd": Rqd, "f_q": fq, "iterations": np.array(res.iterations)}
@@ -158,7 +161,7 @@ class EulerFlow(AeroModel):
             return residual(w, g, self.flow)
         wc = w[..., : self.nc]
         Rc = residual(wc, g, self.flow, self._reference(w, g))
-        return np.concatenate([Rc, self.wake.rhs(w[..., self.nc :], circulation(wc, g, self.flow))], axis=-1)
+        return np.concatenate([Rc, self.wake.rhs(w[..., self.nc :], bound_circulation(wc, g, self.contour))], axis=-1)
 
     def loads_vw(self, w: np.ndarray, q: np.ndarray, qd=None) -> np.ndarray:
         """Virtual-work loads (-F_y, M_ea, M_hinge) in rho U^2 b, rho U^2 b^2 (unnormalised)."""
@@ -212,7 +215,7 @@ class EulerFlow(AeroModel):
         nw = self.wake.n
         gw = w[self.nc :] + (1j * H_CS) * np.eye(nw)
         dref = (self.wake.reference(gw, g, self.flow).imag / H_CS).transpose(2, 0, 1)  # (NI, 4, N)
-        inflow = sp.csr_matrix(self.wake.e[:, None]) @ circulation_w(wc, g, self.flow)
+        inflow = sp.csr_matrix(self.wake.e[:, None]) @ bound_circulation_w(wc, g, self.contour)
         return sp.bmat([[self.cj.local(C), self.cj.reference_columns(C, dref)],
                         [inflow, sp.csr_matrix(self.wake.D)]], format="csr")
 
