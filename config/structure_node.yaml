@@ -1,20 +1,25 @@
-# Parameters of structure_node (aeroharvest-structure --params config/structure_node.yaml).
-# The paper's construction point; every key is optional and these are the defaults.
+# Parameters of structure_node, the ROS 2 way:
+#   aeroharvest-structure --ros-args --params-file config/structure_node.yaml [-p ustar:=7.5]
+# The paper's construction point; every parameter is optional and these are the defaults
+# (`ros2 param describe /structure_node NAME` gives each one's description and range).
 structure_node:
-  ustar: 7.0            # reduced velocity U*
-  mount: plunge         # none, plunge, pitch or flap
-  chi: 0.2              # coupling
-  r: 1.0                # load resistance R C_p omega_alpha
-  section: {}           # section overrides, e.g. {mu: 80.0, beta_alpha: 50.0}
-  dt: 0.2               # window = BDF2 step in tau
-  t_end: 3000.0
-  alpha0: 0.01          # initial pitch disturbance, rad
-  coupling: implicit    # explicit or implicit
-  accel: iqn-ils        # none, aitken or iqn-ils (implicit only)
-  tol: 1.0e-10          # interface residual |f_out - f_in| / |f_out|
-  max_iterations: 50
-  peer_timeout: 10.0    # seconds to wait for flow_node's answer
-  startup_timeout: 60.0
-  wait_ready: []        # nodes whose ready event the first window waits for, e.g. [recorder, rom_node]
-  wait_done: []         # nodes whose done event the end of the run waits for, e.g. [rom_node]
-  progress_every: 500   # windows between progress lines
+  ros__parameters:
+    ustar: 7.0            # reduced velocity U*
+    mount: plunge         # none, plunge, pitch or flap
+    chi: 0.2              # coupling
+    r: 1.0                # load resistance R C_p omega_alpha
+    # section:            # overrides of the section, e.g.
+    #   mu: 80.0
+    #   beta_alpha: 50.0
+    dt: 0.2               # window = BDF2 step in tau
+    t_end: 3000.0
+    alpha0: 0.01          # initial pitch disturbance, rad
+    coupling: implicit    # explicit or implicit
+    accel: iqn-ils        # none, aitken or iqn-ils (implicit only)
+    tol: 1.0e-10          # interface residual |f_out - f_in| / |f_out|
+    max_iterations: 50
+    peer_timeout: 10.0    # seconds to wait for flow_node's answer
+    startup_timeout: 60.0
+    # wait_ready: [recorder, rom_node]   # nodes whose ready event the first window waits for (default none)
+    # wait_done: [rom_node]              # nodes whose done event the end of the run waits for (default none)
+    progress_every: 500   # windows between progress lines

@@ -95,9 +95,9 @@ def test_a_fault_of_the_window_protocol_exits_with_one_line(capsys):
 
 def test_node_command_line_errors_are_one_line_with_exit_code_2(capsys):
     with pytest.raises(SystemExit) as err:
-        node_main("aeroharvest-test", "test_node", "doc", None, None, argv=["--domain-id", "1"])
+        node_main("aeroharvest-test", "test_node", "doc", None, None, argv=["--params", "old.yaml"])
     assert err.value.code == 2
-    assert capsys.readouterr().err == "aeroharvest-test: error: the following arguments are required: --params\n"
+    assert capsys.readouterr().err == "aeroharvest-test: error: unrecognized arguments: --params old.yaml\n"
 
 
 def test_message_classes_by_type_name():

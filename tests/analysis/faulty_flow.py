@@ -1,7 +1,7 @@
 """flow_node with one corrupted answer, for the co-simulation's fault tests (test_cosim.py starts
 it through launch(commands={"flow_node": ...}) in place of aeroharvest-flow).
 
-    python tests/analysis/faulty_flow.py --fault KIND --at N [--seconds S] --params FILE.yaml [--domain-id N]
+    python tests/analysis/faulty_flow.py --fault KIND --at N [--seconds S] [--domain-id N] --ros-args --params-file FILE.yaml
 
 The answer to Motion(N, iteration 0) is corrupted: wrong-step (its Loads carry step N + 1),
 wrong-iteration (iteration 1), duplicate (sent twice), nan (a NaN load), silent (no answer from
@@ -24,8 +24,8 @@ FAULTS = ("wrong-step", "wrong-iteration", "duplicate", "nan", "silent", "delay"
 
 class FaultyFlow(FlowNode):
     def __init__(self, fault: str, at: int, seconds: float, cfg: FlowConfig, domain_id: int | None = None,
-                 session=None):
-        super().__init__(cfg, domain_id, session)
+                 session=None, rt=None):
+        super().__init__(cfg, domain_id, session, rt)
         self.fault, self.at, self.seconds = fault, at, seconds
         self.silent = False
 

@@ -143,17 +143,6 @@ def test_cosim_refuses_a_used_run_folder(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["old.txt"]  # nothing was started or written
 
 
-def test_the_example_parameter_files_load():
-    from aero_struct.nodes.runtime import load_params
-    from aero_struct.nodes.structure_node import StructureConfig
-    from euler_flow.nodes.flow_node import FlowConfig
-
-    root = Path(__file__).resolve().parents[2] / "config"
-    s = StructureConfig.from_dict(load_params(root / "structure_node.yaml", "structure_node"))
-    f = FlowConfig.from_dict(load_params(root / "flow_node.yaml", "flow_node"))
-    assert s == StructureConfig() and f == FlowConfig()  # they document the defaults
-
-
 def test_bad_input_through_the_console_script():
     p = run("lco", "--mount", "plunge", "--r", "-1")
     assert p.returncode == 2 and p.stdout == ""

@@ -186,7 +186,8 @@ def test_killing_the_flow_node_mid_run(tmp_path):
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and "window 500 " not in (log.read_text() if log.exists() else ""):
         time.sleep(0.05)
-    flow = subprocess.run(["pgrep", "-f", f"aeroharvest-flow --params {run_dir}"], capture_output=True, text=True)
+    flow = subprocess.run(["pgrep", "-f", f"aeroharvest-flow --ros-args --params-file {run_dir}"],
+                          capture_output=True, text=True)
     os.kill(int(flow.stdout.split()[0]), signal.SIGKILL)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 1

@@ -85,8 +85,9 @@ def test_a_twin_driven_by_replay_equals_the_live_twin(twin_run, tmp_path):
     node.create_subscription(CommittedState, protocol.TWIN_STATE, got.append, protocol.DATA_QOS)
     procs = []
     try:
-        procs.append(subprocess.Popen([str(BIN / "aeroharvest-rom"), "--params", str(twin_run / "params" / "rom.yaml"),
-                                       "--domain-id", str(dom)], stderr=subprocess.PIPE, text=True))
+        procs.append(subprocess.Popen([str(BIN / "aeroharvest-rom"), "--domain-id", str(dom), "--ros-args",
+                                       "--params-file", str(twin_run / "params" / "rom.yaml")],
+                                      stderr=subprocess.PIPE, text=True))
         time.sleep(1.0)
         procs.append(subprocess.Popen([str(BIN / "aeroharvest"), "replay", str(twin_run), "--topics", protocol.STATE,
                                        "--domain-id", str(dom)], stderr=subprocess.PIPE, text=True))

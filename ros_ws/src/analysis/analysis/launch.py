@@ -30,6 +30,7 @@ import yaml
 
 from aero_struct.checks import InputError
 from aero_struct.nodes import protocol
+from aero_struct.nodes.parameters import as_parameters
 from aero_struct.nodes.runfolder import (
     RUN_JSON,
     ProcessId,
@@ -181,7 +182,7 @@ def prepare(run_dir: Path, configs: dict, run_params: dict) -> dict[str, Path]:
     files = {"run": run_dir / "params" / "run.json"}
     for name, cfg in configs.items():
         files[name] = run_dir / "params" / f"{name.removesuffix('_node')}.yaml"
-        files[name].write_text(yaml.safe_dump({name: _plain(cfg)}, sort_keys=False))
+        files[name].write_text(yaml.safe_dump({name: {"ros__parameters": as_parameters(cfg)}}, sort_keys=False))
     files["run"].write_text(json.dumps(run_params, indent=2))
     return files
 
@@ -194,7 +195,7 @@ def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_i
 
     commands: node name -> the command (argv list) that starts that node instead of its console
     script of EXECUTABLES, e.g. {"flow_node": [sys.executable, "my_flow.py"]}; the launcher appends
-    the node's own arguments (--params FILE; the recorder's --bag DIR --metadata-json FILE; and
+    the node's own arguments (--ros-args --params-file FILE --; the recorder's --bag DIR --metadata-json FILE; and
     --run-dir DIR --owner PID).  detach: start the launcher in a session of its own (no terminal,
     its output in DIR/logs/launcher.log) and return once it has started the nodes, with
     run.json's first record (status 'running')."""
@@ -220,7 +221,7 @@ def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_i
         "--startup-timeout", f"{2 * structure.startup_timeout + 30:g}",
         "--idle-timeout", f"{2 * structure.peer_timeout + 5:g}"]}
     for name in configs:
-        cmds[name] = start(name) + ["--params", str(files[name])]
+        cmds[name] = start(name) + ["--ros-args", "--params-file", str(files[name]), "--"]
     spec = {"command": command or [], "domain_id": domain, "quiet": quiet or detach,
             "nodes": {n: cmds[n] for n in NODES if n in cmds}}
     write_json(run_dir / LAUNCH_JSON, spec)

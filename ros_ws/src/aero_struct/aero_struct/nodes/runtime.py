@@ -14,15 +14,17 @@ import subprocess
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from ..checks import InputError, check_finite, check_ustar, read_yaml_mapping
+from ..checks import InputError, check_finite, check_ustar
 from ..section import SectionParams, Transducer
 from . import protocol
+from .parameters import NON_NEGATIVE, POSITIVE, declare_config
 from .runfolder import RunSession
 from .window import Fault, Stopped, Waiter
 
@@ -67,15 +69,6 @@ class ArgumentParser(argparse.ArgumentParser):
         raise SystemExit(EXIT_INPUT)
 
 
-def load_params(path: str, node: str) -> dict:
-    """The `node:` mapping of a YAML parameter file (or the whole file if it has no such key)."""
-    data = read_yaml_mapping(path, "parameter file")
-    data = data.get(node, data)
-    if not isinstance(data, dict):
-        raise InputError(f"parameter file {path}: '{node}' must be a mapping")
-    return data
-
-
 def check_keys(params: dict, known: set[str], where: str) -> None:
     unknown = sorted(set(params) - known)
     if unknown:
@@ -84,9 +77,11 @@ def check_keys(params: dict, known: set[str], where: str) -> None:
 
 class NodeConfig:
     """Base of the nodes' frozen parameter dataclasses: from_dict (unknown keys refused), the
-    checks they share, and the number of windows."""
+    checks they share, and the number of windows.  PARAMETERS: field -> (description, bound) of
+    the ROS parameter that carries it (parameters.py)."""
 
     NAME = "node"
+    PARAMETERS: ClassVar[dict] = {}
 
     @classmethod
     def from_dict(cls, d: dict):
@@ -129,6 +124,16 @@ class CaseConfig(NodeConfig):
     t_end: float = 3000.0
     alpha0: float = 0.01
 
+    PARAMETERS: ClassVar[dict] = {
+        "ustar": ("reduced velocity U* = U / (b omega_alpha)", POSITIVE),
+        "mount": ("the freedom carrying the transducer: none, plunge, pitch or flap", None),
+        "chi": ("electromechanical coupling chi", NON_NEGATIVE),
+        "r": ("load resistance r = R C_p omega_alpha", POSITIVE),
+        "dt": ("the window, one BDF2 step, in tau", POSITIVE),
+        "t_end": ("the run's end in tau, a whole number of windows", POSITIVE),
+        "alpha0": ("initial pitch disturbance, rad", None),
+    }
+
 
 class NodeRuntime:
     """An rclpy node in its own context, spun from the calling thread by an EventsExecutor
@@ -140,7 +145,7 @@ class NodeRuntime:
     with Stopped once the session's owner (the launcher) is gone."""
 
     def __init__(self, name: str, domain_id: int | None = None, executor: str = "events", signals: bool = False,
-                 peers: bool = True, session: RunSession | None = None):
+                 peers: bool = True, session: RunSession | None = None, args: list[str] | None = None):
         from aeroharvest_msgs.msg import Event
 
         self.name = name
@@ -148,7 +153,7 @@ class NodeRuntime:
         kwargs = {} if domain_id is None else {"domain_id": int(domain_id)}
         if signals:
             kwargs["signal_handler_options"] = SignalHandlerOptions.ALL
-        rclpy.init(context=self.context, **kwargs)
+        rclpy.init(context=self.context, args=args, **kwargs)
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = (EventsExecutor if executor == "events" else SingleThreadedExecutor)(context=self.context)
         self.executor.add_node(self.node)
@@ -285,29 +290,37 @@ SIGNALS = _Signals()
 
 
 def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[str] | None = None) -> int:
-    """The console script of a node: --params FILE.yaml (its `name:` mapping) and --domain-id N;
-    --run-dir DIR and --owner PID as the launcher gives them (runfolder.RunSession).  SIGTERM
-    ends the node as SIGINT does (its end written, its DDS participant closed; _Signals)."""
-    ap = ArgumentParser(prog=prog, description=doc.split("\n")[0])
-    ap.add_argument("--params", required=True, help=f"YAML file with a {name} mapping")
+    """The console script of a node: its parameters the ROS 2 way, after --ros-args (--params-file
+    FILE, -p NAME:=VALUE; parameters.py), and --domain-id N; --run-dir DIR and --owner PID as the
+    launcher gives them (runfolder.RunSession).  SIGTERM ends the node as SIGINT does (its end
+    written, its DDS participant closed; _Signals)."""
+    from rclpy.utilities import remove_ros_args
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ap = ArgumentParser(prog=prog, description=doc.split("\n")[0],
+                        epilog="parameters: --ros-args --params-file FILE.yaml -p NAME:=VALUE (docs/cosim_protocol.md)")
     ap.add_argument("--domain-id", default=None)
     ap.add_argument("--run-dir", default=None, help="the run folder: the node's end goes to DIR/status/")
     ap.add_argument("--owner", type=int, default=None, help="the launcher's PID: the node stops when it is gone")
-    args = ap.parse_args(argv)
+    try:
+        own = remove_ros_args([prog, *argv])[1:]
+    except RuntimeError as err:  # rclpy's RCLInvalidROSArgsError: a missing or malformed params file, a bad -p
+        ap.error(str(err).split(", at ")[0])
+    args = ap.parse_args(own)
     session = RunSession(name, args.run_dir, args.owner)
     SIGNALS.install()
-    node = []
+    rt, node = [], []
 
     def body():
-        cfg = config_cls.from_dict(load_params(args.params, name))
-        node.append(node_cls(cfg, domain_from_env(args.domain_id), session))
+        rt.append(NodeRuntime(name, domain_from_env(args.domain_id), session=session, args=[prog, *argv]))
+        node.append(node_cls(declare_config(rt[0].node, config_cls), session=session, rt=rt[0]))
         return node[0].run()
 
     try:
         return run_node(name, body, session, lambda: node[0].last_window if node else None)
     finally:  # after the node's end is written: rclpy's teardown is the part that can crash
-        if node:
-            node[0].rt.close()
+        if rt:
+            rt[0].close()
 
 
 def json_line(obj) -> str:

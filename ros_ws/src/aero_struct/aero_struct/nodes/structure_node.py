@@ -7,7 +7,7 @@ Anything unexpected (a silent peer, the recorder included, a wrong step or itera
 duplicate, a NaN) stops the run: a fault event, one line on stderr, exit code 3.  With the
 launcher's --run-dir it writes DIR/progress.json once a second and its end to DIR/status/.
 
-    aeroharvest-structure --params FILE.yaml [--domain-id N]
+    aeroharvest-structure [--domain-id N] [--ros-args --params-file FILE.yaml -p NAME:=VALUE ...]
 """
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ import sys
 import time
 from collections import deque
 from dataclasses import asdict, dataclass
+from typing import ClassVar
 
 import numpy as np
 from rclpy.executors import ExternalShutdownException
@@ -26,6 +27,7 @@ from ..cosim import ACCELERATIONS, COUPLINGS, CouplingError, StructurePartition,
 from ..integrate import MarchError
 from ..section import SectionParams, Transducer
 from . import protocol
+from .parameters import COUNT, POSITIVE
 from .runfolder import RunSession
 from .runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from .window import LoadsGate
@@ -50,6 +52,19 @@ class StructureConfig(CaseConfig):
     wait_done: tuple = ()  # nodes whose 'done' event the end of the run waits for (the twin)
     progress_every: int = 500
 
+    PARAMETERS: ClassVar[dict] = {
+        **CaseConfig.PARAMETERS,
+        "coupling": ("explicit or implicit", None),
+        "accel": ("the implicit coupling's acceleration: none, aitken or iqn-ils", None),
+        "tol": ("interface residual |f_out - f_in| / |f_out| that ends a window's iterations", POSITIVE),
+        "max_iterations": ("coupling iterations of a window at most", COUNT),
+        "peer_timeout": ("seconds to wait for flow_node's answer", POSITIVE),
+        "startup_timeout": ("seconds to wait for the peers at start-up", POSITIVE),
+        "wait_ready": ("nodes whose ready event the first window waits for, e.g. [recorder, rom_node]", None),
+        "wait_done": ("nodes whose done event the end of the run waits for, e.g. [rom_node]", None),
+        "progress_every": ("windows between progress lines", COUNT),
+    }
+
     def __post_init__(self) -> None:
         object.__setattr__(self, "wait_ready", tuple(self.wait_ready))
         object.__setattr__(self, "wait_done", tuple(self.wait_done))
@@ -65,7 +80,9 @@ class StructureConfig(CaseConfig):
 
 
 class StructureNode:
-    def __init__(self, cfg: StructureConfig, domain_id: int | None = None, session: RunSession | None = None):
+    def __init__(self, cfg: StructureConfig, domain_id: int | None = None, session: RunSession | None = None,
+                 rt: NodeRuntime | None = None):
+        """rt: the node's runtime where node_main has made it (to read the parameters), else one is made."""
         from rosgraph_msgs.msg import Clock
 
         from aeroharvest_msgs.msg import CommittedState, Event, FlowInfo, Loads, Motion, RunInfo
@@ -74,7 +91,7 @@ class StructureNode:
         self.section = SectionParams().with_values(**cfg.section)
         self.transducer = Transducer(cfg.mount, cfg.chi, cfg.r)
         self.session = session or RunSession(NAME)
-        self.rt = NodeRuntime(NAME, domain_id, session=session)
+        self.rt = rt or NodeRuntime(NAME, domain_id, session=session)
         self.last_window = None  # the last committed window
         self._Motion, self._State, self._Clock = Motion, CommittedState, Clock
         self.motion_pub = self.rt.publisher(Motion, protocol.MOTION, protocol.DATA_QOS)

@@ -8,12 +8,13 @@ iteration rolls back), and commits its last trial when the next window starts.  
 published on protocol.GUST at the window's first iteration.  A wrong step
 or iteration, a duplicate, a NaN or a silent structure beyond the timeout stops the run.
 
-    aeroharvest-flow --params FILE.yaml [--domain-id N]
+    aeroharvest-flow [--domain-id N] [--ros-args --params-file FILE.yaml -p NAME:=VALUE ...]
 """
 from __future__ import annotations
 
 import sys
 from dataclasses import asdict, dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from rclpy.executors import ExternalShutdownException
@@ -23,6 +24,7 @@ from aero_struct.cosim import FlowPartition
 from aero_struct.gust import parse_gust
 from aero_struct.integrate import MarchError
 from aero_struct.nodes import protocol
+from aero_struct.nodes.parameters import POSITIVE
 from aero_struct.nodes.runfolder import RunSession
 from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 from aero_struct.nodes.window import LATE, NEXT, REPEAT, START, MotionGate
@@ -46,6 +48,17 @@ class FlowConfig(NodeConfig):
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0
 
+    PARAMETERS: ClassVar[dict] = {
+        "aero": ("aerodynamic model: strip or euler", None),
+        "dt": ("the window, one BDF2 step, in tau (structure_node's)", POSITIVE),
+        "mach": ("euler: Mach number (default 0.10)", POSITIVE),
+        "mesh": ("euler: mesh label NIxNJ[:radius=R][:first=H][:far=H] (default 96x32)", None),
+        "far_field": ("euler: far-field reference state, freestream, vortex or wake (default freestream)", None),
+        "gust": ("the gust SPEC that drives the model (aero_struct.gust), e.g. 1-cos:amp=0.01,length=20", None),
+        "peer_timeout": ("seconds to wait for structure_node's motion", POSITIVE),
+        "startup_timeout": ("seconds to wait for the peers at start-up", POSITIVE),
+    }
+
     def __post_init__(self) -> None:
         case_options(self.aero, mach=self.mach, mesh=self.mesh, far_field=self.far_field)  # name and options
         SectionParams().with_values(**self.section)
@@ -54,7 +67,9 @@ class FlowConfig(NodeConfig):
 
 
 class FlowNode:
-    def __init__(self, cfg: FlowConfig, domain_id: int | None = None, session: RunSession | None = None):
+    def __init__(self, cfg: FlowConfig, domain_id: int | None = None, session: RunSession | None = None,
+                 rt: NodeRuntime | None = None):
+        """rt: the node's runtime where node_main has made it (to read the parameters), else one is made."""
         from aeroharvest_msgs.msg import FlowInfo, Gust, Loads, Motion, RunInfo
 
         self.cfg = cfg
@@ -64,7 +79,7 @@ class FlowNode:
         # the model's own Newton: on the flow model its tuned LU of the flow block, the march's tolerance
         # (at the default 1e-10 and 8 iterations Newton fails at tau 0.4 on 96x32) and its factor library
         self.part = FlowPartition(self.aero, cfg.dt)
-        self.rt = NodeRuntime(NAME, domain_id, session=session)
+        self.rt = rt or NodeRuntime(NAME, domain_id, session=session)
         self._Loads = Loads
         self.loads_pub = self.rt.publisher(Loads, protocol.LOADS, protocol.DATA_QOS)
         self._Gust = Gust

@@ -7,12 +7,13 @@ over the same windows (harvester_rom.twin), and publishes its own state on /aero
 structure_node waits for before it ends the run, so the recording holds every twin window.
 It works the same on a replay of a recording.
 
-    aeroharvest-rom --params FILE.yaml [--domain-id N]
+    aeroharvest-rom [--domain-id N] [--ros-args --params-file FILE.yaml -p NAME:=VALUE ...]
 """
 from __future__ import annotations
 
 import sys
 from dataclasses import asdict, dataclass
+from typing import ClassVar
 
 import numpy as np
 from rclpy.executors import ExternalShutdownException
@@ -20,6 +21,7 @@ from rclpy.executors import ExternalShutdownException
 from aero_struct import CoupledSystem, InputError, SectionParams, Transducer, __version__
 from aero_struct.checks import check_ustar
 from aero_struct.nodes import protocol
+from aero_struct.nodes.parameters import COUNT, POSITIVE
 from aero_struct.nodes.runfolder import RunSession
 from aero_struct.nodes.runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from euler_flow.registry import case_options, make_aero
@@ -45,6 +47,20 @@ class RomConfig(CaseConfig):
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0
 
+    PARAMETERS: ClassVar[dict] = {
+        **CaseConfig.PARAMETERS,
+        "aero": ("aerodynamic model of the reduced model's construction: strip or euler", None),
+        "mach": ("euler: Mach number (default 0.10)", POSITIVE),
+        "mesh": ("euler: mesh label NIxNJ[:radius=R][:first=H][:far=H] (default 96x32)", None),
+        "far_field": ("euler: far-field reference state, freestream, vortex or wake (default freestream)", None),
+        "basis": ("reduced basis: paper, +flap, +electrical, +lag, +all or pairs:N", None),
+        "basis_at": ("U* of the basis's eigenvectors (default the run's)", POSITIVE),
+        "mode": ("twin mode: free or assimilate", None),
+        "every": ("assimilate: windows between re-projections of the measured state", COUNT),
+        "peer_timeout": ("seconds to wait for the full model's next window", POSITIVE),
+        "startup_timeout": ("seconds to wait for the peers at start-up", POSITIVE),
+    }
+
     def __post_init__(self) -> None:
         case_options(self.aero, mach=self.mach, mesh=self.mesh, far_field=self.far_field)  # name and options
         self.check_case()
@@ -59,7 +75,9 @@ class RomConfig(CaseConfig):
 
 
 class RomNode:
-    def __init__(self, cfg: RomConfig, domain_id: int | None = None, session: RunSession | None = None):
+    def __init__(self, cfg: RomConfig, domain_id: int | None = None, session: RunSession | None = None,
+                 rt: NodeRuntime | None = None):
+        """rt: the node's runtime where node_main has made it (to read the parameters), else one is made."""
         from aeroharvest_msgs.msg import CommittedState, RunInfo, TwinMetrics
 
         self.cfg = cfg
@@ -69,7 +87,7 @@ class RomNode:
         self.rom = build_rom(lambda u: CoupledSystem(section, transducer, aero, u), cfg.ustar, cfg.basis,
                              cfg.basis_at)
         self.twin = Twin(self.rom, cfg.dt, cfg.alpha0, cfg.mode, cfg.every)
-        self.rt = NodeRuntime(NAME, domain_id, session=session)
+        self.rt = rt or NodeRuntime(NAME, domain_id, session=session)
         self._State, self._Metrics = CommittedState, TwinMetrics
         self.state_pub = self.rt.publisher(CommittedState, protocol.TWIN_STATE, protocol.DATA_QOS)
         self.metrics_pub = self.rt.publisher(TwinMetrics, protocol.TWIN_METRICS, protocol.DATA_QOS)

@@ -1,0 +1,121 @@
+"""A node's configuration as declared ROS 2 parameters (docs/cosim_protocol.md, Parameters).
+
+Every field of a node's frozen config dataclass (runtime.NodeConfig) is a parameter of the node,
+declared with a descriptor: its description, its range where it has one, read-only (the nodes read
+their configuration once, at start-up, so a change mid-run would mean nothing).  Values come the
+standard way, from `--ros-args --params-file FILE` (the `node_name: ros__parameters:` and `/**`
+layouts) and `-p name:=value`; the defaults are the dataclass's, the paper's.  The section's
+overrides are the parameters section.NAME, one per field of aero_struct.SectionParams.  An integer
+given for a real parameter is taken as that real (`ustar: 7`); any other mismatch of type, a value
+out of range or a parameter the node does not declare is an InputError (one line, exit code 2).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING, fields
+
+from ..checks import InputError
+from ..section import SectionParams
+
+POSITIVE = "positive"  # a real > 0 (the dataclass refuses 0 itself)
+NON_NEGATIVE = "non-negative"
+COUNT = "count"  # an integer >= 1
+INT_MAX = 2**31 - 1
+
+
+def _ptype(f):
+    """The ROS parameter type of a dataclass field, from its default or its annotation."""
+    from rclpy.parameter import Parameter
+
+    T = Parameter.Type
+    default = f.default if f.default is not MISSING else f.default_factory()
+    for py, t in ((bool, T.BOOL), (int, T.INTEGER), (float, T.DOUBLE), (str, T.STRING), (tuple, T.STRING_ARRAY)):
+        if isinstance(default, py):
+            return t
+    annotation = str(f.type)
+    for word, t in (("float", T.DOUBLE), ("str", T.STRING), ("int", T.INTEGER)):
+        if annotation.startswith(word):
+            return t
+    raise TypeError(f"parameter {f.name}: no ROS type for {annotation}")
+
+
+def _descriptor(name: str, ptype, description: str, bound: str | None):
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    d = ParameterDescriptor(name=name, type=int(ptype), description=description, read_only=True)
+    if bound in (POSITIVE, NON_NEGATIVE):
+        d.floating_point_range = [FloatingPointRange(from_value=0.0, to_value=math.inf)]
+    elif bound == COUNT:
+        d.integer_range = [IntegerRange(from_value=1, to_value=INT_MAX, step=1)]
+    return d
+
+
+def _declare(node, name: str, ptype, default, descriptor):
+    """The parameter's value: its override (an integer taken as a real where a real is declared)
+    or the default; None for an optional parameter without either."""
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    from rclpy.parameter import Parameter
+
+    given = node._parameter_overrides.get(name)  # rclpy has no public accessor for the overrides
+    value, ignore = (Parameter.Type(ptype) if default in (None, ()) else default), False
+    if given is not None and ptype == Parameter.Type.DOUBLE and given.type_ == Parameter.Type.INTEGER:
+        value, ignore = float(given.value), True
+    try:
+        p = node.declare_parameter(name, value, descriptor, ignore_override=ignore)
+    except InvalidParameterTypeException:
+        raise InputError(f"parameter {name}: {given.value!r} is a {given.type_.name.lower()}, "
+                         f"not a {Parameter.Type(ptype).name.lower()}") from None
+    except InvalidParameterValueException:
+        v = given.value if not ignore else value
+        raise InputError(f"parameter {name}: {v!r} is out of its range ({_range_words(descriptor)})") from None
+    if ptype == Parameter.Type.STRING_ARRAY:
+        return tuple(p.value or ())
+    return p.value
+
+
+def _range_words(d) -> str:
+    if d.integer_range:
+        return f"an integer >= {d.integer_range[0].from_value}"
+    return "a real >= 0"
+
+
+def as_parameters(cfg) -> dict:
+    """cfg (a NodeConfig) as the `ros__parameters` mapping of a parameter file: tuples as lists,
+    the section's overrides nested (section.NAME), None and empty values left out (the defaults)."""
+    out = {}
+    for f in fields(cfg):
+        v = getattr(cfg, f.name)
+        if v is None or v == () or v == {}:
+            continue
+        out[f.name] = list(v) if isinstance(v, tuple) else dict(v) if isinstance(v, dict) else v
+    return out
+
+
+def declare_config(node, config_cls):
+    """config_cls (a NodeConfig dataclass) from the parameters of the rclpy node `node`, each
+    declared with its descriptor (module docstring)."""
+    from rclpy.parameter import Parameter
+
+    words = config_cls.PARAMETERS
+    values = {}
+    for f in fields(config_cls):
+        if f.name == "section":
+            section = {}
+            for s in fields(SectionParams):
+                name = f"section.{s.name}"
+                d = _descriptor(name, Parameter.Type.DOUBLE, f"section parameter {s.name} (aero_struct.SectionParams; "
+                                f"default the paper's, {s.default:g})", None)
+                v = _declare(node, name, Parameter.Type.DOUBLE, s.default, d)
+                if name in node._parameter_overrides:
+                    section[s.name] = v
+            values["section"] = section
+            continue
+        description, bound = words[f.name]
+        ptype = _ptype(f)
+        default = f.default if f.default is not MISSING else f.default_factory()
+        values[f.name] = _declare(node, f.name, ptype, default, _descriptor(f.name, ptype, description, bound))
+    unknown = sorted(set(node._parameter_overrides) - set(node._parameters))
+    if unknown:
+        known = [f.name if f.name != "section" else "section.NAME" for f in fields(config_cls)]
+        raise InputError(f"unknown parameter {unknown[0]!r} for {config_cls.NAME}; known: {', '.join(known)}")
+    return config_cls.from_dict(values)
