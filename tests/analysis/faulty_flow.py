@@ -1,7 +1,8 @@
 """flow_node with one corrupted answer, for the co-simulation's fault tests (test_cosim.py starts
 it through launch(commands={"flow_node": ...}) in place of aeroharvest-flow).
 
-    python tests/analysis/faulty_flow.py --fault KIND --at N [--seconds S] [--domain-id N] --ros-args --params-file FILE.yaml
+    python tests/analysis/faulty_flow.py --fault KIND --at N [--seconds S] [--domain-id N] \
+        --ros-args --params-file FILE.yaml
 
 The answer to Motion(N, iteration 0) is corrupted: wrong-step (its Loads carry step N + 1),
 wrong-iteration (iteration 1), duplicate (sent twice), nan (a NaN load), silent (no answer from
