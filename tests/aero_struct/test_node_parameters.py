@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from aero_struct import InputError
-from aero_struct.nodes.parameters import as_parameters, declare_config
+from aero_struct.nodes.parameters import declare_config, parameter_file
 from aero_struct.nodes.structure_node import StructureConfig
 from euler_flow.nodes.flow_node import FlowConfig
 from harvester_rom.nodes.rom_node import RomConfig
@@ -70,8 +70,9 @@ def test_the_launcher_s_files_give_back_the_config(tmp_path):
                 FlowConfig(aero="euler", mach=0.2, mesh="16x6", far_field="wake", gust="1-cos:amp=0.01,length=20"),
                 RomConfig(basis="+electrical", basis_at=7.5, mode="assimilate", every=5)):
         f = tmp_path / f"{cfg.NAME}.yaml"
-        f.write_text(yaml.safe_dump({cfg.NAME: {"ros__parameters": as_parameters(cfg)}}))
+        f.write_text(yaml.safe_dump(parameter_file(cfg)))
         assert config(type(cfg), "--params-file", str(f)) == cfg
+        assert config(type(cfg), "--params-file", str(f), "-r", "__ns:=/case_a") == cfg  # in any namespace
 
 
 @pytest.mark.parametrize("arg, words", [

@@ -115,6 +115,8 @@ BAD = [
     (["cosim", "--bag", "/tmp/x", "--tol", "-1"], "tol must be > 0"),
     (["cosim", "--bag", "/tmp/x", "--max-iterations", "0"], "max_iterations"),
     (["cosim", "--bag", "/tmp/x", "--domain-id", "300"], "domain id"),
+    (["cosim", "--bag", "/tmp/x", "--namespace", "/case_a"], "--namespace '/case_a': ROS names joined by /"),
+    (["cosim", "--bag", "/tmp/x", "--namespace", "2nd"], "--namespace '2nd'"),
     (["cosim", "--bag", "/tmp/x", "--coupling", "loose"], "invalid choice"),
     (["cosim", "--bag", "/tmp/x", "--r", "0"], "r must be > 0"),
     (["cosim", "--bag", "/tmp/x", "--t-end", "2000", "--window", "2500"], "window"),

@@ -272,3 +272,38 @@ def test_cosim_refuses_a_gust_the_twin_cannot_take(tmp_path):
     lines = out.stderr.strip().splitlines()
     assert out.returncode == 2 and len(lines) == 1 and "--gust with --twin" in lines[0], out.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_two_namespaced_cosimulations_share_a_domain(tmp_path):
+    """`cosim --namespace`: two runs at once on one domain, /case_a at U* 7 and /case_b at U* 7.5,
+    each equal to the same run alone (root namespace, a domain of its own) bit for bit, and each
+    recording holds its own run only: one state per window, its own nodes' RunInfo with its own U*,
+    its namespace in the run's metadata."""
+    from aero_struct.nodes import protocol
+
+    cases = {"case_a": 7.0, "case_b": 7.5}
+
+    def cosim(name, ustar, dom, *extra):
+        return subprocess.Popen([str(BIN / "aeroharvest"), "cosim", "--ustar", str(ustar), "--t-end", "200",
+                                 "--window", "100", "--bag", str(tmp_path / name), "--domain-id", str(dom), "--json",
+                                 *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    procs = [cosim(ns, u, domain(21), "--namespace", ns) for ns, u in cases.items()]  # at once, one domain
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    for k, (ns, u) in enumerate(cases.items()):  # one after the other, each alone on its domain
+        p = cosim(f"{ns}_alone", u, domain(22 + k))
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    for ns, u in cases.items():
+        shared, alone = (recording.committed_states(tmp_path / name / "bag") for name in (ns, f"{ns}_alone"))
+        np.testing.assert_array_equal(shared.step, np.arange(1001))
+        np.testing.assert_array_equal(shared.q, alone.q)
+        np.testing.assert_array_equal(shared.v, alone.v)
+        infos = [(m.node, json.loads(m.parameters_json)) for _, _, m in
+                 recording.read_messages(tmp_path / ns / "bag", topics=[protocol.RUN_INFO])]
+        assert sorted(n for n, _ in infos) == ["flow_node", "recorder", "structure_node"]  # its own, once each
+        info = dict(infos)
+        assert info["structure_node"]["ustar"] == u and info["recorder"]["structure_node"]["ustar"] == u
+        assert info["recorder"]["namespace"] == ns

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -30,7 +31,7 @@ import yaml
 
 from aero_struct.checks import InputError
 from aero_struct.nodes import protocol
-from aero_struct.nodes.parameters import as_parameters
+from aero_struct.nodes.parameters import parameter_file
 from aero_struct.nodes.runfolder import (
     RUN_JSON,
     ProcessId,
@@ -182,14 +183,14 @@ def prepare(run_dir: Path, configs: dict, run_params: dict) -> dict[str, Path]:
     files = {"run": run_dir / "params" / "run.json"}
     for name, cfg in configs.items():
         files[name] = run_dir / "params" / f"{name.removesuffix('_node')}.yaml"
-        files[name].write_text(yaml.safe_dump({name: {"ros__parameters": as_parameters(cfg)}}, sort_keys=False))
+        files[name].write_text(yaml.safe_dump(parameter_file(cfg), sort_keys=False))
     files["run"].write_text(json.dumps(run_params, indent=2))
     return files
 
 
 def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_id: int | None = None,
            quiet: bool = False, command: list[str] | None = None, twin: RomConfig | None = None,
-           commands: dict[str, list[str]] | None = None, detach: bool = False) -> dict:
+           commands: dict[str, list[str]] | None = None, detach: bool = False, namespace: str | None = None) -> dict:
     """Run the co-simulation (and the twin, if given); return the run record (also run_dir/run.json).
     structure_node is made to wait for the recorder (and the twin) before its first window.
 
@@ -198,8 +199,10 @@ def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_i
     the node's own arguments (--ros-args --params-file FILE --; the recorder's --bag DIR --metadata-json FILE; and
     --run-dir DIR --owner PID).  detach: start the launcher in a session of its own (no terminal,
     its output in DIR/logs/launcher.log) and return once it has started the nodes, with
-    run.json's first record (status 'running')."""
+    run.json's first record (status 'running').  namespace: every node in /NAMESPACE (its topics
+    with it; the recording holds them by their protocol names and the namespace in its metadata)."""
     commands = dict(commands or {})
+    check_namespace(namespace)
     unknown = sorted(set(commands) - set(NODES))
     if unknown:
         raise InputError(f"commands: unknown node {unknown[0]!r}; known: {', '.join(NODES)}")
@@ -209,7 +212,9 @@ def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_i
     waits = ("recorder",) + (("rom_node",) if twin is not None else ())
     structure = replace(structure, wait_ready=waits, wait_done=("rom_node",) if twin is not None else ())
     configs = {"structure_node": structure, "flow_node": flow, **({"rom_node": twin} if twin is not None else {})}
-    run_params = {**{k: _plain(v) for k, v in configs.items()}, "version": __version__, "domain_id": domain}
+    run_params = {**{k: _plain(v) for k, v in configs.items()}, "version": __version__, "domain_id": domain,
+                  "namespace": namespace or ""}
+    ns = ["-r", f"__ns:=/{namespace}"] if namespace else []
     files = prepare(run_dir, configs, run_params)
 
     def start(name: str) -> list[str]:
@@ -219,15 +224,25 @@ def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_i
     cmds = {"recorder": start("recorder") + [
         "--bag", str(run_dir / "bag"), "--metadata-json", str(files["run"]),
         "--startup-timeout", f"{2 * structure.startup_timeout + 30:g}",
-        "--idle-timeout", f"{2 * structure.peer_timeout + 5:g}"]}
+        "--idle-timeout", f"{2 * structure.peer_timeout + 5:g}", "--ros-args", *ns, "--"]}
     for name in configs:
-        cmds[name] = start(name) + ["--ros-args", "--params-file", str(files[name]), "--"]
+        cmds[name] = start(name) + ["--ros-args", "--params-file", str(files[name]), *ns, "--"]
     spec = {"command": command or [], "domain_id": domain, "quiet": quiet or detach,
             "nodes": {n: cmds[n] for n in NODES if n in cmds}}
     write_json(run_dir / LAUNCH_JSON, spec)
     if detach:
         return start_detached(run_dir)
     return supervise(run_dir)
+
+
+_NAMESPACE = re.compile(r"[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*")
+
+
+def check_namespace(namespace: str | None) -> None:
+    """A ROS namespace without its leading slash: name tokens (a letter, then letters, digits or _)
+    joined by /."""
+    if namespace is not None and not _NAMESPACE.fullmatch(namespace):
+        raise InputError(f"--namespace {namespace!r}: ROS names joined by / (each a letter, then letters, digits or _)")
 
 
 def node_env(domain: int) -> dict:

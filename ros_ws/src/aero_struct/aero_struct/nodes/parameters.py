@@ -91,6 +91,12 @@ def as_parameters(cfg) -> dict:
     return out
 
 
+def parameter_file(cfg) -> dict:
+    """The parameter file of cfg's node: its as_parameters() under /**/NAME, which matches the node
+    in any namespace (a bare NAME matches it in the root namespace only)."""
+    return {f"/**/{cfg.NAME}": {"ros__parameters": as_parameters(cfg)}}
+
+
 def declare_config(node, config_cls):
     """config_cls (a NodeConfig dataclass) from the parameters of the rclpy node `node`, each
     declared with its descriptor (module docstring)."""

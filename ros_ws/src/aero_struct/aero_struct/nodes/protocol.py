@@ -4,6 +4,10 @@ One time window is one BDF2 step.  structure_node owns the clock (tau, published
 sends Motion(step, iteration) to flow_node, which answers Loads with the same step and iteration.
 Step 0 is the start-up handshake (repeated with increasing iteration until one is answered).
 Every stamp is sim time: header.stamp carries tau in its seconds field.
+
+The names below are the topics of a co-simulation in the root namespace, as its recording holds
+them; a node takes each relative to its own namespace (relative()), so `--ros-args -r __ns:=/case_a`
+(`aeroharvest cosim --namespace case_a`) moves every topic, /clock included, under /case_a.
 """
 from __future__ import annotations
 
@@ -69,6 +73,12 @@ def keep_all(qos: QoSProfile) -> QoSProfile:
     """
     return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=qos.depth, reliability=qos.reliability,
                       durability=qos.durability)
+
+
+def relative(topic: str) -> str:
+    """The protocol's topic name relative to a node's namespace ("/aeroharvest/state" ->
+    "aeroharvest/state", resolved by rclpy to /NS/aeroharvest/state)."""
+    return topic.lstrip("/")
 
 
 def publisher_qos(topic: str) -> QoSProfile:

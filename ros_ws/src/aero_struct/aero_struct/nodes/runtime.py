@@ -166,20 +166,22 @@ class NodeRuntime:
             self.subscription(Event, protocol.EVENTS, self._on_event, protocol.LATCHED_QOS)
 
     def publisher(self, msg_type, topic: str, qos):
-        """A publisher without rclpy's default QoS-event handlers (incompatible QoS or type warnings):
-        destroying their handlers at shutdown crashed a recorder with a segmentation fault in
-        rclpy's event_handler (ros2/rclpy#1644, EventsExecutor), and the protocol's QoS match by
-        construction (every end reliable; protocol.py)."""
+        """A publisher on topic taken relative to the node's namespace (protocol.relative), without
+        rclpy's default QoS-event handlers (incompatible QoS or type warnings): destroying their
+        handlers at shutdown crashed a recorder with a segmentation fault in rclpy's event_handler
+        (ros2/rclpy#1644, EventsExecutor), and the protocol's QoS match by construction (every end
+        reliable; protocol.py)."""
         from rclpy.event_handler import PublisherEventCallbacks
 
-        return self.node.create_publisher(msg_type, topic, qos,
+        return self.node.create_publisher(msg_type, protocol.relative(topic), qos,
                                           event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
 
     def subscription(self, msg_type, topic: str, callback, qos, raw: bool = False):
-        """A subscription without rclpy's default QoS-event handlers (see publisher)."""
+        """A subscription on topic relative to the node's namespace, without rclpy's default
+        QoS-event handlers (see publisher)."""
         from rclpy.event_handler import SubscriptionEventCallbacks
 
-        return self.node.create_subscription(msg_type, topic, callback, qos, raw=raw,
+        return self.node.create_subscription(msg_type, protocol.relative(topic), callback, qos, raw=raw,
                                              event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
 
     def _spin_once(self, timeout: float) -> None:

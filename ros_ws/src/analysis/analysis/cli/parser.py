@@ -173,6 +173,8 @@ def build_parser() -> Parser:
     p.add_argument("--twin", choices=("off", "free", "assimilate"), default="off",
                    help="run rom_node, the reduced model, live beside the full model")
     p.add_argument("--twin-every", type=int, default=10, help="assimilate: re-project every N windows (default 10)")
+    p.add_argument("--namespace", default=None, metavar="NAME",
+                   help="run every node (and topic) in the ROS namespace /NAME, so that runs share a domain")
     p.add_argument("--detach", action="store_true",
                    help="start the run in a session of its own and return at once (see status, stop)")
     _basis_options(p)

@@ -18,7 +18,7 @@ def cmd_cosim(args) -> int:
     from aero_struct.nodes.structure_node import StructureConfig
     from euler_flow.nodes.flow_node import FlowConfig
 
-    from ..launch import LaunchError, launch
+    from ..launch import LaunchError, check_namespace, launch
     from ..report import analyse
 
     case = Case.from_args(args)  # checks the model's options before anything starts
@@ -26,6 +26,7 @@ def cmd_cosim(args) -> int:
     check_ustar(args.ustar)  # before any node is configured
     march_steps(args.dt, args.t_end, args.window)
     domain_from_env(args.domain_id)
+    check_namespace(args.namespace)
     scfg = StructureConfig(ustar=args.ustar, mount=transducer.mount, chi=transducer.chi, r=transducer.r,
                            section=section, dt=args.dt, t_end=args.t_end, alpha0=args.alpha0,
                            coupling=args.coupling, accel=args.accel, tol=args.tol,
@@ -49,7 +50,7 @@ def cmd_cosim(args) -> int:
               f"{', twin ' + args.twin if twin is not None else ''}) in {run_dir}", file=sys.stderr, flush=True)
     try:
         record = launch(run_dir, scfg, fcfg, args.domain_id, quiet=args.json, command=sys.argv, twin=twin,
-                        detach=args.detach)
+                        detach=args.detach, namespace=args.namespace)
     except LaunchError as err:
         print(f"aeroharvest: cosim failed: {err} (logs in {run_dir / 'logs'})", file=sys.stderr)
         return 1
