@@ -22,6 +22,14 @@ NON_NEGATIVE = "non-negative"
 COUNT = "count"  # an integer >= 1
 INT_MAX = 2**31 - 1
 
+#: The parameters that flow_node and rom_node share: the flow model's options and the start-up wait.
+FLOW_MODEL = {
+    "mach": ("euler: Mach number (default 0.10)", POSITIVE),
+    "mesh": ("euler: mesh label NIxNJ[:radius=R][:first=H][:far=H] (default 96x32)", None),
+    "far_field": ("euler: far-field reference state, freestream, vortex or wake (default freestream)", None),
+}
+STARTUP = {"startup_timeout": ("seconds to wait for the peers at start-up", POSITIVE)}
+
 
 def _ptype(f):
     """The ROS parameter type of a dataclass field, from its default or its annotation."""

@@ -27,7 +27,7 @@ from ..cosim import ACCELERATIONS, COUPLINGS, CouplingError, StructurePartition,
 from ..integrate import MarchError
 from ..section import SectionParams, Transducer
 from . import protocol
-from .parameters import COUNT, POSITIVE
+from .parameters import COUNT, POSITIVE, STARTUP
 from .runfolder import RunSession
 from .runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from .window import LoadsGate
@@ -59,7 +59,7 @@ class StructureConfig(CaseConfig):
         "tol": ("interface residual |f_out - f_in| / |f_out| that ends a window's iterations", POSITIVE),
         "max_iterations": ("coupling iterations of a window at most", COUNT),
         "peer_timeout": ("seconds to wait for flow_node's answer", POSITIVE),
-        "startup_timeout": ("seconds to wait for the peers at start-up", POSITIVE),
+        **STARTUP,
         "wait_ready": ("nodes whose ready event the first window waits for, e.g. [recorder, rom_node]", None),
         "wait_done": ("nodes whose done event the end of the run waits for, e.g. [rom_node]", None),
         "progress_every": ("windows between progress lines", COUNT),
