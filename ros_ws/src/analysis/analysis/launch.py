@@ -190,7 +190,8 @@ def prepare(run_dir: Path, configs: dict, run_params: dict) -> dict[str, Path]:
 
 def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_id: int | None = None,
            quiet: bool = False, command: list[str] | None = None, twin: RomConfig | None = None,
-           commands: dict[str, list[str]] | None = None, detach: bool = False, namespace: str | None = None) -> dict:
+           commands: dict[str, list[str]] | None = None, detach: bool = False, namespace: str | None = None,
+           discovery: str | None = None) -> dict:
     """Run the co-simulation (and the twin, if given); return the run record (also run_dir/run.json).
     structure_node is made to wait for the recorder (and the twin) before its first window.
 
@@ -200,9 +201,13 @@ def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_i
     --run-dir DIR --owner PID).  detach: start the launcher in a session of its own (no terminal,
     its output in DIR/logs/launcher.log) and return once it has started the nodes, with
     run.json's first record (status 'running').  namespace: every node in /NAMESPACE (its topics
-    with it; the recording holds them by their protocol names and the namespace in its metadata)."""
+    with it; the recording holds them by their protocol names and the namespace in its metadata).
+    discovery: 'localhost' or 'subnet' (ROS_AUTOMATIC_DISCOVERY_RANGE); None: the environment's, else
+    localhost, so that a run does not listen on the network unless asked."""
     commands = dict(commands or {})
     check_namespace(namespace)
+    if discovery not in (None, *DISCOVERY):
+        raise InputError(f"discovery {discovery!r}: choose one of {', '.join(DISCOVERY)}")
     unknown = sorted(set(commands) - set(NODES))
     if unknown:
         raise InputError(f"commands: unknown node {unknown[0]!r}; known: {', '.join(NODES)}")
@@ -227,7 +232,7 @@ def launch(run_dir: Path, structure: StructureConfig, flow: FlowConfig, domain_i
         "--idle-timeout", f"{2 * structure.peer_timeout + 5:g}", "--ros-args", *ns, "--"]}
     for name in configs:
         cmds[name] = start(name) + ["--ros-args", "--params-file", str(files[name]), *ns, "--"]
-    spec = {"command": command or [], "domain_id": domain, "quiet": quiet or detach,
+    spec = {"command": command or [], "domain_id": domain, "discovery": discovery, "quiet": quiet or detach,
             "nodes": {n: cmds[n] for n in NODES if n in cmds}}
     write_json(run_dir / LAUNCH_JSON, spec)
     if detach:
@@ -245,12 +250,19 @@ def check_namespace(namespace: str | None) -> None:
         raise InputError(f"--namespace {namespace!r}: ROS names joined by / (each a letter, then letters, digits or _)")
 
 
-def node_env(domain: int) -> dict:
-    """The nodes' environment: this one, on the run's domain, discovery on this host unless set,
-    the fast-discovery profile unless another is set, no stray RMW_IMPLEMENTATION."""
+#: --discovery: ROS_AUTOMATIC_DISCOVERY_RANGE of the nodes
+DISCOVERY = ("localhost", "subnet")
+
+
+def node_env(domain: int, discovery: str | None = None) -> dict:
+    """The nodes' environment: this one, on the run's domain, discovery as asked (else as the
+    environment sets it, else on this host only), the fast-discovery profile unless another is
+    set, no stray RMW_IMPLEMENTATION."""
     env = dict(os.environ)
     env.pop("RMW_IMPLEMENTATION", None)
     env["ROS_DOMAIN_ID"] = str(domain)
+    if discovery is not None:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery.upper()
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(FAST_DISCOVERY))
     return env
@@ -288,7 +300,7 @@ def supervise(run_dir: Path) -> dict:
     run_dir = Path(run_dir)
     spec = read_json(run_dir / LAUNCH_JSON)
     quiet = spec["quiet"]
-    env = node_env(spec["domain_id"])
+    env = node_env(spec["domain_id"], spec.get("discovery"))
     shm_before = shm_names()
     me = str(os.getpid())
 

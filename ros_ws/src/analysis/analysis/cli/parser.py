@@ -173,6 +173,9 @@ def build_parser() -> Parser:
     p.add_argument("--twin", choices=("off", "free", "assimilate"), default="off",
                    help="run rom_node, the reduced model, live beside the full model")
     p.add_argument("--twin-every", type=int, default=10, help="assimilate: re-project every N windows (default 10)")
+    p.add_argument("--discovery", choices=("localhost", "subnet"), default=None,
+                   help="where the nodes look for each other: this host (default, unless ROS_AUTOMATIC_DISCOVERY_RANGE "
+                        "says otherwise) or the local subnet, for nodes on other hosts")
     p.add_argument("--namespace", default=None, metavar="NAME",
                    help="run every node (and topic) in the ROS namespace /NAME, so that runs share a domain")
     p.add_argument("--detach", action="store_true",

@@ -50,7 +50,7 @@ def cmd_cosim(args) -> int:
               f"{', twin ' + args.twin if twin is not None else ''}) in {run_dir}", file=sys.stderr, flush=True)
     try:
         record = launch(run_dir, scfg, fcfg, args.domain_id, quiet=args.json, command=sys.argv, twin=twin,
-                        detach=args.detach, namespace=args.namespace)
+                        detach=args.detach, namespace=args.namespace, discovery=args.discovery)
     except LaunchError as err:
         print(f"aeroharvest: cosim failed: {err} (logs in {run_dir / 'logs'})", file=sys.stderr)
         return 1
