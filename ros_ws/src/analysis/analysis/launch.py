@@ -300,7 +300,7 @@ def supervise(run_dir: Path) -> dict:
     run_dir = Path(run_dir)
     spec = read_json(run_dir / LAUNCH_JSON)
     quiet = spec["quiet"]
-    env = node_env(spec["domain_id"], spec.get("discovery"))
+    env = node_env(spec["domain_id"], spec["discovery"])
     shm_before = shm_names()
     me = str(os.getpid())
 
