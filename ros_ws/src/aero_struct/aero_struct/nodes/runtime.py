@@ -1,8 +1,9 @@
 """What every aeroharvest node shares: its own rclpy context and node on an EventsExecutor
 (the fastest lockstep round trip measured here), a one-line fault path, events, the
-configuration's base classes (declared as ROS parameters by parameters.py), the command line, the shutdown order that exits cleanly (docs/cosim_protocol.md),
-message classes by type name and the git commit the run records.  The protocol's checks and the
-timeout loop are ROS-free, in window.py."""
+configuration's base classes (declared as ROS parameters by parameters.py), the command line,
+the shutdown order that exits cleanly (docs/cosim_protocol.md), message classes by type name and
+the git commit the run records.  The protocol's checks and the timeout loop are ROS-free, in
+window.py."""
 from __future__ import annotations
 
 import argparse
