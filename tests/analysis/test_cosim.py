@@ -101,7 +101,8 @@ def test_explicit_coupling_against_the_monolithic_march(tmp_path, monolithic):
     assert abs(res["power"] / monolithic.power - 1.0) > 1e-6  # and it is not the implicit answer
 
 
-def test_replay_republishes_the_recording_with_sim_time(implicit_run):
+@pytest.mark.parametrize("namespace", [None, "case_r"])
+def test_replay_republishes_the_recording_with_sim_time(implicit_run, namespace):
     import rclpy
     from rclpy.experimental import EventsExecutor
 
@@ -109,7 +110,7 @@ def test_replay_republishes_the_recording_with_sim_time(implicit_run):
     from aeroharvest_msgs.msg import CommittedState
 
     run_dir, _ = implicit_run
-    dom = domain(2)
+    dom = domain(2 if namespace is None else 3)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=dom)
     node = rclpy.create_node("replay_listener", context=ctx)
@@ -118,10 +119,12 @@ def test_replay_republishes_the_recording_with_sim_time(implicit_run):
     got = []
     # keep-all, as a subscriber that must lose nothing takes it (protocol.keep_all): with keep-last
     # 5000 a listener slower than the replay loses states (seen on a loaded CI machine: 268 missing)
-    node.create_subscription(CommittedState, protocol.STATE, got.append, protocol.keep_all(protocol.DATA_QOS))
+    topic = protocol.STATE if namespace is None else f"/{namespace}{protocol.STATE}"
+    node.create_subscription(CommittedState, topic, got.append, protocol.keep_all(protocol.DATA_QOS))
     try:
         proc = subprocess.Popen([str(BIN / "aeroharvest"), "replay", str(run_dir), "--topics", protocol.STATE,
-                                 "--domain-id", str(dom)], stderr=subprocess.PIPE, text=True)
+                                 "--domain-id", str(dom), *(["--namespace", namespace] if namespace else [])],
+                                stderr=subprocess.PIPE, text=True)
         deadline, seen, quiet_until = time.monotonic() + 300, 0, time.monotonic() + 60.0
         while len(got) < 15001 and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)

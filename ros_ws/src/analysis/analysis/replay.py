@@ -32,13 +32,15 @@ ACK_TIMEOUT_S = 30.0
 
 
 def replay(bag_dir: str | Path, rate: float | None = None, topics: list[str] | None = None,
-           domain_id: int | None = None, wait_subscribers_s: float = 3.0) -> int:
-    """Republish the recording at bag_dir; returns the number of messages published."""
+           domain_id: int | None = None, wait_subscribers_s: float = 3.0, namespace: str | None = None) -> int:
+    """Republish the recording at bag_dir, in the ROS namespace /namespace where given (the
+    topics under it, as `cosim --namespace` runs them); returns the number of messages published."""
     from rosgraph_msgs.msg import Clock
 
     recorded = recording.info(bag_dir)["types"]
     wanted = list(topics) if topics else list(recorded)
-    rt = NodeRuntime("replay", domain_from_env(domain_id))
+    rt = NodeRuntime("replay", domain_from_env(domain_id),
+                     args=["replay", "--ros-args", "-r", f"__ns:=/{namespace}"] if namespace else None)
     try:
         pubs = {}
         for topic in wanted:

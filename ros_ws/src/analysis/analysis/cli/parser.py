@@ -221,6 +221,7 @@ def build_parser() -> Parser:
                    help="sim time (tau) per wall second (default: as fast as possible)")
     p.add_argument("--topics", nargs="+", default=None, help="only these topics (default all)")
     p.add_argument("--domain-id", type=int, default=None)
+    p.add_argument("--namespace", default=None, metavar="NAME", help="republish under /NAME (default: the root)")
 
     p = sub.add_parser("repair", help="write a finalised copy of a recording whose recorder was killed")
     p.add_argument("dir", metavar="DIR", help="run folder of aeroharvest cosim, or its bag/ directory")

@@ -159,12 +159,14 @@ def cmd_compare(args) -> int:
 
 
 def cmd_replay(args) -> int:
+    from ..launch import check_namespace
     from ..replay import replay
 
     bdir = _recording(args.dir)
     if args.rate is not None and args.rate <= 0.0:
         raise InputError(f"--rate must be > 0, got {args.rate:g}")
-    n = replay(bdir, rate=args.rate, topics=args.topics, domain_id=args.domain_id)
+    check_namespace(args.namespace)
+    n = replay(bdir, rate=args.rate, topics=args.topics, domain_id=args.domain_id, namespace=args.namespace)
     print(f"replayed {n} messages from {bdir}", file=sys.stderr)
     return 0
 
