@@ -1,7 +1,8 @@
 # Parameters of structure_node, the ROS 2 way:
 #   aeroharvest-structure --ros-args --params-file config/structure_node.yaml [-p ustar:=7.5]
 # The paper's construction point; every parameter is optional and these are the defaults
-# (`ros2 param describe /structure_node NAME` gives each one's description and range).
+# (a ROS 2 client, e.g. `ros2 param describe /structure_node NAME` where ros2cli is installed, gives
+# each one's description and range).
 structure_node:
   ros__parameters:
     ustar: 7.0            # reduced velocity U*
