@@ -260,3 +260,24 @@ def test_the_far_field_cells_decide_the_second_pair_and_the_voltage_error():
     assert sd.imag < 0.92 * s32.imag
     assert abs(e32["v"]) < 2.0 and abs(e48["v"]) < 2.0 and ed["v"] > 7.0
     assert fd.alpha == pytest.approx(f32.alpha, rel=0.02) and fd.v == pytest.approx(f32.v, rel=0.02)
+
+
+def test_the_basis_refuses_a_mode_of_the_wake_far_field():
+    """With the wake far field the paper's second pair is a loop mode of the far field's wake line
+    (selection.py, far-field participation): 32x10, U* 7, plunge chi 0.2 r 1.  The free stream's
+    basis has no far-field states; the wake's flutter pair has a few hundredths of its participation
+    there (measured 0.02) and its least damped other eligible pair most of it (measured 0.62), so the
+    basis is refused in one line instead of built on it."""
+    from euler_flow.params import FlowParams
+
+    free = EulerFlow(SEC, mesh="32x10", flow=FlowParams(far_field="freestream"))
+    rom = build_rom(lambda u: CoupledSystem(SEC, TR, free, u), 7.0)
+    assert all(m.far_field == 0.0 for _, m in rom.basis.modes)
+    wake = EulerFlow(SEC, mesh="32x10", flow=FlowParams(far_field="wake"))
+    system = CoupledSystem(SEC, TR, wake, 7.0)
+    solver = wake.eigen_analysis().eigensolver(freedoms=("plunge", "pitch"))
+    elig = eligible_pairs(classify(eigenpairs(system, solver), system))
+    assert elig[0].far_field < 0.05 and elig[1].far_field > 0.5
+    with pytest.raises(ModeSelectionError, match=r"^basis 'paper': its second mode .* of its participation in the "
+                                                 r"far field's states, a mode of the boundary"):
+        build_rom(lambda u: CoupledSystem(SEC, TR, wake, u), 7.0)

@@ -36,7 +36,10 @@ Its capabilities, here with the defaults of a small dense model (strip theory):
   the reduced model is built with;
 * ``norm_weights()``: the weights of w in the structural fraction of the reduced model's mode
   selection, or None where the model has none (the selection then uses the scale-free
-  participation).
+  participation);
+* ``far_field_states()``: the indices of w that are states of the far-field boundary rather than
+  of the flow about the section (the flow model's wake line), or None where there are none; the
+  reduced model's basis refuses a mode that lives mostly there.
 """
 from __future__ import annotations
 
@@ -95,4 +98,7 @@ class AeroModel(ABC):
         return DenseEigenAnalysis(self)
 
     def norm_weights(self) -> np.ndarray | None:
+        return None
+
+    def far_field_states(self) -> np.ndarray | None:
         return None

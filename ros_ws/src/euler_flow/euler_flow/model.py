@@ -200,6 +200,10 @@ class EulerFlow(AeroModel):
     def eigen_analysis(self) -> FlowEigenAnalysis:
         return FlowEigenAnalysis(self)
 
+    def far_field_states(self) -> np.ndarray | None:
+        """The wake far field's circulation values and mean (the last states of w), or None."""
+        return None if self.wake is None else np.arange(self.nc, self.n)
+
     # -- helpers -------------------------------------------------------------------------------
     def _reference(self, w, g):
         """The wake far field's reference state of w's wake states; None (w's own) otherwise."""

@@ -5,6 +5,7 @@ For a right eigenvector phi with state weights d (``state_weights``) and its lef
 
     structural fraction  f_s = sum_{i in q, q'} |d_i phi_i|^2 / sum_i |d_i phi_i|^2,
     structural participation  p_s = sum_{i in q, q'} |conj(psi_i) phi_i| / sum_i |conj(psi_i) phi_i|,
+    far-field participation  p_f: the same sum over the far field's states (AeroModel.far_field_states),
     share of freedom j   s_j = (|phi_j|^2 + |phi_{j+3}|^2) / sum_k (|phi_k|^2 + |phi_{k+3}|^2),
     electrical participation  p_v = |conj(psi_v) phi_v| / sum_i |conj(psi_i) phi_i|.
 
@@ -30,6 +31,12 @@ the *eligible* pairs are the structural, not flap-dominated pairs with Im lambda
     +lag         paper and the plunge lag mode: the least damped real structural mode with
                  plunge the largest share
     +all         paper and the three above
+
+A retained mode whose far-field participation exceeds far_field_max is refused (ModeSelectionError):
+it is a mode of the boundary, not of the section.  The flow model's wake far field has a family of
+them, the wake's continuous spectrum on a line of finite length, between the flutter pair and the
+flow's damped modes (96x32, U* 7: p_f 0.50 to 0.73; the flutter pair 0.016, the flap pair 0.001),
+so the paper's basis is not defined there (docs/euler_model.md, Far field).
 """
 from __future__ import annotations
 
@@ -75,6 +82,7 @@ class SelectionParams:
     electrical_min: float = 0.5
     participation_min: float = 0.02
     electrical_min_participation: float = 0.1
+    far_field_max: float = 0.25
 
     def is_structural(self, mode: "ModeInfo") -> bool:
         """The structural test of the mode's own measure (module doc)."""
@@ -108,6 +116,7 @@ class ModeInfo:
     measure: str  # 'norm' or 'participation': which one decides "structural" (module doc)
     ratio_xi_alpha: float  # |phi_xi| / |phi_alpha| of the eigenvector
     phase_xi_alpha_deg: float  # arg(phi_xi / phi_alpha), positive when xi leads
+    far_field: float = 0.0  # p_f, the participation in the far field's states (module doc)
 
     @property
     def dominant(self) -> str:
@@ -150,6 +159,9 @@ def classify(eig: Eigenpairs, system: CoupledSystem, weights: np.ndarray | None 
     part = np.abs(psi.conj() * phi)
     elec = part[system.iv] / part.sum(axis=0)
     spart = part[0:6].sum(axis=0) / part.sum(axis=0)
+    ff = system.aero.far_field_states()
+    far = np.zeros(eig.n_modes) if ff is None else part[np.arange(system.n)[system.iw][ff]].sum(axis=0)
+    far = far / part.sum(axis=0)
     out = []
     for k in range(eig.n_modes):
         ratio, phase = eigenvector_shape(phi[:, k])
@@ -157,7 +169,7 @@ def classify(eig: Eigenpairs, system: CoupledSystem, weights: np.ndarray | None 
             index=k, eigenvalue=complex(eig.lam[k]), type="real" if eig.is_real[k] else "pair",
             structural_fraction=float(frac[k]), shares=tuple(float(s) for s in sh[:, k]),
             electrical=float(elec[k]), structural_participation=float(spart[k]), measure=which,
-            ratio_xi_alpha=ratio, phase_xi_alpha_deg=phase,
+            ratio_xi_alpha=ratio, phase_xi_alpha_deg=phase, far_field=float(far[k]),
         ))
     out.sort(key=lambda m: -m.eigenvalue.real)
     return out
@@ -224,4 +236,11 @@ def select(modes: list[ModeInfo], basis: str = "paper",
         if any(m.index == pick[role][0].index for _, m in out):
             raise ModeSelectionError(f"basis {basis!r}: the {role} mode is already retained")
         out.append((role, pick[role][0]))
+    for role, m in out:
+        if m.far_field > params.far_field_max:
+            lam = m.eigenvalue
+            raise ModeSelectionError(
+                f"basis {basis!r}: its {role} mode {lam.real:+.4f}{lam.imag:+.4f}i has {100 * m.far_field:.0f} % of "
+                f"its participation in the far field's states, a mode of the boundary, not of the section; the basis "
+                f"needs a far field that truncates the wake (--far-field freestream; docs/euler_model.md, Far field)")
     return out
