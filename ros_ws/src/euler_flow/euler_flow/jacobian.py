@@ -162,10 +162,8 @@ def contour_layer(x0: np.ndarray) -> int:
     """The j-face line of the bound circulation's contour on the mesh nodes x0 (NI, NJ, 2): the first
     that crosses the line behind the trailing edge (node column i = 0) CONTOUR_DISTANCE or more
     behind it."""
-    behind = x0[0, :, 0] - x0[0, 0, 0]
-    far = behind >= CONTOUR_DISTANCE
-    # between two cell layers: from the second j-face line to the last but one
-    return int(np.clip(np.argmax(far) if far.any() else x0.shape[1] - 2, 1, x0.shape[1] - 2))
+    behind = x0[0, :, 0] - x0[0, 0, 0]  # the far field lies beyond 2 b (MeshParams), so some line does
+    return min(int(np.argmax(behind >= CONTOUR_DISTANCE)), x0.shape[1] - 2)  # between two cell layers
 
 
 def _contour(w: np.ndarray, g: Geometry, layer: int):

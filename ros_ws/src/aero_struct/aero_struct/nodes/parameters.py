@@ -17,18 +17,23 @@ from dataclasses import MISSING, fields
 from ..checks import InputError
 from ..section import SectionParams
 
-POSITIVE = "positive"  # a real > 0 (the dataclass refuses 0 itself)
-NON_NEGATIVE = "non-negative"
-COUNT = "count"  # an integer >= 1
+#: The ranges a descriptor can carry, in the words of the errors (ROS ranges are closed, so a real
+#: that must be positive has [0, inf] and its dataclass refuses 0 itself).
+REAL = "a real >= 0"
+COUNT = "an integer >= 1"
 INT_MAX = 2**31 - 1
 
 #: The parameters that flow_node and rom_node share: the flow model's options and the start-up wait.
 FLOW_MODEL = {
-    "mach": ("euler: Mach number (default 0.10)", POSITIVE),
+    "mach": ("euler: Mach number (default 0.10)", REAL),
     "mesh": ("euler: mesh label NIxNJ[:radius=R][:first=H][:far=H] (default 96x32)", None),
     "far_field": ("euler: far-field reference state, freestream, vortex or wake (default freestream)", None),
 }
-STARTUP = {"startup_timeout": ("seconds to wait for the peers at start-up", POSITIVE)}
+STARTUP = {"startup_timeout": ("seconds to wait for the peers at start-up", REAL)}
+
+
+def _default(f):
+    return f.default if f.default is not MISSING else f.default_factory()
 
 
 def _ptype(f):
@@ -36,7 +41,7 @@ def _ptype(f):
     from rclpy.parameter import Parameter
 
     T = Parameter.Type
-    default = f.default if f.default is not MISSING else f.default_factory()
+    default = _default(f)
     for py, t in ((bool, T.BOOL), (int, T.INTEGER), (float, T.DOUBLE), (str, T.STRING), (tuple, T.STRING_ARRAY)):
         if isinstance(default, py):
             return t
@@ -51,14 +56,14 @@ def _descriptor(name: str, ptype, description: str, bound: str | None):
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
     d = ParameterDescriptor(name=name, type=int(ptype), description=description, read_only=True)
-    if bound in (POSITIVE, NON_NEGATIVE):
+    if bound == REAL:
         d.floating_point_range = [FloatingPointRange(from_value=0.0, to_value=math.inf)]
     elif bound == COUNT:
         d.integer_range = [IntegerRange(from_value=1, to_value=INT_MAX, step=1)]
     return d
 
 
-def _declare(node, name: str, ptype, default, descriptor):
+def _declare(node, name: str, ptype, default, descriptor, bound: str | None = None):
     """The parameter's value: its override (an integer taken as a real where a real is declared)
     or the default; None for an optional parameter without either."""
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -75,16 +80,10 @@ def _declare(node, name: str, ptype, default, descriptor):
                          f"not a {Parameter.Type(ptype).name.lower()}") from None
     except InvalidParameterValueException:
         v = given.value if not ignore else value
-        raise InputError(f"parameter {name}: {v!r} is out of its range ({_range_words(descriptor)})") from None
+        raise InputError(f"parameter {name}: {v!r} is out of its range ({bound})") from None
     if ptype == Parameter.Type.STRING_ARRAY:
         return tuple(p.value or ())
     return p.value
-
-
-def _range_words(d) -> str:
-    if d.integer_range:
-        return f"an integer >= {d.integer_range[0].from_value}"
-    return "a real >= 0"
 
 
 def as_parameters(cfg) -> dict:
@@ -126,8 +125,8 @@ def declare_config(node, config_cls):
             continue
         description, bound = words[f.name]
         ptype = _ptype(f)
-        default = f.default if f.default is not MISSING else f.default_factory()
-        values[f.name] = _declare(node, f.name, ptype, default, _descriptor(f.name, ptype, description, bound))
+        d = _descriptor(f.name, ptype, description, bound)
+        values[f.name] = _declare(node, f.name, ptype, _default(f), d, bound)
     unknown = sorted(set(node._parameter_overrides) - set(node._parameters))
     if unknown:
         known = [f.name if f.name != "section" else "section.NAME" for f in fields(config_cls)]

@@ -25,7 +25,7 @@ from rclpy.signals import SignalHandlerOptions
 from ..checks import InputError, check_finite, check_ustar
 from ..section import SectionParams, Transducer
 from . import protocol
-from .parameters import NON_NEGATIVE, POSITIVE, declare_config
+from .parameters import REAL, declare_config
 from .runfolder import RunSession
 from .window import Fault, Stopped, Waiter
 
@@ -68,6 +68,18 @@ class ArgumentParser(argparse.ArgumentParser):
     def error(self, message: str):
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(EXIT_INPUT)
+
+    def parse_node_args(self, argv: list[str]):
+        """The namespace of argv's own arguments, those outside --ros-args ... [--] (rclpy takes the
+        rest: rclpy.init(args=[prog, *argv])); a ROS argument rcl refuses (a missing or malformed
+        params file, a bad -p) is one line too."""
+        from rclpy.utilities import remove_ros_args
+
+        try:
+            own = remove_ros_args([self.prog, *argv])[1:]
+        except RuntimeError as err:  # rclpy's RCLInvalidROSArgsError
+            self.error(str(err).split(", at ")[0])
+        return self.parse_args(own)
 
 
 def check_keys(params: dict, known: set[str], where: str) -> None:
@@ -126,12 +138,12 @@ class CaseConfig(NodeConfig):
     alpha0: float = 0.01
 
     PARAMETERS: ClassVar[dict] = {
-        "ustar": ("reduced velocity U* = U / (b omega_alpha)", POSITIVE),
+        "ustar": ("reduced velocity U* = U / (b omega_alpha)", REAL),
         "mount": ("the freedom carrying the transducer: none, plunge, pitch or flap", None),
-        "chi": ("electromechanical coupling chi", NON_NEGATIVE),
-        "r": ("load resistance r = R C_p omega_alpha", POSITIVE),
-        "dt": ("the window, one BDF2 step, in tau", POSITIVE),
-        "t_end": ("the run's end in tau, a whole number of windows", POSITIVE),
+        "chi": ("electromechanical coupling chi", REAL),
+        "r": ("load resistance r = R C_p omega_alpha", REAL),
+        "dt": ("the window, one BDF2 step, in tau", REAL),
+        "t_end": ("the run's end in tau, a whole number of windows", REAL),
         "alpha0": ("initial pitch disturbance, rad", None),
     }
 
@@ -297,19 +309,13 @@ def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[s
     FILE, -p NAME:=VALUE; parameters.py), and --domain-id N; --run-dir DIR and --owner PID as the
     launcher gives them (runfolder.RunSession).  SIGTERM ends the node as SIGINT does (its end
     written, its DDS participant closed; _Signals)."""
-    from rclpy.utilities import remove_ros_args
-
     argv = list(sys.argv[1:] if argv is None else argv)
     ap = ArgumentParser(prog=prog, description=doc.split("\n")[0],
                         epilog="parameters: --ros-args --params-file FILE.yaml -p NAME:=VALUE (docs/cosim_protocol.md)")
     ap.add_argument("--domain-id", default=None)
     ap.add_argument("--run-dir", default=None, help="the run folder: the node's end goes to DIR/status/")
     ap.add_argument("--owner", type=int, default=None, help="the launcher's PID: the node stops when it is gone")
-    try:
-        own = remove_ros_args([prog, *argv])[1:]
-    except RuntimeError as err:  # rclpy's RCLInvalidROSArgsError: a missing or malformed params file, a bad -p
-        ap.error(str(err).split(", at ")[0])
-    args = ap.parse_args(own)
+    args = ap.parse_node_args(argv)
     session = RunSession(name, args.run_dir, args.owner)
     SIGNALS.install()
     rt, node = [], []

@@ -27,7 +27,7 @@ from ..cosim import ACCELERATIONS, COUPLINGS, CouplingError, StructurePartition,
 from ..integrate import MarchError
 from ..section import SectionParams, Transducer
 from . import protocol
-from .parameters import COUNT, POSITIVE, STARTUP
+from .parameters import COUNT, REAL, STARTUP
 from .runfolder import RunSession
 from .runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from .window import LoadsGate
@@ -56,9 +56,9 @@ class StructureConfig(CaseConfig):
         **CaseConfig.PARAMETERS,
         "coupling": ("explicit or implicit", None),
         "accel": ("the implicit coupling's acceleration: none, aitken or iqn-ils", None),
-        "tol": ("interface residual |f_out - f_in| / |f_out| that ends a window's iterations", POSITIVE),
+        "tol": ("interface residual |f_out - f_in| / |f_out| that ends a window's iterations", REAL),
         "max_iterations": ("coupling iterations of a window at most", COUNT),
-        "peer_timeout": ("seconds to wait for flow_node's answer", POSITIVE),
+        "peer_timeout": ("seconds to wait for flow_node's answer", REAL),
         **STARTUP,
         "wait_ready": ("nodes whose ready event the first window waits for, e.g. [recorder, rom_node]", None),
         "wait_done": ("nodes whose done event the end of the run waits for, e.g. [rom_node]", None),

@@ -84,8 +84,6 @@ def load_json_arg(text: str):
 def _parse(argv: list[str] | None):
     """The checked command line; a.topics: topic -> type, a.classes: topic -> message class;
     a.ros_args: the ROS arguments (after --ros-args; `-r __ns:=/NS` records a namespaced run)."""
-    from rclpy.utilities import remove_ros_args
-
     argv = list(sys.argv[1:] if argv is None else argv)
     p = ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     p.add_argument("--bag", required=True, help="recording directory to create (must not exist)")
@@ -110,11 +108,7 @@ def _parse(argv: list[str] | None):
                    help="stop when no message came for S s once the run started; default 60")
     p.add_argument("--run-dir", default=None, help="the run folder: the recorder's end goes to DIR/status/")
     p.add_argument("--owner", type=int, default=None, help="the launcher's PID: the recording ends when it is gone")
-    try:
-        own = remove_ros_args([PROG, *argv])[1:]
-    except RuntimeError as err:  # rclpy's RCLInvalidROSArgsError
-        p.error(str(err).split(", at ")[0])
-    a = p.parse_args(own)
+    a = p.parse_node_args(argv)
     a.ros_args = [PROG, *argv]
     if os.path.lexists(a.bag):
         p.error(f"--bag {a.bag} already exists")

@@ -24,7 +24,7 @@ from aero_struct.cosim import FlowPartition
 from aero_struct.gust import parse_gust
 from aero_struct.integrate import MarchError
 from aero_struct.nodes import protocol
-from aero_struct.nodes.parameters import FLOW_MODEL, POSITIVE, STARTUP
+from aero_struct.nodes.parameters import FLOW_MODEL, REAL, STARTUP
 from aero_struct.nodes.runfolder import RunSession
 from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 from aero_struct.nodes.window import LATE, NEXT, REPEAT, START, MotionGate
@@ -50,10 +50,10 @@ class FlowConfig(NodeConfig):
 
     PARAMETERS: ClassVar[dict] = {
         "aero": ("aerodynamic model: strip or euler", None),
-        "dt": ("the window, one BDF2 step, in tau (structure_node's)", POSITIVE),
+        "dt": ("the window, one BDF2 step, in tau (structure_node's)", REAL),
         **FLOW_MODEL,
         "gust": ("the gust SPEC that drives the model (aero_struct.gust), e.g. 1-cos:amp=0.01,length=20", None),
-        "peer_timeout": ("seconds to wait for structure_node's motion", POSITIVE),
+        "peer_timeout": ("seconds to wait for structure_node's motion", REAL),
         **STARTUP,
     }
 

@@ -21,7 +21,7 @@ from rclpy.executors import ExternalShutdownException
 from aero_struct import CoupledSystem, InputError, SectionParams, Transducer, __version__
 from aero_struct.checks import check_ustar
 from aero_struct.nodes import protocol
-from aero_struct.nodes.parameters import COUNT, FLOW_MODEL, POSITIVE, STARTUP
+from aero_struct.nodes.parameters import COUNT, FLOW_MODEL, REAL, STARTUP
 from aero_struct.nodes.runfolder import RunSession
 from aero_struct.nodes.runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from euler_flow.registry import case_options, make_aero
@@ -52,10 +52,10 @@ class RomConfig(CaseConfig):
         "aero": ("aerodynamic model of the reduced model's construction: strip or euler", None),
         **FLOW_MODEL,
         "basis": ("reduced basis: paper, +flap, +electrical, +lag, +all or pairs:N", None),
-        "basis_at": ("U* of the basis's eigenvectors (default the run's)", POSITIVE),
+        "basis_at": ("U* of the basis's eigenvectors (default the run's)", REAL),
         "mode": ("twin mode: free or assimilate", None),
         "every": ("assimilate: windows between re-projections of the measured state", COUNT),
-        "peer_timeout": ("seconds to wait for the full model's next window", POSITIVE),
+        "peer_timeout": ("seconds to wait for the full model's next window", REAL),
         **STARTUP,
     }
 
