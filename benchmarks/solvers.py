@@ -10,8 +10,10 @@ the solution's relative difference from today's solve, and the solve's ratio aga
   the transposed solve; the geometric nested dissection, plain and transposed (the orders of
   before); scipy's default splu; today's order in single precision (docs/benchmarks.md: what it
   does to the march);
-- MKL PARDISO through pypardiso, where it is importable (it is not among the pinned
-  requirements: `pip install pypardiso` into the environment, or a --target folder on PYTHONPATH).
+- the matrix's own structure: block tridiagonal in the radial direction (RadialThomas);
+- MKL PARDISO through pypardiso and MUMPS through python-mumps, where they are importable (neither
+  is among the pinned requirements: pypardiso with its MKL runtime is 1.2 GB in a venv, and
+  python-mumps has no wheel: it builds against a system MUMPS, e.g. Debian's libmumps-seq-dev).
 
     .venv/bin/python benchmarks/solvers.py [--mesh 96x32] [--rounds 3]
 """
@@ -65,19 +67,94 @@ class Default:
         return self.lu.solve(b)
 
 
+class RadialThomas:
+    """The matrix's own structure: block tridiagonal in the radial direction, each block `rings`
+    cell rings whole (their periodic wrap inside the block; the stencil reaches j +- 2, so two rings
+    a block), solved by the block Thomas algorithm on dense blocks, with the structural and
+    electrical unknowns as a bordered Schur complement (flow model with the free-stream far field:
+    no wake states).  Factor: D'_k = D_k - L_k D'_{k-1}^-1 U_{k-1}, kept as the inverses D'_k^-1 and
+    W_k = D'_k^-1 U_k, so a solve is two dense matrix-vector products and one sparse one a block."""
+
+    def __init__(self, A, ni: int, ncj: int, n_before: int = 6, rings: int = 2):
+        n = A.shape[0]
+        nf = 4 * ni * ncj
+        if n_before + nf + 1 != n:
+            raise ValueError("RadialThomas: a flow model with wake states is not measured")
+        ids = np.arange(ni * ncj).reshape(ni, ncj)
+        # the flow unknowns of each block (counted within the flow vector w)
+        self.blocks = [(4 * ids[:, j: j + rings].ravel()[:, None] + np.arange(4)).ravel() for j in range(0, ncj, rings)]
+        self.s = np.r_[np.arange(n_before), n - 1]
+        self.n, self.n_before = n, n_before
+        A = sp.csr_matrix(A)
+        Af = A[n_before: n - 1][:, n_before: n - 1]
+        D = [Af[b][:, b].toarray() for b in self.blocks]
+        self.L = [Af[self.blocks[k]][:, self.blocks[k - 1]].tocsr() for k in range(1, len(self.blocks))]
+        U = [Af[self.blocks[k]][:, self.blocks[k + 1]].toarray() for k in range(len(self.blocks) - 1)]
+        self.Dinv, self.W = [], []
+        for k in range(len(self.blocks)):
+            Dk = D[k] if k == 0 else D[k] - self.L[k - 1] @ self.W[k - 1]
+            self.Dinv.append(np.linalg.inv(Dk))
+            if k < len(self.blocks) - 1:
+                self.W.append(self.Dinv[k] @ U[k])
+        self.B = A[:, self.s].toarray()[np.r_[n_before: n - 1]]  # flow rows, bordered columns
+        self.C = A[self.s][:, n_before: n - 1]
+        self.FinvB = np.column_stack([self._flow(self.B[:, c]) for c in range(self.s.size)])
+        self.S = np.linalg.inv(A[self.s][:, self.s].toarray() - self.C @ self.FinvB)
+        self.nnz = sum(d.size for d in self.Dinv) + sum(w.size for w in self.W)
+
+    def _flow(self, bf):
+        y = []
+        for k, Dinv in enumerate(self.Dinv):
+            rhs = bf[self.blocks[k]]
+            y.append(Dinv @ (rhs if k == 0 else rhs - self.L[k - 1] @ y[-1]))
+        for k in range(len(y) - 2, -1, -1):
+            y[k] = y[k] - self.W[k] @ y[k + 1]
+        out = np.empty(bf.size)
+        for k, yk in enumerate(y):
+            out[self.blocks[k]] = yk
+        return out
+
+    def solve(self, b):
+        bf = b[self.n_before: self.n - 1]
+        y = self._flow(bf)
+        xs = self.S @ (b[self.s] - self.C @ y)
+        out = np.empty(self.n)
+        out[self.n_before: self.n - 1] = y - self.FinvB @ xs
+        out[self.s] = xs
+        return out
+
+
 class Pardiso:
-    """MKL PARDISO (pypardiso: METIS order, one factorisation, then solves on it)."""
+    """MKL PARDISO (pypardiso: METIS order, MKL's threads on all cores, one factorisation, then
+    solves on it).  The solves call PARDISO's phase 33 directly: pypardiso's solve() compares the
+    matrix with the factorised one at every call."""
 
     def __init__(self, A):
         import pypardiso
 
         self.solver = pypardiso.PyPardisoSolver()
         self.A = sp.csr_matrix(A)
+        self.A.sort_indices()
         self.solver.factorize(self.A)
+        self.solver.set_phase(33)
+        self.nnz = self.solver.get_iparm(18)
+
+    def solve(self, b):
+        return self.solver._call_pardiso(self.A, b).ravel()
+
+
+class Mumps:
+    """MUMPS through python-mumps (its own ordering choice, 'auto'; partial pivoting threshold 0.01)."""
+
+    def __init__(self, A):
+        import mumps
+
+        self.ctx = mumps.Context()
+        self.ctx.factor(sp.csc_matrix(A), ordering="auto")
         self.nnz = None
 
     def solve(self, b):
-        return self.solver.solve(self.A, b)
+        return self.ctx.solve(b)
 
 
 def main():
@@ -99,6 +176,7 @@ def main():
                                                                                              transposed=True),
         "SuperLU, scipy's defaults": lambda: Default(A),
         "SuperLU, METIS order, single precision": lambda: Single(A, metis),
+        "block Thomas in the radial direction, dense blocks of two rings": lambda: RadialThomas(A, fl.ni, fl.ncj),
     }
     try:
         import pypardiso  # noqa: F401
@@ -106,6 +184,12 @@ def main():
         makers["MKL PARDISO (pypardiso)"] = lambda: Pardiso(A)
     except ImportError:
         print("MKL PARDISO: pypardiso is not importable here (not a pinned requirement): not measured")
+    try:
+        import mumps  # noqa: F401
+
+        makers["MUMPS (python-mumps)"] = lambda: Mumps(A)
+    except ImportError:
+        print("MUMPS: python-mumps is not importable here (not a pinned requirement): not measured")
     print(f"mesh {a.mesh}: the BDF2 matrix of the coupled system, n = {S.n}, nnz(A) = {A.nnz / 1e6:.2f} M")
     factors, t_factor = {}, {}
     for name, make in makers.items():
