@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
-from aero_struct.cosim import CouplingError, FlowPartition, StructurePartition, interface_residual, run_in_process
+from aero_struct.cosim import (NEWTON_TOL, CouplingError, FlowPartition, StructurePartition, interface_residual,
+                               run_in_process)
 from aero_struct.integrate import march_bdf2
 
 SEC = SectionParams()
@@ -68,3 +69,18 @@ def test_an_unconverged_window_is_an_error():
 def test_interface_residual_is_relative_with_a_floor():
     assert interface_residual(np.array([1.0, 0, 0]), np.array([1.0, 0, 1e-3])) == pytest.approx(1e-3, rel=1e-6)
     assert interface_residual(np.zeros(3), np.zeros(3)) == 0.0
+
+
+def test_interface_newton_on_strip_theory_is_the_monolithic_march_in_one_exchange(monolithic):
+    """The strip-theory flow is linear, so its interface Jacobian is exact: the linearised loads of
+    the accepted motion are its loads, and the window is the monolithic BDF2 step."""
+    states, its = partitioned("implicit", "newton", tol=NEWTON_TOL)
+    np.testing.assert_allclose(states, monolithic, rtol=0, atol=1e-13)  # measured 2.2e-14 on states of 0.12
+    # the cubic motion predictor's error is O(dt^4): one exchange a window but where the loads pass
+    # near zero, whose relative change is then large (measured 6 of 600 windows with two)
+    assert its.max() == 2 and its.mean() < 1.02
+
+
+def test_interface_newton_refuses_an_iteration_limit_it_cannot_meet():
+    with pytest.raises(CouplingError, match="predicted change"):
+        partitioned("implicit", "newton", tol=1e-300, max_iterations=2)

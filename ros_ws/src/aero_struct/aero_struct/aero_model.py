@@ -15,6 +15,10 @@ The model's equations (every model defines them):
   (xi, alpha, delta) in the normalisation of each structural equation, beyond the folded terms;
 * ``jacobian_blocks(w, q, qd)``: dict with R_w, R_q, R_qd, f_w, f_q, f_qd.
 
+Its capabilities' first, ``motion_blocks(w, q, qd)``: the same dict less R_w, what the flow
+partition's interface Jacobian needs beside the factor it holds (cosim.FlowPartition); by default
+taken from jacobian_blocks, where a model with a dear R_w computes only these.
+
 Its capabilities, here with the defaults of a small dense model (strip theory):
 
 * ``linear``: rhs and loads are linear in (w, q, q') with constant blocks, so the coupled Jacobian
@@ -82,6 +86,12 @@ class AeroModel(ABC):
     def jacobian_blocks(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> dict: ...
 
     # -- capabilities -----------------------------------------------------------------------------
+    def motion_blocks(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> dict:
+        """R_q, R_qd, f_w, f_q, f_qd at (w, q, q') (jacobian_blocks less R_w)."""
+        blocks = dict(self.jacobian_blocks(w, q, qd))
+        del blocks["R_w"]
+        return blocks
+
     def factor_library(self, capacity: int = 16):
         """None: factorisations of a small model are cheap, Newton keeps only the one in use."""
         return None

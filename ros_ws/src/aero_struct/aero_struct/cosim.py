@@ -14,9 +14,29 @@ on the interface loads until
 at which point both partitions satisfy the monolithic BDF2 equations of CoupledSystem to that
 tolerance.  Explicit coupling makes one exchange per window with the loads extrapolated from the
 last two windows.
+
+Interface Newton (acceleration "newton") solves the window as the monolithic march's Newton
+does, with the flow's exact linearisation in place of a black-box quasi-Newton.  The flow
+partition answers a motion m = (q, q') with its loads L(m) and the interface Jacobian of its
+BDF2 step through the factor its Newton holds,
+
+    dL/dm = f_w dw/dm + (f_q, f_qd),   dw/dm = (I - gamma R_w)^-1 gamma (R_q, R_qd)   (3 x 6),
+
+six solves, made once per factorisation (FlowPartition.interface_jacobian).  The structure starts
+from the cubic extrapolation m_0 of its committed levels, and after each exchange k solves its
+step under the linearised loads
+
+    f(s) = L(m_k) + dL/dm (m(s) - m_k),
+
+which gives m_{k+1}.  The window is accepted when the loads' predicted change is within the
+tolerance, |dL/dm (m_{k+1} - m_k)| <= tol max(|f|, F_FLOOR), as Newton accepts its last update;
+the flow then commits w(m_k) + dw/dm (m_{k+1} - m_k), the state of the accepted motion to second
+order in the update.  With the predictor's error of order dt^4 the first exchange nearly always
+suffices: one flow solve a window, as the monolithic march makes one Newton solve a step.
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Callable
 
@@ -28,9 +48,16 @@ from .integrate import BDF2, Newton, TrackedJacobian
 from .section import SectionDynamics, SectionParams, Transducer
 
 COUPLINGS = ("explicit", "implicit")
-ACCELERATIONS = ("none", "aitken", "iqn-ils")
+ACCELERATIONS = ("none", "aitken", "iqn-ils", "newton")
 #: Loads below this magnitude are measured absolutely in the interface residual.
 F_FLOOR = 1e-12
+#: interface Newton's tolerance on the loads' predicted change (module docstring).  Measured on the
+#: flow model (32x10, U* 7, 1500 windows), the loads' true interface residual after acceptance
+#: (a further flow solve at the accepted motion) had median 3.2e-10 and maximum 1.4e-8 at 1e-5, where
+#: the first exchange sufficed in 97 % of the windows after the start; at 1e-6, 2.5e-12 and 1.6e-9
+#: with 1.58 exchanges a window.  On strip theory the flow is linear, its Jacobian exact, and the
+#: accepted window is the monolithic one to round-off at any tolerance.
+NEWTON_TOL = 1e-5
 
 
 class CouplingError(RuntimeError):
@@ -115,6 +142,8 @@ def make_accelerator(name: str) -> Accelerator:
         return Aitken()
     if name == "iqn-ils":
         return IQNILS()
+    if name == "newton":
+        return None  # the window is solved by newton_window, with no accelerator
     raise InputError(f"unknown acceleration {name!r}; choose one of {', '.join(ACCELERATIONS)}")
 
 
@@ -154,6 +183,25 @@ class StructurePartition:
         F_n = self.dyn.rhs(self.stepper.x, self.f_n) if self.stepper.x_prev is None else None
         return self.stepper.trial(lambda s, t: self.dyn.rhs(s, f), self.dyn.jacobian, F_n)
 
+    def predict_motion(self) -> np.ndarray:
+        """(q, q') at level n+1 from the committed levels: the cubic extrapolation that starts BDF2's
+        Newton; on the first window, the step under the initial loads."""
+        if self.stepper.x_prev is None:
+            return self.trial(self.f_n)[0:6]
+        return self.stepper.predictor()[0:6]
+
+    def trial_linearised(self, f_k: np.ndarray, J: np.ndarray, m_k: np.ndarray) -> np.ndarray:
+        """s at level n+1 under the loads f_k + J (m(s) - m_k), linear in the motion m = (q, q')."""
+        F_n = self.dyn.rhs(self.stepper.x, self.f_n) if self.stepper.x_prev is None else None
+        Minv_J = self.dyn.Minv @ J
+
+        def jac(s):
+            out = self.dyn.jacobian(s)
+            out[3:6, 0:6] += Minv_J
+            return out
+
+        return self.stepper.trial(lambda s, t: self.dyn.rhs(s, f_k + J @ (s[0:6] - m_k)), jac, F_n)
+
     def commit(self, s_new: np.ndarray, f_flow: np.ndarray) -> None:
         """Accept s_new; f_flow, the flow's loads at the new level, seeds the next prediction."""
         self.stepper.commit(s_new)
@@ -177,6 +225,8 @@ class FlowPartition:
         self.library = aero.factor_library()
         self.stepper = None
         self.q_n = self.qd_n = None
+        self._interface = weakref.WeakKeyDictionary()  # Newton's factor -> (dL/dm, dw/dm)
+        self.interface_jacobians = 0  # how many were made
 
     def start(self, q0: np.ndarray, qd0: np.ndarray) -> np.ndarray:
         """Initialise from the initial motion; return the loads at the initial state."""
@@ -204,6 +254,20 @@ class FlowPartition:
             G = w_new - (2.0 * h / 3.0) * F(w_new, st.t + h) - (4.0 * st.x - st.x_prev) / 3.0
         return w_new, aero.loads(w_new, q, qd), iterations, float(np.abs(G).max())
 
+    def interface_jacobian(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(dL/dm 3 x 6, dw/dm n x 6) of the window's answer (module docstring) through the factor
+        Newton holds, linearised at (w, q, q'): made once per factorisation, at its first use."""
+        lu = self.newton.lu
+        if lu not in self._interface:
+            b = self.aero.motion_blocks(w, q, qd)
+            gamma = self.newton.gamma
+            Rm = gamma * np.column_stack([b["R_q"], b["R_qd"]])
+            dW = np.column_stack([lu.solve(Rm[:, k]) for k in range(6)])
+            J = np.asarray(b["f_w"] @ dW) + np.hstack([b["f_q"], b["f_qd"]])
+            self._interface[lu] = (J, dW)
+            self.interface_jacobians += 1
+        return self._interface[lu]
+
     def commit(self, w_new: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
         self.stepper.commit(w_new)
         self.q_n, self.qd_n = np.array(q, dtype=float), np.array(qd, dtype=float)
@@ -219,6 +283,7 @@ class WindowResult:
     f_flow: np.ndarray  # the flow's loads for the committed motion
     iterations: int
     residual: float
+    shift: np.ndarray | None = None  # interface Newton: accepted motion less the last one sent (6)
 
 
 def interface_residual(f_in: np.ndarray, f_out: np.ndarray) -> float:
@@ -247,6 +312,29 @@ def coupled_window(structure: StructurePartition,
                         f"converge: interface residual {res:.3g} after {max_iterations} iterations (tol {tol:g})")
 
 
+def newton_window(structure: StructurePartition,
+                  exchange: Callable[[int, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+                  tol: float = NEWTON_TOL, max_iterations: int = 50) -> WindowResult:
+    """Solve one window by interface Newton (module docstring): exchange(k, q, q') sends the motion
+    of iteration k and returns (loads, dL/dm).  The caller commits the flow's last trial moved by
+    dw/dm result.shift and calls structure.commit(result.s, result.f_flow)."""
+    m = structure.predict_motion()
+    for k in range(max_iterations):
+        f_k, J = exchange(k, m[0:3], m[3:6])
+        f_k, J = np.asarray(f_k, dtype=float), np.asarray(J, dtype=float)
+        s = structure.trial_linearised(f_k, J, m)
+        dm = s[0:6] - m
+        df = J @ dm
+        f = f_k + df
+        res = float(np.linalg.norm(df) / max(np.linalg.norm(f), F_FLOOR))
+        if res <= tol:
+            return WindowResult(s, f, f, k + 1, res, dm)
+        m = s[0:6]
+    raise CouplingError(f"window {structure.step + 1} (tau {structure.tau + structure.stepper.dt:.6g}) did not "
+                        f"converge: the loads' predicted change {res:.3g} after {max_iterations} iterations "
+                        f"(tol {tol:g})")
+
+
 def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows: int, coupling: str = "implicit",
                    accel: str = "iqn-ils", tol: float = 1e-10, max_iterations: int = 50
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -254,6 +342,7 @@ def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows
     returns the structure states s = (q, q', v) of every level (n + 1, 7) and the exchanges per window."""
     structure.start(flow.start(structure.s[0:3], structure.s[3:6]))
     acc = make_accelerator(accel)
+    newton = coupling == "implicit" and accel == "newton"
     states, iterations = [structure.s.copy()], []
     for _ in range(n_windows):
         last = {}
@@ -261,10 +350,18 @@ def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows
         def exchange(k, q, qd):
             w, f, _, _ = flow.trial(q, qd)
             last["flow"] = (w, q, qd)
-            return f
+            if not newton:
+                return f
+            J, last["dW"] = flow.interface_jacobian(w, q, qd)
+            return f, J
 
-        res = coupled_window(structure, exchange, coupling, acc, tol, max_iterations)
-        flow.commit(*last["flow"])
+        if newton:
+            res = newton_window(structure, exchange, tol, max_iterations)
+            w, q, qd = last["flow"]
+            flow.commit(w + last["dW"] @ res.shift, q + res.shift[0:3], qd + res.shift[3:6])
+        else:
+            res = coupled_window(structure, exchange, coupling, acc, tol, max_iterations)
+            flow.commit(*last["flow"])
         structure.commit(res.s, res.f_flow)
         states.append(structure.s.copy())
         iterations.append(res.iterations)

@@ -181,6 +181,14 @@ class EulerFlow(AeroModel):
         Rq, Rqd, fq = self._motion_columns(w, q, qd)
         return self._blocks(w, Rw, Rq, Rqd, fq, g)
 
+    def motion_blocks(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> dict:
+        """jacobian_blocks less R_w, without the coloured Jacobian: six complex-step residuals."""
+        q, qd = np.asarray(q, float), np.asarray(qd, float)
+        Rq, Rqd, fq = self._motion_columns(w, q, qd)
+        blocks = self._blocks(w, None, Rq, Rqd, fq, self.geometry(q, qd))
+        del blocks["R_w"]
+        return blocks
+
     def steady_load_slopes(self) -> np.ndarray:
         """d f_vw/dalpha at alpha = 0 of the steady flow (unnormalised loads, per rad), by linearisation
         about w_s: R_w dw/dalpha = -dR/dalpha, d f_vw/dalpha = df_vw/dw dw/dalpha + df_vw/dalpha.  The lift
