@@ -3,8 +3,14 @@ import numpy as np
 import pytest
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
-from aero_struct.cosim import (NEWTON_TOL, CouplingError, FlowPartition, StructurePartition, interface_residual,
-                               run_in_process)
+from aero_struct.cosim import (
+    NEWTON_TOL,
+    CouplingError,
+    FlowPartition,
+    StructurePartition,
+    interface_residual,
+    run_in_process,
+)
 from aero_struct.integrate import march_bdf2
 
 SEC = SectionParams()
