@@ -219,6 +219,41 @@ def test_the_euler_backend_of_flow_node_reproduces_the_monolithic_march(tmp_path
     np.testing.assert_allclose(st.v, mono.v, rtol=0, atol=1e-6)
 
 
+def test_interface_newton_distributed_is_its_in_process_run_and_the_monolithic_cycle(tmp_path, monolithic):
+    """accel newton over ROS: the flow's interface Jacobian in every Loads, the accepted shift in the
+    next window's first Motion.  The messages carry float64 exactly, so the distributed run is the
+    in-process one (cosim.run_in_process) bit for bit; about one exchange a window."""
+    from aero_struct import StripTheory
+    from aero_struct.cosim import FlowPartition, StructurePartition, run_in_process
+
+    record = launch(tmp_path / "run", *configs(accel="newton"), domain_id=domain(8), quiet=True)
+    assert record["status"] == "ok", record
+    res = analyse(tmp_path / "run")
+    assert res["complete"] and res["gaps"] == 0 and res["status"] == "settled"
+    for key in KEYS:  # strip theory's flow is linear: its Jacobian is exact (measured 1.5e-13 in process)
+        assert res[key] == pytest.approx(getattr(monolithic, key), rel=1e-9), key
+    assert res["coupling_iterations_mean"] < 1.02 and res["coupling_iterations_max"] <= 2
+    aero = StripTheory(SEC)
+    part = StructurePartition(SEC, TR, 7.0, aero.structural_terms(), 0.2, 0.01)
+    states, _ = run_in_process(part, FlowPartition(aero, 0.2), 15000, "implicit", "newton")
+    st = recording.committed_states(tmp_path / "run" / "bag")
+    np.testing.assert_array_equal(np.column_stack([st.q, st.qd, st.v]), states)
+
+
+def test_interface_newton_on_the_euler_backend(tmp_path):
+    s = StructureConfig(ustar=7.0, mount="plunge", chi=0.2, r=1.0, section=SEC.as_dict(), t_end=40.0, accel="newton",
+                        wait_ready=("recorder",))
+    f = FlowConfig(aero="euler", mesh="16x6", section=SEC.as_dict())
+    record = launch(tmp_path / "run", s, f, domain_id=domain(9), quiet=True)
+    assert record["status"] == "ok", record
+    st = recording.committed_states(tmp_path / "run" / "bag")
+    mono = run_lco(system_factory("euler", SEC, TR, mesh="16x6")(7.0), "bdf2", 0.2, 40.0, 20.0)
+    # as the IQN-ILS run above: the flow's Newton tolerance, 1e-8 relative
+    np.testing.assert_allclose(st.q, mono.q, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(st.v, mono.v, rtol=0, atol=1e-6)
+    assert st.coupling_iterations[1:].max() <= 2
+
+
 @pytest.mark.slow  # the paper mesh: the flow node loads (or computes) its steady state first
 def test_the_euler_backend_runs_on_the_paper_mesh(tmp_path):
     """On 96x32 the flow node needs the march's Newton settings (rtol 1e-8, 20 iterations): at the

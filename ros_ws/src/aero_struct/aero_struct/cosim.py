@@ -51,6 +51,8 @@ COUPLINGS = ("explicit", "implicit")
 ACCELERATIONS = ("none", "aitken", "iqn-ils", "newton")
 #: Loads below this magnitude are measured absolutely in the interface residual.
 F_FLOOR = 1e-12
+#: the implicit coupling's tolerance on the interface residual
+IMPLICIT_TOL = 1e-10
 #: interface Newton's tolerance on the loads' predicted change (module docstring).  Measured on the
 #: flow model (32x10, U* 7, 1500 windows), the loads' true interface residual after acceptance
 #: (a further flow solve at the accepted motion) had median 3.2e-10 and maximum 1.4e-8 at 1e-5, where
@@ -58,6 +60,11 @@ F_FLOOR = 1e-12
 #: with 1.58 exchanges a window.  On strip theory the flow is linear, its Jacobian exact, and the
 #: accepted window is the monolithic one to round-off at any tolerance.
 NEWTON_TOL = 1e-5
+
+
+def default_tol(accel: str) -> float:
+    """The tolerance of a window's iterations: NEWTON_TOL for interface Newton, else IMPLICIT_TOL."""
+    return NEWTON_TOL if accel == "newton" else IMPLICIT_TOL
 
 
 class CouplingError(RuntimeError):
@@ -135,6 +142,14 @@ class IQNILS(Accelerator):
         return f_out + W @ alpha
 
 
+class InterfaceNewton(Accelerator):
+    """Interface Newton (module docstring): coupled_window hands the window to newton_window, whose
+    exchange returns (loads, dL/dm); there is no fixed-point update."""
+
+    def next(self, f_in, f_out):
+        raise TypeError("interface Newton has no fixed-point update: coupled_window solves it by newton_window")
+
+
 def make_accelerator(name: str) -> Accelerator:
     if name == "none":
         return Accelerator()
@@ -143,7 +158,7 @@ def make_accelerator(name: str) -> Accelerator:
     if name == "iqn-ils":
         return IQNILS()
     if name == "newton":
-        return None  # the window is solved by newton_window, with no accelerator
+        return InterfaceNewton()
     raise InputError(f"unknown acceleration {name!r}; choose one of {', '.join(ACCELERATIONS)}")
 
 
@@ -268,6 +283,11 @@ class FlowPartition:
             self.interface_jacobians += 1
         return self._interface[lu]
 
+    def commit_shifted(self, w_new: np.ndarray, q: np.ndarray, qd: np.ndarray, dW: np.ndarray,
+                       shift: np.ndarray) -> None:
+        """Commit the trial (w_new, q, q') moved to the motion (q, q') + shift by dw/dm (interface Newton)."""
+        self.commit(w_new + dW @ shift, q + shift[0:3], qd + shift[3:6])
+
     def commit(self, w_new: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
         self.stepper.commit(w_new)
         self.q_n, self.qd_n = np.array(q, dtype=float), np.array(qd, dtype=float)
@@ -293,12 +313,17 @@ def interface_residual(f_in: np.ndarray, f_out: np.ndarray) -> float:
 def coupled_window(structure: StructurePartition,
                    exchange: Callable[[int, np.ndarray, np.ndarray], np.ndarray],
                    coupling: str = "implicit", accelerator: Accelerator | None = None,
-                   tol: float = 1e-10, max_iterations: int = 50) -> WindowResult:
-    """Solve one window: exchange(k, q, q') sends the motion of iteration k and returns the loads.
+                   tol: float = IMPLICIT_TOL, max_iterations: int = 50) -> WindowResult:
+    """Solve one window: exchange(k, q, q') sends the motion of iteration k and returns the loads
+    (with interface Newton, the loads and dL/dm: newton_window).
 
     The caller commits the flow's last trial and calls structure.commit(result.s, result.f_flow).
     """
     acc = accelerator if accelerator is not None else Accelerator()
+    if isinstance(acc, InterfaceNewton):
+        if coupling != "implicit":
+            raise InputError("interface Newton iterates a window: it needs the implicit coupling")
+        return newton_window(structure, exchange, tol, max_iterations)
     acc.reset()
     f = structure.predict_loads()
     for k in range(max_iterations if coupling == "implicit" else 1):
@@ -336,13 +361,15 @@ def newton_window(structure: StructurePartition,
 
 
 def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows: int, coupling: str = "implicit",
-                   accel: str = "iqn-ils", tol: float = 1e-10, max_iterations: int = 50
+                   accel: str = "iqn-ils", tol: float | None = None, max_iterations: int = 50
                    ) -> tuple[np.ndarray, np.ndarray]:
     """Both partitions coupled in one process, without ROS (the reference for the distributed run):
-    returns the structure states s = (q, q', v) of every level (n + 1, 7) and the exchanges per window."""
+    returns the structure states s = (q, q', v) of every level (n + 1, 7) and the exchanges per window.
+    tol: default_tol(accel) unless given."""
     structure.start(flow.start(structure.s[0:3], structure.s[3:6]))
     acc = make_accelerator(accel)
-    newton = coupling == "implicit" and accel == "newton"
+    newton = isinstance(acc, InterfaceNewton)
+    tol = default_tol(accel) if tol is None else tol
     states, iterations = [structure.s.copy()], []
     for _ in range(n_windows):
         last = {}
@@ -355,12 +382,10 @@ def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows
             J, last["dW"] = flow.interface_jacobian(w, q, qd)
             return f, J
 
+        res = coupled_window(structure, exchange, coupling, acc, tol, max_iterations)
         if newton:
-            res = newton_window(structure, exchange, tol, max_iterations)
-            w, q, qd = last["flow"]
-            flow.commit(w + last["dW"] @ res.shift, q + res.shift[0:3], qd + res.shift[3:6])
+            flow.commit_shifted(*last["flow"], last["dW"], res.shift)
         else:
-            res = coupled_window(structure, exchange, coupling, acc, tol, max_iterations)
             flow.commit(*last["flow"])
         structure.commit(res.s, res.f_flow)
         states.append(structure.s.copy())

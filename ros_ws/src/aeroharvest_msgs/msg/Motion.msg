@@ -6,3 +6,7 @@ uint32 iteration     # coupling iteration within the window, from 0
 float64 tau          # sim time at the end of the window
 float64[3] q         # xi, alpha, delta
 float64[3] qd        # their tau-derivatives
+bool jacobian        # interface Newton: answer with dL/d(q, qd) (Loads.jacobian)
+float64[6] shift     # interface Newton, iteration 0 of a window: the previous window's accepted (q, qd) less
+                     # the last motion sent for it, by which flow_node moves its trial before committing it
+                     # (dw/dm shift); zero otherwise

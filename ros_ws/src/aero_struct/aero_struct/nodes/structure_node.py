@@ -2,7 +2,9 @@
 
 Per window (one BDF2 step) it sends Motion(step, iteration) to flow_node and waits for the
 Loads of the same step and iteration, iterating (implicit coupling) until the interface
-residual is below `tol`, then commits, publishes CommittedState and /clock (sim time tau).
+residual is below `tol` (interface Newton: the loads' predicted change, with the flow's interface
+Jacobian asked for in every Motion and the accepted shift sent with the next window's first),
+then commits, publishes CommittedState and /clock (sim time tau).
 Anything unexpected (a silent peer, the recorder included, a wrong step or iteration, a
 duplicate, a NaN) stops the run: a fault event, one line on stderr, exit code 3.  With the
 launcher's --run-dir it writes DIR/progress.json once a second and its end to DIR/status/.
@@ -23,7 +25,8 @@ from rclpy.executors import ExternalShutdownException
 
 from .. import __version__
 from ..checks import InputError
-from ..cosim import ACCELERATIONS, COUPLINGS, CouplingError, StructurePartition, coupled_window, make_accelerator
+from ..cosim import (ACCELERATIONS, COUPLINGS, CouplingError, InterfaceNewton, StructurePartition, coupled_window,
+                     default_tol, make_accelerator)
 from ..integrate import MarchError
 from ..section import SectionParams, Transducer
 from . import protocol
@@ -44,7 +47,7 @@ class StructureConfig(CaseConfig):
 
     coupling: str = "implicit"
     accel: str = "iqn-ils"
-    tol: float = 1e-10
+    tol: float | None = None  # default_tol(accel)
     max_iterations: int = 50
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0
@@ -55,8 +58,9 @@ class StructureConfig(CaseConfig):
     PARAMETERS: ClassVar[dict] = {
         **CaseConfig.PARAMETERS,
         "coupling": ("explicit or implicit", None),
-        "accel": ("the implicit coupling's acceleration: none, aitken or iqn-ils", None),
-        "tol": ("interface residual |f_out - f_in| / |f_out| that ends a window's iterations", REAL),
+        "accel": ("the implicit coupling's acceleration: none, aitken, iqn-ils or newton (interface Newton)", None),
+        "tol": ("interface residual |f_out - f_in| / |f_out| that ends a window's iterations (newton: the loads' "
+                "predicted change); default 1e-10, newton 1e-5", REAL),
         "max_iterations": ("coupling iterations of a window at most", COUNT),
         "peer_timeout": ("seconds to wait for flow_node's answer", REAL),
         **STARTUP,
@@ -68,6 +72,8 @@ class StructureConfig(CaseConfig):
     def __post_init__(self) -> None:
         object.__setattr__(self, "wait_ready", tuple(self.wait_ready))
         object.__setattr__(self, "wait_done", tuple(self.wait_done))
+        if self.tol is None:
+            object.__setattr__(self, "tol", default_tol(self.accel))
         self.check_case()
         self.check_windows()
         self.check_positive("tol", "peer_timeout", "startup_timeout")
@@ -75,6 +81,8 @@ class StructureConfig(CaseConfig):
             raise InputError(f"unknown coupling {self.coupling!r}; choose one of {', '.join(COUPLINGS)}")
         if self.accel not in ACCELERATIONS:
             raise InputError(f"unknown acceleration {self.accel!r}; choose one of {', '.join(ACCELERATIONS)}")
+        if self.accel == "newton" and self.coupling != "implicit":
+            raise InputError("acceleration newton iterates a window: it needs the implicit coupling")
         if int(self.max_iterations) < 1:
             raise InputError(f"max_iterations must be >= 1, got {self.max_iterations}")
 
@@ -124,9 +132,11 @@ class StructureNode:
         seen = {ev.node for ev in self.rt.peer_events if ev.kind == kind}
         return all(name in seen for name in names)
 
-    def _publish_motion(self, step: int, iteration: int, tau: float, q, qd) -> None:
+    def _publish_motion(self, step: int, iteration: int, tau: float, q, qd, jacobian: bool = False,
+                        shift=None) -> None:
         msg = self._Motion(step=int(step), iteration=int(iteration), tau=float(tau),
-                           q=np.asarray(q, dtype=float), qd=np.asarray(qd, dtype=float))
+                           q=np.asarray(q, dtype=float), qd=np.asarray(qd, dtype=float), jacobian=bool(jacobian),
+                           shift=np.zeros(6) if shift is None else np.asarray(shift, dtype=float))
         msg.header.stamp = protocol.stamp(tau)
         self.motion_pub.publish(msg)
 
@@ -181,6 +191,8 @@ class StructureNode:
             print(f"{NAME}: coupled to flow_node ({fi.model}, {fi.n_states} states); {cfg.n_windows} windows, "
                   f"{cfg.coupling} coupling, acceleration {cfg.accel}, tol {cfg.tol:g}", file=sys.stderr, flush=True)
             acc = make_accelerator(cfg.accel)
+            newton = isinstance(acc, InterfaceNewton)
+            shift = np.zeros(6)  # interface Newton: the last window's accepted motion less its last one sent
             self._publish_state(part, part.f_n, 0, 0.0)
             self.last_window = 0
             wall0 = time.perf_counter()
@@ -190,12 +202,19 @@ class StructureNode:
 
                 def exchange(k, q, qd, n=n, tau=tau):
                     t0 = time.perf_counter()
-                    self._publish_motion(n, k, tau, q, qd)
+                    self._publish_motion(n, k, tau, q, qd, newton, shift if k == 0 else None)
                     msg = self._wait_loads(n, k, cfg.peer_timeout)
                     self.round_trips.append(time.perf_counter() - t0)
-                    return msg.f
+                    if not newton:
+                        return msg.f
+                    if len(msg.jacobian) != 18:
+                        raise Fault(f"loads for step {n} iteration {k} carry {len(msg.jacobian)} Jacobian values "
+                                    "where interface Newton needs 18")
+                    return msg.f, np.reshape(msg.jacobian, (3, 6))
 
                 res = coupled_window(part, exchange, cfg.coupling, acc, cfg.tol, cfg.max_iterations)
+                if newton:
+                    shift = res.shift
                 part.commit(res.s, res.f_flow)
                 self.last_window = n
                 iterations.append(res.iterations)

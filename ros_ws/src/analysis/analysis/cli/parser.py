@@ -163,8 +163,11 @@ def build_parser() -> Parser:
     p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
     _gust_option(p)
     p.add_argument("--coupling", choices=COUPLINGS, default="implicit")
-    p.add_argument("--accel", choices=ACCELERATIONS, default="iqn-ils", help="interface acceleration (implicit)")
-    p.add_argument("--tol", type=finite, default=1e-10, help="interface residual tolerance (default 1e-10)")
+    p.add_argument("--accel", choices=ACCELERATIONS, default="iqn-ils",
+                   help="interface acceleration (implicit); newton: interface Newton with the flow's Jacobian")
+    p.add_argument("--tol", type=finite, default=None,
+                   help="interface residual tolerance (default 1e-10; with --accel newton the loads' predicted "
+                        "change, default 1e-5)")
     p.add_argument("--max-iterations", type=int, default=50, help="coupling iterations per window (default 50)")
     p.add_argument("--peer-timeout", type=finite, default=10.0, help="seconds a node waits for its peer (default 10)")
     p.add_argument("--bag", required=True, metavar="DIR", help="run folder: params/, logs/, bag/, run.json")

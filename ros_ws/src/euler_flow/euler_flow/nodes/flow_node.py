@@ -3,7 +3,10 @@
 It announces itself with FlowInfo (the terms its model folds into the structure), then answers
 every Motion(step, iteration) with the Loads of the same step and iteration: it advances its
 aerodynamic state over the window for that motion from its committed levels (so a repeated
-iteration rolls back), and commits its last trial when the next window starts.  With a gust
+iteration rolls back), and commits its last trial when the next window starts.  A Motion that
+asks for the interface Jacobian (structure_node's interface Newton) is answered with dL/d(q, q')
+as well (cosim.FlowPartition.interface_jacobian), and the trial is committed moved by the shift
+the next window's first Motion carries (cosim.FlowPartition.commit_shifted).  With a gust
 (`gust`: an aero_struct.gust SPEC) its model is driven by it and the gust of every window is
 published on protocol.GUST at the window's first iteration.  A wrong step
 or iteration, a duplicate, a NaN or a silent structure beyond the timeout stops the run.
@@ -94,7 +97,7 @@ class FlowNode:
                                 git_commit=git_commit()))
         self.gate = MotionGate(cfg.dt)  # the window being iterated: gate.step
         self.f0 = None  # the loads answering the handshake
-        self.pending = None  # (w_new, q, qd) of the last trial of the current window
+        self.pending = None  # (w_new, q, qd, dw/dm or None) of the last trial of the current window
 
     @property
     def last_window(self) -> int:
@@ -113,15 +116,20 @@ class FlowNode:
             self.reply(msg, self.f0, 0, 0.0)
             return
         if kind == NEXT:
-            if self.pending is not None:
-                self.part.commit(*self.pending)  # the previous window is committed
+            if self.pending is not None:  # the previous window is committed
+                w_new, q_p, qd_p, dW = self.pending
+                if dW is None:
+                    self.part.commit(w_new, q_p, qd_p)
+                else:
+                    self.part.commit_shifted(w_new, q_p, qd_p, dW, np.asarray(msg.shift, dtype=float))
             self.pending = None
         self.gate.check_tau(msg.tau, self.part.stepper.t)
         if kind == NEXT and self.gust_pub is not None:
             self.publish_gust(msg)
         w_new, f, its, res = self.part.trial(q, qd)
-        self.pending = (w_new, q, qd)
-        self.reply(msg, f, its, res)
+        J, dW = self.part.interface_jacobian(w_new, q, qd) if msg.jacobian else ((), None)
+        self.pending = (w_new, q, qd, dW)
+        self.reply(msg, f, its, res, J)
 
     def publish_gust(self, motion) -> None:
         """Gust(step, tau, w_G/U at tau) of the window motion opens."""
@@ -129,10 +137,11 @@ class FlowNode:
         msg.header.stamp = motion.header.stamp
         self.gust_pub.publish(msg)
 
-    def reply(self, motion, f, iterations: int, residual: float) -> None:
-        """Loads(f) answering motion: the same step, iteration, tau and stamp."""
+    def reply(self, motion, f, iterations: int, residual: float, jacobian=()) -> None:
+        """Loads(f) answering motion: the same step, iteration, tau and stamp (and dL/dm where asked)."""
         msg = self._Loads(step=int(motion.step), iteration=int(motion.iteration), tau=float(motion.tau),
-                          f=np.asarray(f, dtype=float), flow_iterations=int(iterations), flow_residual=float(residual))
+                          f=np.asarray(f, dtype=float), flow_iterations=int(iterations), flow_residual=float(residual),
+                          jacobian=np.ravel(jacobian).astype(float))
         msg.header.stamp = motion.header.stamp
         self.loads_pub.publish(msg)
 
