@@ -25,8 +25,16 @@ from rclpy.executors import ExternalShutdownException
 
 from .. import __version__
 from ..checks import InputError
-from ..cosim import (ACCELERATIONS, COUPLINGS, CouplingError, InterfaceNewton, StructurePartition, coupled_window,
-                     default_tol, make_accelerator)
+from ..cosim import (
+    ACCELERATIONS,
+    COUPLINGS,
+    CouplingError,
+    InterfaceNewton,
+    StructurePartition,
+    coupled_window,
+    default_tol,
+    make_accelerator,
+)
 from ..integrate import MarchError
 from ..section import SectionParams, Transducer
 from . import protocol
