@@ -241,6 +241,7 @@ class FlowPartition:
         self.stepper = None
         self.q_n = self.qd_n = None
         self._interface = weakref.WeakKeyDictionary()  # Newton's factor -> (dL/dm, dw/dm)
+        self._last = None  # (w, m, dw/dm) of the window's last newton_trial
         self.interface_jacobians = 0  # how many were made
 
     def start(self, q0: np.ndarray, qd0: np.ndarray) -> np.ndarray:
@@ -250,24 +251,36 @@ class FlowPartition:
         self.q_n, self.qd_n = q0, qd0
         return self.aero.loads(self.stepper.x, q0, qd0)
 
-    def trial(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, float]:
-        """(w_new, loads, Newton iterations, residual) for the motion (q, q') at level n+1."""
+    def trial(self, q: np.ndarray, qd: np.ndarray, guess: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray, int, float]:
+        """(w_new, loads, Newton iterations, Newton's last update) for the motion (q, q') at level n+1;
+        guess: Newton's start (default the stepper's predictor).  The last update's max-norm is the
+        step's remaining error over Newton's contraction estimate (integrate.Newton); no residual is
+        evaluated beyond Newton's own, which would cost one more right-hand side a trial."""
         aero, st = self.aero, self.stepper
         F = lambda w, t: aero.rhs(w, q, qd, t)  # noqa: E731
         jac = TrackedJacobian(lambda w: aero.jacobian_blocks(w, q, qd)["R_w"])
         F_n = aero.rhs(st.x, self.q_n, self.qd_n, st.t) if st.x_prev is None else None
         its0 = self.newton.stats["newton_iterations"]
-        w_new = st.trial(F, jac, F_n)
+        w_new = st.trial(F, jac, F_n, guess)
         iterations = self.newton.stats["newton_iterations"] - its0
         if self.library is not None and jac.x is not None and st.x_prev is not None:
             self.library.add(jac.x, q, qd, self.newton)  # Newton factorised (BDF2 step)
-        # residual of the step's equations at the accepted w_new
-        h = self.dt
-        if st.x_prev is None:
-            G = w_new - 0.5 * h * F(w_new, st.t + h) - st.x - 0.5 * h * F_n
-        else:
-            G = w_new - (2.0 * h / 3.0) * F(w_new, st.t + h) - (4.0 * st.x - st.x_prev) / 3.0
-        return w_new, aero.loads(w_new, q, qd), iterations, float(np.abs(G).max())
+        return w_new, aero.loads(w_new, q, qd), iterations, float(self.newton.last_update)
+
+    def newton_trial(self, q: np.ndarray, qd: np.ndarray):
+        """trial and interface_jacobian for interface Newton: (w_new, loads, Newton iterations, last
+        update, dL/dm, dw/dm).  A later trial of the window starts from the last one moved by
+        dw/dm (its error second order in the motion's change), and Newton carries its contraction
+        estimate across trials as the monolithic march does: interface Newton needs no repeatable
+        map from motion to loads, where the fixed-point accelerations do."""
+        self.newton.carry_contraction = True
+        m = np.concatenate([q, qd])
+        guess = None if self._last is None else self._last[0] + self._last[2] @ (m - self._last[1])
+        w, f, its, update = self.trial(q, qd, guess)
+        J, dW = self.interface_jacobian(w, q, qd)
+        self._last = (w, m, dW)
+        return w, f, its, update, J, dW
 
     def interface_jacobian(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(dL/dm 3 x 6, dw/dm n x 6) of the window's answer (module docstring) through the factor
@@ -289,6 +302,7 @@ class FlowPartition:
         self.commit(w_new + dW @ shift, q + shift[0:3], qd + shift[3:6])
 
     def commit(self, w_new: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
+        self._last = None
         self.stepper.commit(w_new)
         self.q_n, self.qd_n = np.array(q, dtype=float), np.array(qd, dtype=float)
         if self.library is not None:
@@ -375,16 +389,17 @@ def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows
         last = {}
 
         def exchange(k, q, qd):
-            w, f, _, _ = flow.trial(q, qd)
-            last["flow"] = (w, q, qd)
             if not newton:
+                w, f, _, _ = flow.trial(q, qd)
+                last["flow"] = (w, q, qd)
                 return f
-            J, last["dW"] = flow.interface_jacobian(w, q, qd)
+            w, f, _, _, J, dW = flow.newton_trial(q, qd)
+            last["flow"] = (w, q, qd, dW)
             return f, J
 
         res = coupled_window(structure, exchange, coupling, acc, tol, max_iterations)
         if newton:
-            flow.commit_shifted(*last["flow"], last["dW"], res.shift)
+            flow.commit_shifted(*last["flow"], res.shift)
         else:
             flow.commit(*last["flow"])
         structure.commit(res.s, res.f_flow)

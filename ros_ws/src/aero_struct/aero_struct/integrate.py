@@ -97,6 +97,7 @@ class Newton:
         self.lu = None
         self.gamma = None
         self.eta = 1.0  # rho/(1 - rho) of the last observed contraction (1: none observed)
+        self.last_update = math.nan  # max-norm of the last accepted solve's last update
         self._ident = None
         self.stats = {"newton_iterations": 0, "factorisations": 0, "split_steps": 0}
 
@@ -129,7 +130,7 @@ class Newton:
                         break
                     eta = rho / (1.0 - rho)
                 if eta * nd <= tol:
-                    self.eta = eta
+                    self.eta, self.last_update = eta, nd
                     return yk
                 prev = nd
             if refactored:
@@ -182,15 +183,16 @@ class BDF2:
         levels = [self.x, self.x_prev, *self.older]
         return EXTRAPOLATION[len(levels) - 1] @ np.array(levels)
 
-    def trial(self, F, jac, F_n: np.ndarray | None = None) -> np.ndarray:
-        """Level n+1 with x' = F(x, t) at t_{n+1}; F_n = F at level n (first step only)."""
+    def trial(self, F, jac, F_n: np.ndarray | None = None, guess: np.ndarray | None = None) -> np.ndarray:
+        """Level n+1 with x' = F(x, t) at t_{n+1}; F_n = F at level n (first step only); guess: where
+        a BDF2 step's Newton starts (default the predictor)."""
         h, t1 = self.dt, self.t + self.dt
         if self.x_prev is None:
             x_new = self._start(F, jac, F(self.x, self.t) if F_n is None else F_n)
         else:
+            start = self.predictor() if guess is None else guess
             try:
-                x_new = self.newton.solve(F, jac, self.predictor(), (4.0 * self.x - self.x_prev) / 3.0, 2.0 * h / 3.0,
-                                          t1)
+                x_new = self.newton.solve(F, jac, start, (4.0 * self.x - self.x_prev) / 3.0, 2.0 * h / 3.0, t1)
             except MarchError:
                 x_new = self._start(F, jac, F(self.x, self.t), 2)
         if not np.isfinite(x_new).all():

@@ -126,10 +126,12 @@ class FlowNode:
         self.gate.check_tau(msg.tau, self.part.stepper.t)
         if kind == NEXT and self.gust_pub is not None:
             self.publish_gust(msg)
-        w_new, f, its, res = self.part.trial(q, qd)
-        J, dW = self.part.interface_jacobian(w_new, q, qd) if msg.jacobian else ((), None)
+        if msg.jacobian:
+            w_new, f, its, update, J, dW = self.part.newton_trial(q, qd)
+        else:
+            (w_new, f, its, update), J, dW = self.part.trial(q, qd), (), None
         self.pending = (w_new, q, qd, dW)
-        self.reply(msg, f, its, res, J)
+        self.reply(msg, f, its, update, J)
 
     def publish_gust(self, motion) -> None:
         """Gust(step, tau, w_G/U at tau) of the window motion opens."""
@@ -137,10 +139,10 @@ class FlowNode:
         msg.header.stamp = motion.header.stamp
         self.gust_pub.publish(msg)
 
-    def reply(self, motion, f, iterations: int, residual: float, jacobian=()) -> None:
+    def reply(self, motion, f, iterations: int, update: float, jacobian=()) -> None:
         """Loads(f) answering motion: the same step, iteration, tau and stamp (and dL/dm where asked)."""
         msg = self._Loads(step=int(motion.step), iteration=int(motion.iteration), tau=float(motion.tau),
-                          f=np.asarray(f, dtype=float), flow_iterations=int(iterations), flow_residual=float(residual),
+                          f=np.asarray(f, dtype=float), flow_iterations=int(iterations), flow_update=float(update),
                           jacobian=np.ravel(jacobian).astype(float))
         msg.header.stamp = motion.header.stamp
         self.loads_pub.publish(msg)
