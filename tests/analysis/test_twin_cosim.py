@@ -129,3 +129,28 @@ def test_a_twin_on_the_flow_model_keeps_up(tmp_path):
     alone = rom.march(t_end, 0.2, "bdf2")
     # the same reduced model and stepper in another process: equal to round-off
     np.testing.assert_allclose(twin.q, alone.q, rtol=0, atol=1e-12)
+
+
+@pytest.mark.slow  # the paper mesh: about 3 minutes distributed and 1.5 minutes monolithic on 2 cores
+def test_the_whole_distributed_flow_model_run_with_the_twin(tmp_path):
+    """3000 tau on 96x32 distributed by interface Newton, the twin (free, the flow model's reduced
+    model built at start-up) and the recorder: every window recorded and followed by the twin, and
+    the cycle the monolithic march's to 1e-6 relative (issue 15's acceptance)."""
+    from aero_struct.cycles import measure_cycle
+    from analysis.report import analyse
+    from euler_flow.march import march
+
+    run_dir, t_end, window = tmp_path / "run", 3000.0, 1000.0
+    rec = launch(run_dir, StructureConfig(section=SEC, t_end=t_end, accel="newton"),
+                 FlowConfig(aero="euler", section=SEC), domain_id=domain(8), quiet=True,
+                 twin=RomConfig(aero="euler", section=SEC, t_end=t_end, basis_at=7.0))
+    assert rec["status"] == "ok", rec
+    res, cmp = analyse(run_dir, window=window), compare(run_dir, window=window)
+    assert res["complete"] and res["gaps"] == 0 and res["windows"] == 15000
+    assert cmp["twin_windows"] == 15000 and cmp["gaps"] == 0 and cmp["max_lag_windows"] <= 1
+    sec, tr = SectionParams(), Transducer("plunge", 0.2, 1.0)
+    mono = march(CoupledSystem(sec, tr, EulerFlow(sec, mach=0.10, mesh="96x32"), 7.0), 0.2, 15000, window=15000)
+    y = mono.y
+    m = measure_cycle(mono.t, y[:, 1], y[:, 0], y[:, 2], y[:, 6], tr.power(y[:, 6]), window, tr.common_factor(sec))
+    for key in ("alpha", "xi", "v", "power", "period"):  # measured 2.3e-7 at most (benchmarks/cosim.py)
+        assert res[key] == pytest.approx(getattr(m, key), rel=1e-6), key

@@ -29,7 +29,9 @@ step under the linearised loads
     f(s) = L(m_k) + dL/dm (m(s) - m_k),
 
 which gives m_{k+1}.  The window is accepted when the loads' predicted change is within the
-tolerance, |dL/dm (m_{k+1} - m_k)| <= tol max(|f|, F_FLOOR), as Newton accepts its last update;
+tolerance, |dL/dm (m_{k+1} - m_k)| <= tol max(|f|, |f|_run, F_FLOOR), as Newton accepts its last
+update (|f|_run: the largest loads committed so far, as Newton's tolerance is relative to the
+state's largest entry, so that loads passing near zero do not ask for more exchanges);
 the flow then commits w(m_k) + dw/dm (m_{k+1} - m_k), the state of the accepted motion to second
 order in the update.  With the predictor's error of order dt^4 the first exchange nearly always
 suffices: one flow solve a window, as the monolithic march makes one Newton solve a step.
@@ -54,10 +56,11 @@ F_FLOOR = 1e-12
 #: the implicit coupling's tolerance on the interface residual
 IMPLICIT_TOL = 1e-10
 #: interface Newton's tolerance on the loads' predicted change (module docstring).  Measured on the
-#: flow model (32x10, U* 7, 1500 windows), the loads' true interface residual after acceptance
-#: (a further flow solve at the accepted motion) had median 3.2e-10 and maximum 1.4e-8 at 1e-5, where
-#: the first exchange sufficed in 97 % of the windows after the start; at 1e-6, 2.5e-12 and 1.6e-9
-#: with 1.58 exchanges a window.  On strip theory the flow is linear, its Jacobian exact, and the
+#: flow model (32x10, U* 7, 1500 windows), with a further flow solve at each accepted motion: the
+#: loads' true interface residual had median 1.5e-9 of |f| (6e-11 of the run's largest loads) at
+#: 1e-5, with 1.017 exchanges a window (1.000 after the first 500); at 1e-6, 7.3e-10 with 1.175;
+#: at 1e-7, 5.6e-11 with 1.491.  Its largest, 1.1e-7 of the run's loads at every tolerance, is the
+#: flow's own Newton tolerance.  On strip theory the flow is linear, its Jacobian exact, and the
 #: accepted window is the monolithic one to round-off at any tolerance.
 NEWTON_TOL = 1e-5
 
@@ -173,6 +176,7 @@ class StructurePartition:
         s0[1] = alpha0
         self.stepper = BDF2(s0, dt)
         self.f_n = self.f_prev = None  # committed loads at levels n and n-1
+        self.f_scale = 0.0  # the largest |f| committed so far (interface Newton's scale)
         self.step = 0
 
     @property
@@ -186,6 +190,7 @@ class StructurePartition:
     def start(self, f0: np.ndarray) -> None:
         """Loads at the initial state (the flow's answer to the handshake)."""
         self.f_n = np.array(f0, dtype=float)
+        self.f_scale = float(np.linalg.norm(self.f_n))
 
     def predict_loads(self) -> np.ndarray:
         """Linear extrapolation 2 f_n - f_{n-1} (f_n on the first window)."""
@@ -221,6 +226,7 @@ class StructurePartition:
         """Accept s_new; f_flow, the flow's loads at the new level, seeds the next prediction."""
         self.stepper.commit(s_new)
         self.f_prev, self.f_n = self.f_n, np.array(f_flow, dtype=float)
+        self.f_scale = max(self.f_scale, float(np.linalg.norm(self.f_n)))
         self.step += 1
 
 
@@ -365,7 +371,7 @@ def newton_window(structure: StructurePartition,
         dm = s[0:6] - m
         df = J @ dm
         f = f_k + df
-        res = float(np.linalg.norm(df) / max(np.linalg.norm(f), F_FLOOR))
+        res = float(np.linalg.norm(df) / max(np.linalg.norm(f), structure.f_scale, F_FLOOR))
         if res <= tol:
             return WindowResult(s, f, f, k + 1, res, dm)
         m = s[0:6]
