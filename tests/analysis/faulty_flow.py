@@ -30,7 +30,7 @@ class FaultyFlow(FlowNode):
         self.fault, self.at, self.seconds = fault, at, seconds
         self.silent = False
 
-    def reply(self, motion, f, iterations: int, residual: float) -> None:
+    def reply(self, motion, f, iterations: int, update: float, jacobian=()) -> None:
         if (motion.step, motion.iteration) == (self.at, 0):
             if self.fault == "silent":
                 self.silent = True
@@ -44,11 +44,11 @@ class FaultyFlow(FlowNode):
                 f = np.array(f, dtype=float)
                 f[0] = math.nan
             elif self.fault == "duplicate":
-                super().reply(motion, f, iterations, residual)
+                super().reply(motion, f, iterations, update, jacobian)
             elif self.fault == "delay":
                 time.sleep(self.seconds)
         if not self.silent:
-            super().reply(motion, f, iterations, residual)
+            super().reply(motion, f, iterations, update, jacobian)
 
     def silence_limit(self) -> float:
         return math.inf if self.silent else super().silence_limit()

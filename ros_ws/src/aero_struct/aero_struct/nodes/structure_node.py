@@ -108,7 +108,7 @@ class StructureNode:
         self.transducer = Transducer(cfg.mount, cfg.chi, cfg.r)
         self.session = session or RunSession(NAME)
         self.rt = rt or NodeRuntime(NAME, domain_id, session=session)
-        self.last_window = None  # the last committed window
+        self.last_window = None  # the last window committed and published
         self._Motion, self._State, self._Clock = Motion, CommittedState, Clock
         self.motion_pub = self.rt.publisher(Motion, protocol.MOTION, protocol.DATA_QOS)
         self.state_pub = self.rt.publisher(CommittedState, protocol.STATE, protocol.DATA_QOS)
@@ -205,12 +205,28 @@ class StructureNode:
             self.last_window = 0
             wall0 = time.perf_counter()
             iterations = []
+            committed = None  # the last window's (loads, iterations, residual), published once the next motion is out
+
+            def publish_committed():
+                """CommittedState and /clock of the last window, the recorder's watch and the progress:
+                done while flow_node solves the next window's first motion, so that they cost no wall time."""
+                self._publish_state(part, *committed)
+                self.last_window = part.step  # the last window published (what a recording can hold)
+                self._watch_recorder(part.step)
+                line = f"window {part.step} tau {part.tau:.6g} iterations {committed[1]} residual {committed[2]:.3e}"
+                if cfg.progress_every and part.step % cfg.progress_every == 0:
+                    print(f"{NAME}: {line}", file=sys.stderr, flush=True)
+                self.session.progress(window=part.step, windows=cfg.n_windows, tau=part.tau,
+                                      wall_s=time.perf_counter() - wall0)
+
             for n in range(1, cfg.n_windows + 1):
                 tau = part.tau + cfg.dt
 
                 def exchange(k, q, qd, n=n, tau=tau):
                     t0 = time.perf_counter()
                     self._publish_motion(n, k, tau, q, qd, newton, shift if k == 0 else None)
+                    if k == 0 and committed is not None:
+                        publish_committed()
                     msg = self._wait_loads(n, k, cfg.peer_timeout)
                     self.round_trips.append(time.perf_counter() - t0)
                     if not newton:
@@ -224,14 +240,9 @@ class StructureNode:
                 if newton:
                     shift = res.shift
                 part.commit(res.s, res.f_flow)
-                self.last_window = n
                 iterations.append(res.iterations)
-                self._publish_state(part, res.f, res.iterations, res.residual)
-                self._watch_recorder(n)
-                line = f"window {n} tau {part.tau:.6g} iterations {res.iterations} residual {res.residual:.3e}"
-                if cfg.progress_every and n % cfg.progress_every == 0:
-                    print(f"{NAME}: {line}", file=sys.stderr, flush=True)
-                self.session.progress(window=n, windows=cfg.n_windows, tau=part.tau, wall_s=time.perf_counter() - wall0)
+                committed = (res.f, res.iterations, res.residual)
+            publish_committed()  # the last window's
             wall = time.perf_counter() - wall0
             if cfg.wait_done:
                 self.rt.wait.until(lambda: self._check_peers() or self._reported("done", cfg.wait_done),
