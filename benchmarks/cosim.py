@@ -9,7 +9,7 @@ trip.  Acceptance (issue 3): the 3000-tau distributed run under 60 s.  With --tw
 with the live twin (rom_node, free): its wall time per window against the run without, and the
 twin's windows and its largest lag behind the full model, from the recording.
 
-    .venv/bin/python benchmarks/cosim.py [--t-end T] [--accel iqn-ils] [--twin]
+    .venv/bin/python benchmarks/cosim.py [--t-end T] [--accel newton] [--twin]
 
 With --aero euler (issue 15, items 1 and 2), the flow model on --mesh (default 96x32) at the same
 case, 3000 tau at dt 0.2: the monolithic march (euler_flow.march), the distributed run with
@@ -44,7 +44,7 @@ def euler_benchmark(a):
     from euler_flow.march import march
 
     sec, tr = SectionParams(), Transducer("plunge", 0.2, 1.0)
-    accel = a.accel or "newton"
+    accel = a.accel
     fl = EulerFlow(sec, mach=0.10, mesh=a.mesh)
     n = int(round(a.t_end / 0.2))
     window = min(1000.0, a.t_end / 3)
@@ -108,12 +108,11 @@ def main():
     ap.add_argument("--t-end", type=float, default=3000.0)
     ap.add_argument("--compare-t-end", type=float, default=300.0,
                     help="euler: the in-process comparison of the accelerations over this long (default 300)")
-    ap.add_argument("--accel", default=None, help="the distributed run's acceleration (default iqn-ils; euler: newton)")
+    ap.add_argument("--accel", default="newton", help="the distributed run's acceleration (default newton)")
     ap.add_argument("--twin", action="store_true", help="also the distributed run with rom_node (free twin)")
     a = ap.parse_args()
     if a.aero == "euler":
         return euler_benchmark(a)
-    a.accel = a.accel or "iqn-ils"
     sec, tr = SectionParams(), Transducer("plunge", 0.2, 1.0)
     aero = StripTheory(sec)
     n = int(round(a.t_end / 0.2))

@@ -16,8 +16,9 @@ structure_node:
     t_end: 3000.0
     alpha0: 0.01          # initial pitch disturbance, rad
     coupling: implicit    # explicit or implicit
-    accel: iqn-ils        # none, aitken or iqn-ils (implicit only)
-    tol: 1.0e-10          # interface residual |f_out - f_in| / |f_out|
+    accel: newton         # none, aitken, iqn-ils or newton (implicit only)
+    # tol: 1.0e-5         # newton: the loads' predicted change (default 1e-5); the others: the interface
+                          # residual |f_out - f_in| / |f_out| (default 1e-10)
     max_iterations: 50
     peer_timeout: 10.0    # seconds to wait for flow_node's answer
     startup_timeout: 60.0

@@ -15,7 +15,7 @@ export MPLBACKEND=Agg
 RUN=results/demo_cosim
 rm -rf "$RUN"
 .venv/bin/aeroharvest cosim --aero strip --ustar 7.0 --mount plunge --chi 0.2 --r 1.0 --t-end 3000 \
-    --coupling implicit --accel iqn-ils --twin free --bag "$RUN"
+    --coupling implicit --accel newton --twin free --bag "$RUN"
 echo
 .venv/bin/aeroharvest report "$RUN"
 echo

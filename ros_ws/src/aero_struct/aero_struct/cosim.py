@@ -340,9 +340,7 @@ def coupled_window(structure: StructurePartition,
     The caller commits the flow's last trial and calls structure.commit(result.s, result.f_flow).
     """
     acc = accelerator if accelerator is not None else Accelerator()
-    if isinstance(acc, InterfaceNewton):
-        if coupling != "implicit":
-            raise InputError("interface Newton iterates a window: it needs the implicit coupling")
+    if isinstance(acc, InterfaceNewton) and coupling == "implicit":
         return newton_window(structure, exchange, tol, max_iterations)
     acc.reset()
     f = structure.predict_loads()
@@ -381,14 +379,14 @@ def newton_window(structure: StructurePartition,
 
 
 def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows: int, coupling: str = "implicit",
-                   accel: str = "iqn-ils", tol: float | None = None, max_iterations: int = 50
+                   accel: str = "newton", tol: float | None = None, max_iterations: int = 50
                    ) -> tuple[np.ndarray, np.ndarray]:
     """Both partitions coupled in one process, without ROS (the reference for the distributed run):
     returns the structure states s = (q, q', v) of every level (n + 1, 7) and the exchanges per window.
     tol: default_tol(accel) unless given."""
     structure.start(flow.start(structure.s[0:3], structure.s[3:6]))
     acc = make_accelerator(accel)
-    newton = isinstance(acc, InterfaceNewton)
+    newton = isinstance(acc, InterfaceNewton) and coupling == "implicit"
     tol = default_tol(accel) if tol is None else tol
     states, iterations = [structure.s.copy()], []
     for _ in range(n_windows):

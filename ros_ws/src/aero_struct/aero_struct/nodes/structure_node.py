@@ -54,7 +54,7 @@ class StructureConfig(CaseConfig):
     NAME = NAME
 
     coupling: str = "implicit"
-    accel: str = "iqn-ils"
+    accel: str = "newton"
     tol: float | None = None  # default_tol(accel)
     max_iterations: int = 50
     peer_timeout: float = 10.0
@@ -66,7 +66,7 @@ class StructureConfig(CaseConfig):
     PARAMETERS: ClassVar[dict] = {
         **CaseConfig.PARAMETERS,
         "coupling": ("explicit or implicit", None),
-        "accel": ("the implicit coupling's acceleration: none, aitken, iqn-ils or newton (interface Newton)", None),
+        "accel": ("the implicit coupling's acceleration: newton (interface Newton), none, aitken or iqn-ils", None),
         "tol": ("interface residual |f_out - f_in| / |f_out| that ends a window's iterations (newton: the loads' "
                 "predicted change); default 1e-10, newton 1e-5", REAL),
         "max_iterations": ("coupling iterations of a window at most", COUNT),
@@ -89,8 +89,6 @@ class StructureConfig(CaseConfig):
             raise InputError(f"unknown coupling {self.coupling!r}; choose one of {', '.join(COUPLINGS)}")
         if self.accel not in ACCELERATIONS:
             raise InputError(f"unknown acceleration {self.accel!r}; choose one of {', '.join(ACCELERATIONS)}")
-        if self.accel == "newton" and self.coupling != "implicit":
-            raise InputError("acceleration newton iterates a window: it needs the implicit coupling")
         if int(self.max_iterations) < 1:
             raise InputError(f"max_iterations must be >= 1, got {self.max_iterations}")
 
@@ -199,7 +197,7 @@ class StructureNode:
             print(f"{NAME}: coupled to flow_node ({fi.model}, {fi.n_states} states); {cfg.n_windows} windows, "
                   f"{cfg.coupling} coupling, acceleration {cfg.accel}, tol {cfg.tol:g}", file=sys.stderr, flush=True)
             acc = make_accelerator(cfg.accel)
-            newton = isinstance(acc, InterfaceNewton)
+            newton = isinstance(acc, InterfaceNewton) and cfg.coupling == "implicit"
             shift = np.zeros(6)  # interface Newton: the last window's accepted motion less its last one sent
             self._publish_state(part, part.f_n, 0, 0.0)
             self.last_window = 0

@@ -163,8 +163,9 @@ def build_parser() -> Parser:
     p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
     _gust_option(p)
     p.add_argument("--coupling", choices=COUPLINGS, default="implicit")
-    p.add_argument("--accel", choices=ACCELERATIONS, default="iqn-ils",
-                   help="interface acceleration (implicit); newton: interface Newton with the flow's Jacobian")
+    p.add_argument("--accel", choices=ACCELERATIONS, default="newton",
+                   help="implicit coupling: interface Newton with the flow's Jacobian (default), or the "
+                        "fixed point plain, Aitken-relaxed or IQN-ILS-accelerated")
     p.add_argument("--tol", type=finite, default=None,
                    help="interface residual tolerance (default 1e-10; with --accel newton the loads' predicted "
                         "change, default 1e-5)")
