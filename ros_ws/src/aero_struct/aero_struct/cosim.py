@@ -6,14 +6,15 @@ One time window is one BDF2 step of both partitions.  The structure partition ho
 s = (q, q', v) and solves its step for given loads f; the flow partition holds the
 aerodynamic state w and solves its step for given motion (q, q') at the new level, then
 returns f = f_a(w, q, q').  Both always step from their committed levels, so a repeated
-iteration rolls back to the checkpoint by construction.  Serial-implicit coupling iterates
-on the interface loads until
+iteration rolls back to the checkpoint by construction.  Serial-implicit coupling iterates a
+window until both partitions satisfy the monolithic BDF2 equations of CoupledSystem to its
+tolerance: by interface Newton (the default, below), or, for a flow partition that gives no
+Jacobian, by a fixed point on the interface loads (plain, Aitken or IQN-ILS) until
 
-    |f_out - f_in| / max(|f_out|, F_FLOOR) <= tol,
+    |f_out - f_in| / max(|f_out|, F_FLOOR) <= tol.
 
-at which point both partitions satisfy the monolithic BDF2 equations of CoupledSystem to that
-tolerance.  Explicit coupling makes one exchange per window with the loads extrapolated from the
-last two windows.
+Explicit coupling makes one exchange per window with the loads extrapolated from the last two
+windows.
 
 Interface Newton (acceleration "newton") solves the window as the monolithic march's Newton
 does, with the flow's exact linearisation in place of a black-box quasi-Newton.  The flow
