@@ -248,7 +248,7 @@ class FlowPartition:
         self.stepper = None
         self.q_n = self.qd_n = None
         self._interface = weakref.WeakKeyDictionary()  # Newton's factor -> (dL/dm, dw/dm)
-        self._last = None  # (w, m, dw/dm) of the window's last newton_trial
+        self._trial = None  # (w, q, q', dw/dm or None) of the window's last trial
         self.interface_jacobians = 0  # how many were made
 
     def start(self, q0: np.ndarray, qd0: np.ndarray) -> np.ndarray:
@@ -273,6 +273,7 @@ class FlowPartition:
         iterations = self.newton.stats["newton_iterations"] - its0
         if self.library is not None and jac.x is not None and st.x_prev is not None:
             self.library.add(jac.x, q, qd, self.newton)  # Newton factorised (BDF2 step)
+        self._trial = (w_new, q, qd, None)
         return w_new, aero.loads(w_new, q, qd), iterations, float(self.newton.last_update)
 
     def newton_trial(self, q: np.ndarray, qd: np.ndarray):
@@ -282,11 +283,13 @@ class FlowPartition:
         estimate across trials as the monolithic march does: interface Newton needs no repeatable
         map from motion to loads, where the fixed-point accelerations do."""
         self.newton.carry_contraction = True
-        m = np.concatenate([q, qd])
-        guess = None if self._last is None else self._last[0] + self._last[2] @ (m - self._last[1])
+        guess = None
+        if self._trial is not None and self._trial[3] is not None:
+            w0, q0, qd0, dW0 = self._trial
+            guess = w0 + dW0 @ np.concatenate([q - q0, qd - qd0])
         w, f, its, update = self.trial(q, qd, guess)
         J, dW = self.interface_jacobian(w, q, qd)
-        self._last = (w, m, dW)
+        self._trial = (w, q, qd, dW)
         return w, f, its, update, J, dW
 
     def interface_jacobian(self, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -303,13 +306,20 @@ class FlowPartition:
             self.interface_jacobians += 1
         return self._interface[lu]
 
-    def commit_shifted(self, w_new: np.ndarray, q: np.ndarray, qd: np.ndarray, dW: np.ndarray,
-                       shift: np.ndarray) -> None:
-        """Commit the trial (w_new, q, q') moved to the motion (q, q') + shift by dw/dm (interface Newton)."""
-        self.commit(w_new + dW @ shift, q + shift[0:3], qd + shift[3:6])
+    @property
+    def has_trial(self) -> bool:
+        return self._trial is not None
+
+    def commit_trial(self, shift: np.ndarray | None = None) -> None:
+        """Commit the window's last trial; after a newton_trial with interface Newton's accepted shift,
+        moved by dw/dm to the motion (q, q') + shift."""
+        w, q, qd, dW = self._trial
+        if shift is not None and dW is not None:
+            w, q, qd = w + dW @ shift, q + shift[0:3], qd + shift[3:6]
+        self.commit(w, q, qd)
 
     def commit(self, w_new: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
-        self._last = None
+        self._trial = None
         self.stepper.commit(w_new)
         self.q_n, self.qd_n = np.array(q, dtype=float), np.array(qd, dtype=float)
         if self.library is not None:
@@ -361,7 +371,7 @@ def newton_window(structure: StructurePartition,
                   tol: float = NEWTON_TOL, max_iterations: int = 50) -> WindowResult:
     """Solve one window by interface Newton (module docstring): exchange(k, q, q') sends the motion
     of iteration k and returns (loads, dL/dm).  The caller commits the flow's last trial moved by
-    dw/dm result.shift and calls structure.commit(result.s, result.f_flow)."""
+    dw/dm result.shift (FlowPartition.commit_trial) and calls structure.commit(result.s, result.f_flow)."""
     m = structure.predict_motion()
     for k in range(max_iterations):
         f_k, J = exchange(k, m[0:3], m[3:6])
@@ -390,23 +400,16 @@ def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows
     newton = isinstance(acc, InterfaceNewton) and coupling == "implicit"
     tol = default_tol(accel) if tol is None else tol
     states, iterations = [structure.s.copy()], []
+
+    def exchange(k, q, qd):
+        if not newton:
+            return flow.trial(q, qd)[1]
+        _, f, _, _, J, _ = flow.newton_trial(q, qd)
+        return f, J
+
     for _ in range(n_windows):
-        last = {}
-
-        def exchange(k, q, qd):
-            if not newton:
-                w, f, _, _ = flow.trial(q, qd)
-                last["flow"] = (w, q, qd)
-                return f
-            w, f, _, _, J, dW = flow.newton_trial(q, qd)
-            last["flow"] = (w, q, qd, dW)
-            return f, J
-
         res = coupled_window(structure, exchange, coupling, acc, tol, max_iterations)
-        if newton:
-            flow.commit_shifted(*last["flow"], res.shift)
-        else:
-            flow.commit(*last["flow"])
+        flow.commit_trial(res.shift)
         structure.commit(res.s, res.f_flow)
         states.append(structure.s.copy())
         iterations.append(res.iterations)

@@ -6,7 +6,7 @@ aerodynamic state over the window for that motion from its committed levels (so 
 iteration rolls back), and commits its last trial when the next window starts.  A Motion that
 asks for the interface Jacobian (structure_node's interface Newton) is answered with dL/d(q, q')
 as well (cosim.FlowPartition.interface_jacobian), and the trial is committed moved by the shift
-the next window's first Motion carries (cosim.FlowPartition.commit_shifted).  With a gust
+the next window's first Motion carries (cosim.FlowPartition.commit_trial).  With a gust
 (`gust`: an aero_struct.gust SPEC) its model is driven by it and the gust of every window is
 published on protocol.GUST at the window's first iteration.  A wrong step
 or iteration, a duplicate, a NaN or a silent structure beyond the timeout stops the run.
@@ -97,7 +97,6 @@ class FlowNode:
                                 git_commit=git_commit()))
         self.gate = MotionGate(cfg.dt)  # the window being iterated: gate.step
         self.f0 = None  # the loads answering the handshake
-        self.pending = None  # (w_new, q, qd, dw/dm or None) of the last trial of the current window
 
     @property
     def last_window(self) -> int:
@@ -115,22 +114,15 @@ class FlowNode:
                 self.f0 = self.part.start(q, qd)
             self.reply(msg, self.f0, 0, 0.0)
             return
-        if kind == NEXT:
-            if self.pending is not None:  # the previous window is committed
-                w_new, q_p, qd_p, dW = self.pending
-                if dW is None:
-                    self.part.commit(w_new, q_p, qd_p)
-                else:
-                    self.part.commit_shifted(w_new, q_p, qd_p, dW, np.asarray(msg.shift, dtype=float))
-            self.pending = None
+        if kind == NEXT and self.part.has_trial:  # the previous window is committed
+            self.part.commit_trial(np.asarray(msg.shift, dtype=float))
         self.gate.check_tau(msg.tau, self.part.stepper.t)
         if kind == NEXT and self.gust_pub is not None:
             self.publish_gust(msg)
         if msg.jacobian:
-            w_new, f, its, update, J, dW = self.part.newton_trial(q, qd)
+            _, f, its, update, J, _ = self.part.newton_trial(q, qd)
         else:
-            (w_new, f, its, update), J, dW = self.part.trial(q, qd), (), None
-        self.pending = (w_new, q, qd, dW)
+            (_, f, its, update), J = self.part.trial(q, qd), ()
         self.reply(msg, f, its, update, J)
 
     def publish_gust(self, motion) -> None:
