@@ -90,3 +90,32 @@ def test_interface_newton_on_strip_theory_is_the_monolithic_march_in_one_exchang
 def test_interface_newton_refuses_an_iteration_limit_it_cannot_meet():
     with pytest.raises(CouplingError, match="predicted change"):
         partitioned("implicit", "newton", tol=1e-300, max_iterations=2)
+
+
+@pytest.mark.parametrize("accel", ["newton", "iqn-ils"])
+def test_partitions_restored_from_their_checkpoints_continue_bit_for_bit(tmp_path, accel):
+    """The checkpoints of both partitions and the accelerator, through their files, continue the run
+    as if it had not stopped (the resume of flow_node and structure_node)."""
+    from aero_struct.checkpoint import read_npz, write_npz
+    from aero_struct.cosim import default_tol, make_accelerator, run_windows
+
+    def fresh():
+        return StructurePartition(SEC, TR, 7.0, AERO.structural_terms(), DT, 0.01), FlowPartition(AERO, DT)
+
+    args = ("implicit", default_tol(accel))
+    st, fp = fresh()
+    st.start(fp.start(st.s[0:3], st.s[3:6]))
+    whole, _, _ = run_windows(st, fp, 300, make_accelerator(accel), *args)
+    st, fp = fresh()
+    st.start(fp.start(st.s[0:3], st.s[3:6]))
+    acc = make_accelerator(accel)
+    first, _, shift = run_windows(st, fp, 137, acc, *args)
+    write_npz(tmp_path / "s.npz", **st.checkpoint(), **acc.state())
+    write_npz(tmp_path / "f.npz", **fp.checkpoint())
+    st, fp = fresh()
+    acc = make_accelerator(accel)
+    st.restore(read_npz(tmp_path / "s.npz"))
+    acc.restore(read_npz(tmp_path / "s.npz"))
+    fp.restore(read_npz(tmp_path / "f.npz"))
+    rest, _, _ = run_windows(st, fp, 163, acc, *args, shift=shift)
+    assert np.array_equal(np.vstack([first, rest]), whole)

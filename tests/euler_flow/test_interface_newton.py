@@ -49,3 +49,36 @@ def test_interface_newton_equals_the_monolithic_march(flow16, rtol):
     assert diff < (1e-5 if rtol == 1e-8 else 2e-8)
     assert its.max() <= 2  # measured 1.82 a window on 16x6, against IQN-ILS's 2.6 to 2.8
     assert fp.interface_jacobians == fp.newton.stats["factorisations"]  # one per factorisation
+
+
+def test_the_flow_partition_restored_from_its_checkpoint_continues_bit_for_bit(flow16, tmp_path):
+    """The flow partition's checkpoint (its pending trial, Newton's state, the kept factors rebuilt
+    from their points, the interface Jacobians from theirs) continues the run bit for bit.  Newton
+    at 3 iterations and a start at alpha 0.05, U* 8, so that it refactorises often, splits its first
+    steps and keeps several factors (measured: 37 factorisations, 3 kept)."""
+    from aero_struct.checkpoint import read_npz, write_npz
+    from aero_struct.cosim import make_accelerator, run_windows
+
+    def fresh():
+        return (StructurePartition(SEC, TR, 8.0, flow16.structural_terms(), DT, 0.05),
+                FlowPartition(flow16, DT, Newton(flow16.flow_factor, rtol=1e-8, atol=1e-15, max_iter=3)))
+
+    def started():
+        st, fp = fresh()
+        st.start(fp.start(st.s[0:3], st.s[3:6]))
+        return st, fp
+
+    st, fp = started()
+    whole, _, _ = run_windows(st, fp, 120, make_accelerator("newton"), "implicit", NEWTON_TOL)
+    made = fp.newton.stats["factorisations"]
+    st, fp = started()
+    first, _, shift = run_windows(st, fp, 37, make_accelerator("newton"), "implicit", NEWTON_TOL)
+    assert len(fp.library.kept) >= 2  # the library is part of what is restored
+    write_npz(tmp_path / "s.npz", **st.checkpoint())
+    write_npz(tmp_path / "f.npz", **fp.checkpoint())
+    st, fp = fresh()
+    st.restore(read_npz(tmp_path / "s.npz"))
+    fp.restore(read_npz(tmp_path / "f.npz"))
+    rest, _, _ = run_windows(st, fp, 83, make_accelerator("newton"), "implicit", NEWTON_TOL, shift=shift)
+    assert np.array_equal(np.vstack([first, rest]), whole)
+    assert fp.newton.stats["factorisations"] == made  # the restored factors are not counted again

@@ -47,7 +47,7 @@ import numpy as np
 
 from .aero_model import AeroModel
 from .checks import InputError
-from .integrate import BDF2, Newton, TrackedJacobian
+from .integrate import BDF2, DenseFactor, Newton, TrackedJacobian, identity_like
 from .section import SectionDynamics, SectionParams, Transducer
 
 COUPLINGS = ("explicit", "implicit")
@@ -84,6 +84,13 @@ class Accelerator:
 
     def next(self, f_in: np.ndarray, f_out: np.ndarray) -> np.ndarray:
         return f_out.copy()
+
+    def state(self) -> dict:
+        """What the accelerator carries from window to window, as arrays (none: each window starts anew)."""
+        return {}
+
+    def restore(self, cp: dict) -> None:
+        pass
 
 
 class Aitken(Accelerator):
@@ -144,6 +151,14 @@ class IQNILS(Accelerator):
         V, W = np.column_stack(self.V), np.column_stack(self.W)
         alpha = np.linalg.lstsq(V, -r, rcond=1e-12)[0]
         return f_out + W @ alpha
+
+    def state(self) -> dict:
+        """The columns kept across windows (newest first)."""
+        return {"iqn_V": np.array(self.V).reshape(len(self.V), 3), "iqn_W": np.array(self.W).reshape(len(self.W), 3)}
+
+    def restore(self, cp: dict) -> None:
+        self.V, self.W = [np.array(v) for v in cp["iqn_V"]], [np.array(w) for w in cp["iqn_W"]]
+        self.reset()
 
 
 class InterfaceNewton(Accelerator):
@@ -230,6 +245,24 @@ class StructurePartition:
         self.f_scale = max(self.f_scale, float(np.linalg.norm(self.f_n)))
         self.step += 1
 
+    def checkpoint(self) -> dict:
+        """The partition after a commit, as arrays: its levels, the loads of levels n and n-1, and
+        Newton's state with the inverse it holds (7 x 7), so that restore() continues it bit for bit."""
+        newton = self.stepper.newton
+        return {**self.stepper.state(), **newton.state(), "step": np.array(self.step),
+                "newton_inverse": np.zeros((0, 7, 7)) if newton.lu is None else newton.lu.inverse[None],
+                "f_n": self.f_n, "f_prev": np.zeros((0, 3)) if self.f_prev is None else self.f_prev[None],
+                "f_scale": np.array(self.f_scale)}
+
+    def restore(self, cp: dict) -> None:
+        """The state of checkpoint() (in place of start())."""
+        self.stepper.restore(cp)
+        inv = cp["newton_inverse"]
+        self.stepper.newton.restore(cp, DenseFactor.from_inverse(inv[0]) if len(inv) else None)
+        self.step, self.f_scale = int(cp["step"]), float(cp["f_scale"])
+        self.f_n = np.array(cp["f_n"], dtype=float)
+        self.f_prev = np.array(cp["f_prev"][0], dtype=float) if len(cp["f_prev"]) else None
+
 
 class FlowPartition:
     """The aerodynamic model over one window for a given motion at the new level.
@@ -247,7 +280,8 @@ class FlowPartition:
         self.library = aero.factor_library()
         self.stepper = None
         self.q_n = self.qd_n = None
-        self._interface = weakref.WeakKeyDictionary()  # Newton's factor -> (dL/dm, dw/dm)
+        self._interface = weakref.WeakKeyDictionary()  # Newton's factor -> (dL/dm, dw/dm, (w, q, q') of them)
+        self._points = weakref.WeakKeyDictionary()  # Newton's factor -> (w, q, q', gamma) it was made at
         self._trial = None  # (w, q, q', dw/dm or None) of the window's last trial
         self.interface_jacobians = 0  # how many were made
 
@@ -271,8 +305,10 @@ class FlowPartition:
         its0 = self.newton.stats["newton_iterations"]
         w_new = st.trial(F, jac, F_n, guess)
         iterations = self.newton.stats["newton_iterations"] - its0
-        if self.library is not None and jac.x is not None and st.x_prev is not None:
-            self.library.add(jac.x, q, qd, self.newton)  # Newton factorised (BDF2 step)
+        if jac.x is not None:  # Newton factorised
+            self._points[self.newton.lu] = (jac.x, q, qd, self.newton.gamma)
+            if self.library is not None and st.x_prev is not None:  # a BDF2 step's factor
+                self.library.add(jac.x, q, qd, self.newton)
         self._trial = (w_new, q, qd, None)
         return w_new, aero.loads(w_new, q, qd), iterations, float(self.newton.last_update)
 
@@ -297,14 +333,16 @@ class FlowPartition:
         Newton holds, linearised at (w, q, q'): made once per factorisation, at its first use."""
         lu = self.newton.lu
         if lu not in self._interface:
-            b = self.aero.motion_blocks(w, q, qd)
-            gamma = self.newton.gamma
-            Rm = gamma * np.column_stack([b["R_q"], b["R_qd"]])
-            dW = np.column_stack([lu.solve(Rm[:, k]) for k in range(6)])
-            J = np.asarray(b["f_w"] @ dW) + np.hstack([b["f_q"], b["f_qd"]])
-            self._interface[lu] = (J, dW)
-            self.interface_jacobians += 1
-        return self._interface[lu]
+            self._interface_through(lu, self.newton.gamma, w, q, qd)
+        return self._interface[lu][0:2]
+
+    def _interface_through(self, lu, gamma: float, w: np.ndarray, q: np.ndarray, qd: np.ndarray) -> None:
+        b = self.aero.motion_blocks(w, q, qd)
+        Rm = gamma * np.column_stack([b["R_q"], b["R_qd"]])
+        dW = np.column_stack([lu.solve(Rm[:, k]) for k in range(6)])
+        J = np.asarray(b["f_w"] @ dW) + np.hstack([b["f_q"], b["f_qd"]])
+        self._interface[lu] = (J, dW, (w, q, qd))
+        self.interface_jacobians += 1
 
     @property
     def has_trial(self) -> bool:
@@ -324,6 +362,65 @@ class FlowPartition:
         self.q_n, self.qd_n = np.array(q, dtype=float), np.array(qd, dtype=float)
         if self.library is not None:
             self.library.select(self.q_n, self.qd_n, self.newton)
+
+    # -- checkpoints ------------------------------------------------------------------------------
+    def _factors(self) -> list:
+        """Every factor Newton holds or keeps: the library's in its order, then the held one."""
+        lus = [k.lu for k in self.library.kept] if self.library is not None else []
+        if self.newton.lu is not None and all(self.newton.lu is not lu for lu in lus):
+            lus.append(self.newton.lu)
+        return lus
+
+    def checkpoint(self) -> dict:
+        """The partition after its window's trials, before the last is committed (flow_node writes it
+        when the next window's first motion arrives, or at the end of the run), as arrays: the
+        committed levels and motion, Newton's state, the last trial, every factor Newton holds or
+        keeps by the point it was made at, and the point of each factor's interface Jacobian.
+        restore() rebuilds the factors and the Jacobians from their points (the same matrix gives
+        the same factor), so that the restored partition continues bit for bit."""
+        lus, n = self._factors(), self.stepper.x.size
+        pts = [self._points[lu] for lu in lus]
+        at = [self._interface[lu][2] if lu in self._interface else None for lu in lus]
+        held = next((i for i, lu in enumerate(lus) if lu is self.newton.lu), -1)
+        w, q, qd, dW = self._trial if self._trial is not None else (np.zeros(n), np.zeros(3), np.zeros(3), None)
+        lib = {} if self.library is None else self.library.arrays(n)
+        lib.pop("lib_x", None)  # the factors' own points (factor_w)
+        return {**self.stepper.state(), **self.newton.state(), **lib, "q_n": self.q_n, "qd_n": self.qd_n,
+                "factor_w": np.array([p[0] for p in pts]).reshape(len(pts), n),
+                "factor_q": np.array([p[1] for p in pts]).reshape(len(pts), 3),
+                "factor_qd": np.array([p[2] for p in pts]).reshape(len(pts), 3),
+                "factor_gamma": np.array([p[3] for p in pts]), "factor_held": np.array(held),
+                "jacobian_at": np.array([a is not None for a in at], dtype=bool),
+                "jacobian_w": np.array([np.zeros(n) if a is None else a[0] for a in at]).reshape(len(at), n),
+                "jacobian_q": np.array([np.zeros(3) if a is None else a[1] for a in at]).reshape(len(at), 3),
+                "jacobian_qd": np.array([np.zeros(3) if a is None else a[2] for a in at]).reshape(len(at), 3),
+                "interface_jacobians": np.array(self.interface_jacobians),
+                "trial": np.array(self._trial is not None), "trial_newton": np.array(dW is not None),
+                "trial_w": w, "trial_q": q, "trial_qd": qd}
+
+    def restore(self, cp: dict) -> None:
+        """The state of checkpoint() (in place of start())."""
+        self.stepper = BDF2(cp["bdf2_x"], self.dt, newton=self.newton)
+        self.stepper.restore(cp)
+        self.q_n, self.qd_n = np.array(cp["q_n"], dtype=float), np.array(cp["qd_n"], dtype=float)
+        lus = []
+        for w, q, qd, gamma in zip(cp["factor_w"], cp["factor_q"], cp["factor_qd"], cp["factor_gamma"]):
+            R_w = self.aero.jacobian_blocks(w, q, qd)["R_w"]
+            lus.append(self.newton.factor(identity_like(R_w) - float(gamma) * R_w))  # as Newton makes it
+            self._points[lus[-1]] = (w, q, qd, float(gamma))
+        held = int(cp["factor_held"])
+        self.newton.restore(cp, lus[held] if held >= 0 else None)
+        if self.library is not None:
+            kept = iter(lus)
+            self.library.restore({**cp, "lib_x": cp["factor_w"][:len(cp["lib_gamma"])]}, lambda x, g: next(kept))
+        for i in np.flatnonzero(cp["jacobian_at"]):
+            self._interface_through(lus[i], float(cp["factor_gamma"][i]), cp["jacobian_w"][i], cp["jacobian_q"][i],
+                                    cp["jacobian_qd"][i])
+        self.interface_jacobians = int(cp["interface_jacobians"])
+        self._trial = None
+        if cp["trial"]:
+            dW = self._interface[self.newton.lu][1] if cp["trial_newton"] else None
+            self._trial = (np.array(cp["trial_w"]), np.array(cp["trial_q"]), np.array(cp["trial_qd"]), dW)
 
 
 # -- the window ---------------------------------------------------------------------------------
@@ -396,10 +493,22 @@ def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows
     returns the structure states s = (q, q', v) of every level (n + 1, 7) and the exchanges per window.
     tol: default_tol(accel) unless given."""
     structure.start(flow.start(structure.s[0:3], structure.s[3:6]))
-    acc = make_accelerator(accel)
-    newton = isinstance(acc, InterfaceNewton) and coupling == "implicit"
-    tol = default_tol(accel) if tol is None else tol
-    states, iterations = [structure.s.copy()], []
+    s0 = structure.s.copy()
+    states, iterations, shift = run_windows(structure, flow, n_windows, make_accelerator(accel), coupling,
+                                            default_tol(accel) if tol is None else tol, max_iterations)
+    flow.commit_trial(shift)
+    return np.vstack([s0, states]), iterations
+
+
+def run_windows(structure: StructurePartition, flow: FlowPartition, n_windows: int, accelerator: Accelerator,
+                coupling: str, tol: float, max_iterations: int = 50, shift: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """n_windows windows of both partitions from where they stand (started, or restored from their
+    checkpoints), in the order of flow_node and structure_node: the flow's last trial is committed
+    when the next window starts, moved by the shift of the window that made it (shift: that of a
+    restored flow's pending trial).  Returns the structure states of the windows (n, 7), the
+    exchanges per window and the last window's shift, with the flow's last trial left pending."""
+    newton = isinstance(accelerator, InterfaceNewton) and coupling == "implicit"
 
     def exchange(k, q, qd):
         if not newton:
@@ -407,10 +516,13 @@ def run_in_process(structure: StructurePartition, flow: FlowPartition, n_windows
         _, f, _, _, J, _ = flow.newton_trial(q, qd)
         return f, J
 
+    states, iterations = [], []
     for _ in range(n_windows):
-        res = coupled_window(structure, exchange, coupling, acc, tol, max_iterations)
-        flow.commit_trial(res.shift)
+        if flow.has_trial:
+            flow.commit_trial(shift)
+        res = coupled_window(structure, exchange, coupling, accelerator, tol, max_iterations)
+        shift = res.shift
         structure.commit(res.s, res.f_flow)
         states.append(structure.s.copy())
         iterations.append(res.iterations)
-    return np.array(states), np.array(iterations)
+    return np.array(states).reshape(n_windows, 7), np.array(iterations), shift

@@ -53,6 +53,17 @@ class DenseFactor:
     def __init__(self, A: np.ndarray):
         self._inv = sla.lu_solve(sla.lu_factor(A, check_finite=False), np.eye(A.shape[0], dtype=A.dtype))
 
+    @classmethod
+    def from_inverse(cls, inv: np.ndarray) -> DenseFactor:
+        """The factor whose inverse is inv (a checkpoint's copy of .inverse)."""
+        self = cls.__new__(cls)
+        self._inv = np.array(inv)
+        return self
+
+    @property
+    def inverse(self) -> np.ndarray:
+        return self._inv
+
     def solve(self, b: np.ndarray) -> np.ndarray:
         return self._inv @ b
 
@@ -71,7 +82,7 @@ def default_factor(A):
     return SparseFactor(A) if sp.issparse(A) else DenseFactor(A)
 
 
-def _identity_like(J):
+def identity_like(J):
     return sp.identity(J.shape[0], format="csc", dtype=J.dtype) if sp.issparse(J) else np.eye(J.shape[0])
 
 
@@ -109,7 +120,7 @@ class Newton:
             if self.lu is None or self.gamma != gamma:
                 J = jac(y)
                 if self._ident is None or self._ident.shape != J.shape:
-                    self._ident = _identity_like(J)
+                    self._ident = identity_like(J)
                 self.lu = self.factor(self._ident - gamma * J)
                 self.gamma = gamma
                 self.stats["factorisations"] += 1
@@ -139,6 +150,24 @@ class Newton:
                 y = yk
             self.lu = None
             eta = 1.0
+
+
+    def state(self) -> dict:
+        """Newton's own state for a checkpoint (arrays named newton_*; its factor is the caller's)."""
+        s = self.stats
+        return {"newton_gamma": np.array(np.nan if self.gamma is None else self.gamma),
+                "newton_eta": np.array(self.eta), "newton_last_update": np.array(self.last_update),
+                "newton_carry": np.array(self.carry_contraction),
+                "newton_stats": np.array([s["newton_iterations"], s["factorisations"], s["split_steps"]])}
+
+    def restore(self, cp: dict, lu=None) -> None:
+        """The state of a checkpoint (state()), holding the factor lu (None: none held)."""
+        gamma = float(cp["newton_gamma"])
+        self.gamma = None if math.isnan(gamma) else gamma
+        self.eta, self.last_update = float(cp["newton_eta"]), float(cp["newton_last_update"])
+        self.carry_contraction = bool(cp["newton_carry"])
+        self.stats.update(zip(("newton_iterations", "factorisations", "split_steps"), map(int, cp["newton_stats"])))
+        self.lu = lu
 
 
 class TrackedJacobian:
@@ -228,6 +257,19 @@ class BDF2:
                     raise
                 parts *= 2
                 split = True
+
+    def state(self) -> dict:
+        """The committed levels for a checkpoint (arrays named bdf2_*): a stepper restored from them
+        takes exactly the steps this one would."""
+        n = self.x.size
+        return {"bdf2_t": np.array(self.t), "bdf2_x": self.x,
+                "bdf2_x_prev": np.zeros((0, n)) if self.x_prev is None else self.x_prev[None, :],
+                "bdf2_older": np.array(self.older).reshape(len(self.older), n)}
+
+    def restore(self, cp: dict) -> None:
+        self.t, self.x = float(cp["bdf2_t"]), np.array(cp["bdf2_x"], dtype=float)
+        self.x_prev = np.array(cp["bdf2_x_prev"][0], dtype=float) if len(cp["bdf2_x_prev"]) else None
+        self.older = [np.array(o, dtype=float) for o in cp["bdf2_older"]]
 
     def commit(self, x_new: np.ndarray) -> None:
         if self.x_prev is not None:

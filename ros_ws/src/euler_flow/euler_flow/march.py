@@ -28,7 +28,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +36,7 @@ from typing import Callable
 import numpy as np
 import scipy.sparse as sp
 
+from aero_struct.checkpoint import read_npz, write_npz
 from aero_struct.coupled import CoupledSystem
 from aero_struct.integrate import BDF2, MarchError, MarchResult, Newton, TrackedJacobian
 
@@ -73,26 +73,8 @@ def case_hash(system: CoupledSystem, dt: float, newton: dict, x0: np.ndarray) ->
     return h.hexdigest()[:32]
 
 
-def write_checkpoint(path: str | os.PathLike, **arrays) -> Path:
-    """Atomic npz write: a temporary file beside `path`, then os.replace."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-    return path
-
-
 def read_checkpoint(path: str | os.PathLike) -> dict:
-    with np.load(path, allow_pickle=False) as z:
-        data = {k: z[k] for k in z.files}
+    data = read_npz(path)
     if str(data.get("schema")) != CHECKPOINT_SCHEMA:
         raise ValueError(f"{path}: not a march checkpoint of schema {CHECKPOINT_SCHEMA}")
     return data
@@ -205,7 +187,7 @@ def march(
         windows_done += 1
         if checkpoint is not None:
             held = newton.lu is not None and jac.x is not None
-            write_checkpoint(
+            write_npz(
                 checkpoint, schema=np.array(CHECKPOINT_SCHEMA), case=np.array(chash), step=np.array(step),
                 tau=np.array(stepper.t), x=stepper.x, x_prev=stepper.x if stepper.x_prev is None else stepper.x_prev,
                 has_prev=np.array(stepper.x_prev is not None), records=Y[: step + 1],
