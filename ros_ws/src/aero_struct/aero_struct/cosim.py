@@ -348,6 +348,11 @@ class FlowPartition:
     def has_trial(self) -> bool:
         return self._trial is not None
 
+    def trial_loads(self) -> np.ndarray:
+        """The loads of the window's last trial."""
+        w, q, qd, _ = self._trial
+        return self.aero.loads(w, q, qd)
+
     def commit_trial(self, shift: np.ndarray | None = None) -> None:
         """Commit the window's last trial; after a newton_trial with interface Newton's accepted shift,
         moved by dw/dm to the motion (q, q') + shift."""

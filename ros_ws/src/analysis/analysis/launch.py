@@ -310,7 +310,8 @@ def supervise(run_dir: Path) -> dict:
 
     t0 = time.time()
     record = {"command": spec["command"], "domain_id": spec["domain_id"], "run_dir": str(run_dir), "started": t0,
-              "status": "running", "launcher": ProcessId.of(os.getpid()).as_dict()}
+              "status": "running", "launcher": ProcessId.of(os.getpid()).as_dict(),
+              **({"resumed": spec["resumed"]} if "resumed" in spec else {})}
     nodes: list[NodeProcess] = []
     with _Interrupts() as interrupts:
         try:

@@ -21,6 +21,7 @@ from ..section import SectionParams
 #: that must be positive has [0, inf] and its dataclass refuses 0 itself).
 REAL = "a real >= 0"
 COUNT = "an integer >= 1"
+NATURAL = "an integer >= 0"
 INT_MAX = 2**31 - 1
 
 #: The parameters that flow_node and rom_node share: the flow model's options and the start-up wait.
@@ -30,6 +31,12 @@ FLOW_MODEL = {
     "far_field": ("euler: far-field reference state, freestream, vortex or wake (default freestream)", None),
 }
 STARTUP = {"startup_timeout": ("seconds to wait for the peers at start-up", REAL)}
+#: The parameters that structure_node and flow_node share: their checkpoints and the resume.
+RESUME = {
+    "checkpoint_every": ("windows between checkpoints in the run folder (0: only the run's last window)", NATURAL),
+    "resume_window": ("continue from the checkpoints of this window (0: a fresh start; aeroharvest cosim --resume)",
+                      NATURAL),
+}
 
 
 def _default(f):
@@ -58,8 +65,8 @@ def _descriptor(name: str, ptype, description: str, bound: str | None):
     d = ParameterDescriptor(name=name, type=int(ptype), description=description, read_only=True)
     if bound == REAL:
         d.floating_point_range = [FloatingPointRange(from_value=0.0, to_value=math.inf)]
-    elif bound == COUNT:
-        d.integer_range = [IntegerRange(from_value=1, to_value=INT_MAX, step=1)]
+    elif bound in (COUNT, NATURAL):
+        d.integer_range = [IntegerRange(from_value=int(bound == COUNT), to_value=INT_MAX, step=1)]
     return d
 
 

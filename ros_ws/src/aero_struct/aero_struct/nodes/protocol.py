@@ -45,6 +45,10 @@ TOPIC_TYPES = {
     GUST: "aeroharvest_msgs/msg/Gust",
 }
 
+#: The topics whose every message belongs to one window and carries its sim time as its stamp (a
+#: recording cut after a window keeps them by that stamp: analysis.recording.truncate).
+WINDOW_TOPICS = (MOTION, LOADS, STATE, CLOCK, TWIN_STATE, TWIN_METRICS, GUST)
+
 #: Data topics: reliable, keep the last 5000 for a late-joining recorder (transient local).
 DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)

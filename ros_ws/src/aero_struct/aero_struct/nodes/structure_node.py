@@ -38,7 +38,8 @@ from ..cosim import (
 from ..integrate import MarchError
 from ..section import SectionParams, Transducer
 from . import protocol
-from .parameters import COUNT, REAL, STARTUP
+from .checkpoints import Checkpoints
+from .parameters import COUNT, REAL, RESUME, STARTUP
 from .runfolder import RunSession
 from .runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from .window import LoadsGate
@@ -62,6 +63,8 @@ class StructureConfig(CaseConfig):
     wait_ready: tuple = ()  # nodes whose 'ready' event the first window waits for (e.g. recorder, rom_node)
     wait_done: tuple = ()  # nodes whose 'done' event the end of the run waits for (the twin)
     progress_every: int = 500
+    checkpoint_every: int = 100
+    resume_window: int = 0
 
     PARAMETERS: ClassVar[dict] = {
         **CaseConfig.PARAMETERS,
@@ -75,6 +78,7 @@ class StructureConfig(CaseConfig):
         "wait_ready": ("nodes whose ready event the first window waits for, e.g. [recorder, rom_node]", None),
         "wait_done": ("nodes whose done event the end of the run waits for, e.g. [rom_node]", None),
         "progress_every": ("windows between progress lines", COUNT),
+        **RESUME,
     }
 
     def __post_init__(self) -> None:
@@ -91,6 +95,9 @@ class StructureConfig(CaseConfig):
             raise InputError(f"unknown acceleration {self.accel!r}; choose one of {', '.join(ACCELERATIONS)}")
         if int(self.max_iterations) < 1:
             raise InputError(f"max_iterations must be >= 1, got {self.max_iterations}")
+        if not 0 <= int(self.resume_window) < self.n_windows:
+            raise InputError(f"resume_window {self.resume_window} is not before the run's last window "
+                             f"{self.n_windows} (t_end {self.t_end:g}): give a later t_end")
 
 
 class StructureNode:
@@ -116,7 +123,8 @@ class StructureNode:
         self.flow_info = None
         self.rt.subscription(Loads, protocol.LOADS, self.inbox.append, protocol.DATA_QOS)
         self.rt.subscription(FlowInfo, protocol.FLOW_INFO, self._on_flow_info, protocol.LATCHED_QOS)
-        self.gate = LoadsGate()
+        self.gate = LoadsGate(cfg.resume_window)
+        self.checkpoints = Checkpoints(self.session.run_dir, NAME, cfg, cfg.checkpoint_every)
         self.recorded = 0  # the last window the recorder has reported written
         self.unrecorded: deque = deque()  # (window, when it was published) of the windows not yet reported
         self.rt.subscription(Event, protocol.RECORDER_PROGRESS, self._on_recorded, protocol.PROGRESS_QOS)
@@ -177,8 +185,8 @@ class StructureNode:
                                cfg.startup_timeout, f"{', '.join(cfg.wait_ready)} did not report ready")
 
         def attempt(k: int):
-            self._publish_motion(0, k, 0.0, part.s[0:3], part.s[3:6])
-            return self._wait_loads(0, k, 0.5)
+            self._publish_motion(part.step, k, part.tau, part.s[0:3], part.s[3:6])
+            return self._wait_loads(part.step, k, 0.5)
 
         return self.rt.wait.retry(attempt, cfg.startup_timeout,
                                   f"flow_node did not answer the start-up handshake within {cfg.startup_timeout:g} s")
@@ -192,23 +200,37 @@ class StructureNode:
             fi = self.flow_info
             folded = tuple(np.asarray(m, dtype=float).reshape(3, 3) for m in (fi.mass, fi.damping, fi.stiffness))
             part = StructurePartition(self.section, self.transducer, cfg.ustar, folded, cfg.dt, cfg.alpha0)
-            reply = self.handshake(part)
-            part.start(np.asarray(reply.f, dtype=float))
-            print(f"{NAME}: coupled to flow_node ({fi.model}, {fi.n_states} states); {cfg.n_windows} windows, "
-                  f"{cfg.coupling} coupling, acceleration {cfg.accel}, tol {cfg.tol:g}", file=sys.stderr, flush=True)
             acc = make_accelerator(cfg.accel)
             newton = isinstance(acc, InterfaceNewton) and cfg.coupling == "implicit"
             shift = np.zeros(6)  # interface Newton: the last window's accepted motion less its last one sent
-            self._publish_state(part, part.f_n, 0, 0.0)
-            self.last_window = 0
+            iterations = np.zeros(2, dtype=np.int64)  # coupling iterations of the run: sum, largest
+            origin = cfg.resume_window
+            if origin:
+                cp = self.checkpoints.read(origin)
+                part.restore(cp)
+                acc.restore(cp)
+                shift, iterations = np.array(cp["shift"]), np.array(cp["iterations"])
+                self.recorded = origin  # the recording holds the run up to here
+            reply = self.handshake(part)
+            if not origin:
+                part.start(np.asarray(reply.f, dtype=float))
+            print(f"{NAME}: coupled to flow_node ({fi.model}, {fi.n_states} states); {cfg.n_windows} windows"
+                  f"{f' from window {origin}' if origin else ''}, {cfg.coupling} coupling, acceleration {cfg.accel}, "
+                  f"tol {cfg.tol:g}", file=sys.stderr, flush=True)
+            if not origin:
+                self._publish_state(part, part.f_n, 0, 0.0)
+            self.last_window = origin
             wall0 = time.perf_counter()
-            iterations = []
             committed = None  # the last window's (loads, iterations, residual), published once the next motion is out
+            checkpoint = None  # the last window's checkpoint, written once the next motion is out
 
             def publish_committed():
-                """CommittedState and /clock of the last window, the recorder's watch and the progress:
-                done while flow_node solves the next window's first motion, so that they cost no wall time."""
+                """CommittedState and /clock of the last window, its checkpoint, the recorder's watch and
+                the progress: done while flow_node solves the next window's first motion, so that they
+                cost no wall time."""
                 self._publish_state(part, *committed)
+                if checkpoint is not None:
+                    self.checkpoints.write(part.step, **checkpoint)
                 self.last_window = part.step  # the last window published (what a recording can hold)
                 self._watch_recorder(part.step)
                 line = f"window {part.step} tau {part.tau:.6g} iterations {committed[1]} residual {committed[2]:.3e}"
@@ -217,7 +239,7 @@ class StructureNode:
                 self.session.progress(window=part.step, windows=cfg.n_windows, tau=part.tau,
                                       wall_s=time.perf_counter() - wall0)
 
-            for n in range(1, cfg.n_windows + 1):
+            for n in range(origin + 1, cfg.n_windows + 1):
                 tau = part.tau + cfg.dt
 
                 def exchange(k, q, qd, n=n, tau=tau):
@@ -238,8 +260,10 @@ class StructureNode:
                 if newton:
                     shift = res.shift
                 part.commit(res.s, res.f_flow)
-                iterations.append(res.iterations)
+                iterations = np.array([iterations[0] + res.iterations, max(iterations[1], res.iterations)])
                 committed = (res.f, res.iterations, res.residual)
+                checkpoint = (None if not (self.checkpoints.due(n) or n == cfg.n_windows) else
+                              {**part.checkpoint(), **acc.state(), "shift": shift, "iterations": iterations})
             publish_committed()  # the last window's
             wall = time.perf_counter() - wall0
             if cfg.wait_done:
@@ -249,9 +273,11 @@ class StructureNode:
                 self.rt.wait.until(lambda: self._recorder_keeping_up() and self.recorded >= cfg.n_windows, math.inf,
                                    "the recorder")
             rt = np.array(self.round_trips)
-            summary = {"windows": cfg.n_windows, "wall_s": wall, "wall_per_window_s": wall / cfg.n_windows,
-                       "iterations_mean": float(np.mean(iterations)), "iterations_max": int(np.max(iterations)),
-                       "round_trip_median_s": float(np.median(rt)), "round_trip_p99_s": float(np.percentile(rt, 99))}
+            ran = cfg.n_windows - origin  # the windows of this process (a resumed run's since its resume)
+            summary = {"windows": cfg.n_windows, "wall_s": wall, "wall_per_window_s": wall / ran,
+                       "iterations_mean": float(iterations[0] / cfg.n_windows), "iterations_max": int(iterations[1]),
+                       "round_trip_median_s": float(np.median(rt)), "round_trip_p99_s": float(np.percentile(rt, 99)),
+                       **({"resumed_from": origin} if origin else {})}
             self.session.progress(window=cfg.n_windows, windows=cfg.n_windows, tau=part.tau, wall_s=wall, final=True)
             self.rt.event("end", cfg.n_windows, json_line(summary), part.tau)
             print(f"{NAME}: end: {json_line(summary)}", file=sys.stderr, flush=True)

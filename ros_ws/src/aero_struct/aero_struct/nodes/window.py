@@ -47,35 +47,41 @@ class _Gate:
 
 
 class LoadsGate(_Gate):
-    """structure_node's check of the Loads that answer its Motion(step, iteration)."""
+    """structure_node's check of the Loads that answer its Motion(step, iteration); the handshake is
+    at step `origin` (0, or the window a resumed run continues from)."""
 
     WHAT, PEER = "loads", "flow_node"
+
+    def __init__(self, origin: int = 0) -> None:
+        super().__init__()
+        self.origin = origin
 
     def accept(self, step: int, iteration: int, got_step: int, got_iteration: int, f) -> bool:
         """Whether Loads(got_step, got_iteration, f) answers Motion(step, iteration); False for a late
         answer to an earlier handshake attempt (harmless), Fault for anything else unexpected."""
-        if got_step == 0 and step != 0:
+        if got_step == self.origin and step != self.origin:
             return False
         self._once(got_step, got_iteration)
         if got_step != step:
             raise Fault(f"loads carry step {got_step} where step {step} was expected")
-        if step != 0 and got_iteration != iteration:  # any handshake attempt may be the one answered
+        if step != self.origin and got_iteration != iteration:  # any handshake attempt may be the one answered
             raise Fault(f"loads for step {step} carry iteration {got_iteration} where {iteration} was expected")
         self._finite(got_step, got_iteration, f)  # the handshake's loads start the first window
         return True
 
 
 class MotionGate(_Gate):
-    """flow_node's check of each Motion and of its place in the windows: step 0 is the handshake
-    (its attempts carry the same motion), then each window's iterations 0, 1, ... in order."""
+    """flow_node's check of each Motion and of its place in the windows: step `origin` (0, or the
+    window a resumed run continues from) is the handshake (its attempts carry the same motion), then
+    each window's iterations 0, 1, ... in order."""
 
     WHAT, PEER = "motion", "structure_node"
 
-    def __init__(self, dt: float) -> None:
+    def __init__(self, dt: float, origin: int = 0) -> None:
         super().__init__()
-        self.dt = dt
+        self.dt, self.origin = dt, origin
         self.q0 = None  # (q, qd) of the handshake
-        self.step, self.iteration = 0, -1  # the window being iterated and its last iteration
+        self.step, self.iteration = origin, -1  # the window being iterated and its last iteration
 
     @property
     def started(self) -> bool:
@@ -86,8 +92,8 @@ class MotionGate(_Gate):
         started: ignore it), NEXT (iteration 0 of the next window) or ITERATE; Fault otherwise."""
         self._once(step, iteration)
         self._finite(step, iteration, q, qd)
-        if step == 0:
-            if self.step != 0:
+        if step == self.origin:
+            if self.step != self.origin:
                 return LATE
             if self.q0 is None:
                 self.q0 = (np.array(q, dtype=float), np.array(qd, dtype=float))

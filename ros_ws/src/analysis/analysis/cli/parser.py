@@ -158,7 +158,8 @@ def build_parser() -> Parser:
     p = sub.add_parser("cosim", help="distributed co-simulation over ROS 2 (structure, flow, recorder)")
     _common(p, ustar=True, lco=True)
     p.add_argument("--dt", type=finite, default=0.2, help="window = BDF2 step in tau (default 0.2)")
-    p.add_argument("--t-end", type=finite, default=3000.0, help="length of the run (default 3000)")
+    p.add_argument("--t-end", type=finite, default=None,
+                   help="length of the run (default 3000; with --resume the run's own)")
     p.add_argument("--window", type=finite, default=1000.0, help="measured tail for the summary (default 1000)")
     p.add_argument("--alpha0", type=finite, default=ALPHA0, help="initial pitch disturbance in rad (default 0.01)")
     _gust_option(p)
@@ -171,7 +172,10 @@ def build_parser() -> Parser:
                         "change, default 1e-5)")
     p.add_argument("--max-iterations", type=int, default=50, help="coupling iterations per window (default 50)")
     p.add_argument("--peer-timeout", type=finite, default=10.0, help="seconds a node waits for its peer (default 10)")
-    p.add_argument("--bag", required=True, metavar="DIR", help="run folder: params/, logs/, bag/, run.json")
+    p.add_argument("--bag", metavar="DIR", help="run folder of a new run: params/, logs/, bag/, run.json ...")
+    p.add_argument("--resume", metavar="DIR",
+                   help="continue the run in DIR from its last checkpoint (a run that stopped, or with a later "
+                        "--t-end one that finished); the case is the run's own")
     p.add_argument("--domain-id", type=int, default=None,
                    help="ROS_DOMAIN_ID (default: the environment's, else random)")
     p.add_argument("--twin", choices=("off", "free", "assimilate"), default="off",

@@ -12,6 +12,9 @@ from ..runs import march_steps
 from . import output
 from .case import Case
 
+#: The options of cosim that --resume takes (the case is the run's own).
+RESUME_OPTIONS = ("command", "resume", "t_end", "window", "domain_id", "detach", "json")
+
 
 def cmd_cosim(args) -> int:
     from aero_struct.nodes.runtime import domain_from_env
@@ -19,8 +22,12 @@ def cmd_cosim(args) -> int:
     from euler_flow.nodes.flow_node import FlowConfig
 
     from ..launch import LaunchError, check_namespace, launch
-    from ..report import analyse
 
+    if args.resume is not None:
+        return _resume(args)
+    if args.bag is None:
+        raise InputError("cosim needs --bag DIR (the folder of a new run) or --resume DIR (a run to continue)")
+    args.t_end = 3000.0 if args.t_end is None else args.t_end
     case = Case.from_args(args)  # checks the model's options before anything starts
     section, transducer = case.section.as_dict(), case.transducer
     check_ustar(args.ustar)  # before any node is configured
@@ -54,6 +61,35 @@ def cmd_cosim(args) -> int:
     except LaunchError as err:
         print(f"aeroharvest: cosim failed: {err} (logs in {run_dir / 'logs'})", file=sys.stderr)
         return 1
+    return _finished(args, run_dir, record)
+
+
+def _resume(args) -> int:
+    """cosim --resume DIR: the run's own case from its last checkpoint (analysis.resume)."""
+    from ..launch import LaunchError
+    from ..resume import resume
+    from .parser import build_parser
+
+    defaults = vars(build_parser().parse_args(["cosim", "--resume", args.resume]))
+    given = [k for k, v in vars(args).items() if k not in RESUME_OPTIONS and defaults.get(k) != v]
+    if given:
+        raise InputError(f"--resume continues the run's own case: --{given[0].replace('_', '-')} cannot be given with "
+                         "it (only --t-end, --window, --domain-id, --detach, --json)")
+    run_dir = Path(args.resume)
+    if not args.json:
+        print(f"co-simulation resumed in {run_dir}", file=sys.stderr, flush=True)
+    try:
+        record = resume(run_dir, args.t_end, args.domain_id, quiet=args.json, command=sys.argv, detach=args.detach)
+    except LaunchError as err:
+        print(f"aeroharvest: cosim failed: {err} (logs in {run_dir / 'logs'})", file=sys.stderr)
+        return 1
+    return _finished(args, run_dir, record)
+
+
+def _finished(args, run_dir: Path, record: dict) -> int:
+    """The end of cosim: the detached run's line, the failure's, or the recording's summary."""
+    from ..report import analyse
+
     if args.detach:
         if args.json:
             return output.emit_json(record)

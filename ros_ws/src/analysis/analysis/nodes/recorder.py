@@ -3,7 +3,7 @@
   aeroharvest-recorder --bag DIR [--topics TOPIC|TOPIC=pkg/msg/Type ...] [--metadata-json FILE_OR_JSON]
                        [--domain-id N] [--linger S] [--chunk-messages N] [--chunk-sim-time T]
                        [--executor {events,single}] [--startup-timeout S] [--idle-timeout S]
-                       [--run-dir DIR] [--owner PID]
+                       [--run-dir DIR] [--owner PID] [--continue-after N]
 
 Subscribes raw (serialized bytes, never deserialised except the events it acts on) to every topic
 of ``protocol.TOPIC_TYPES`` (or ``--topics``) with the protocol's QoS (DATA_QOS: reliable,
@@ -25,7 +25,13 @@ exit code 3.  With
 (aero_struct.nodes.runfolder).  If it is SIGKILLed, the file stays readable up to
 its last complete chunk: a chunk is flushed every ``--chunk-messages`` messages (default 2500) or
 ``--chunk-sim-time`` tau (default 50), whichever comes first (see analysis.recording).
-Bad arguments (including an existing --bag) exit 2 with one line; a failure while recording exits 1.
+With ``--continue-after N`` it continues the closed recording DIR, which holds a run up to its
+committed window N (aeroharvest cosim --resume cuts it there), in a further MCAP file of the same
+bag (BagWriter(append=True): DIR_1.mcap, ...; metadata.yaml lists them all).  It leaves out the
+resumed run's start-up handshake (Motion and Loads of step N), so that the recording holds each
+window's exchanges once.
+Bad arguments (an existing --bag, or with --continue-after a missing one) exit 2 with one line; a
+failure while recording exits 1.
 """
 from __future__ import annotations
 
@@ -54,7 +60,7 @@ from aero_struct.nodes.runtime import (
     message_class,
 )
 from aero_struct.nodes.window import Stopped
-from aeroharvest_msgs.msg import CommittedState, Event, RunInfo
+from aeroharvest_msgs.msg import CommittedState, Event, Loads, Motion, RunInfo
 
 from .. import __version__
 from ..recording import BagWriter, qos_dict
@@ -108,10 +114,14 @@ def _parse(argv: list[str] | None):
                    help="stop when no message came for S s once the run started; default 60")
     p.add_argument("--run-dir", default=None, help="the run folder: the recorder's end goes to DIR/status/")
     p.add_argument("--owner", type=int, default=None, help="the launcher's PID: the recording ends when it is gone")
+    p.add_argument("--continue-after", type=int, default=None, metavar="N",
+                   help="continue the closed recording --bag, which holds the run up to its committed window N")
     a = p.parse_node_args(argv)
     a.ros_args = [PROG, *argv]
-    if os.path.lexists(a.bag):
+    if a.continue_after is None and os.path.lexists(a.bag):
         p.error(f"--bag {a.bag} already exists")
+    if a.continue_after is not None and (a.continue_after < 1 or not os.path.isdir(a.bag)):
+        p.error(f"--continue-after {a.continue_after}: needs a window >= 1 and the recording --bag {a.bag} to continue")
     if a.domain_id is not None and not 0 <= a.domain_id <= 232:
         p.error(f"--domain-id must be in 0..232, got {a.domain_id}")
     if not a.linger >= 0:
@@ -168,15 +178,20 @@ class Recorder:
                 "python": "%d.%d.%d" % sys.version_info[:3], "ros_distro": os.environ.get("ROS_DISTRO", "kilted")}
         self.writer = BagWriter(a.bag, a.topics, qos={t: [qos_to_dict(P.publisher_qos(t))] for t in a.topics},
                                 info=info, chunk_messages=a.chunk_messages, chunk_sim_time=a.chunk_sim_time,
-                                library=f"{PROG} {__version__}")
+                                library=f"{PROG} {__version__}", append=a.continue_after is not None)
         self.deadline = self.end = self.error = None
-        self.last_window = None  # the last committed window recorded
+        self.origin = a.continue_after  # the last committed window the recording held at the start (or None)
+        self.last_window = self.origin  # the last committed window recorded
         self.started = self.last_message = time.monotonic()
         self.session = RunSession("recorder", a.run_dir, a.owner)
         self.progress_pub = None
         self.reported = -math.inf
 
     def on_message(self, topic: str, data: bytes) -> None:
+        if self.origin is not None and self.last_window == self.origin and topic in (P.MOTION, P.LOADS):
+            cls = Motion if topic == P.MOTION else Loads
+            if deserialize_message(data, cls).step == self.origin:
+                return  # the resumed run's handshake: the recording holds that window's own exchanges
         try:
             self.writer.write(topic, data, time.time_ns())
         except Exception as exc:  # disk full, closed writer ...
@@ -197,14 +212,15 @@ class Recorder:
         messages) after SIGINT or SIGTERM."""
         SIGNALS.check()
         now = time.monotonic()
-        if self.last_window is None and now - self.started > self.a.startup_timeout:
+        started = self.last_window != self.origin
+        if not started and now - self.started > self.a.startup_timeout:
             raise Stopped(f"no committed window within {self.a.startup_timeout:g} s")
-        if self.last_window is not None and self.deadline is None and now - self.last_message > self.a.idle_timeout:
+        if started and self.deadline is None and now - self.last_message > self.a.idle_timeout:
             raise Stopped(f"no message for {self.a.idle_timeout:g} s (after window {self.last_window})")
         if now - self.reported >= PROGRESS_S:
             self.reported = now
             self.progress_pub.publish(Event(node="recorder", kind="recorded", step=int(self.last_window or 0),
-                                            detail="" if self.last_window is not None else "nothing yet"))
+                                            detail="" if started else "nothing yet"))
         if now - self.last_message > max(self.a.linger, 0.5) and self.session.owner_gone():
             # the nodes stop too: what they sent before they stopped is recorded first
             raise Stopped(f"the launcher (pid {self.session.owner.pid}) is gone")
@@ -261,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         recorder = Recorder(a)
     except (OSError, ValueError) as exc:
-        sys.stderr.write(f"{PROG}: error: cannot create {a.bag}: {exc}\n")
+        sys.stderr.write(f"{PROG}: error: cannot {'continue' if a.continue_after else 'create'} {a.bag}: {exc}\n")
         return 2 if isinstance(exc, FileExistsError) else 1
     return recorder.run()
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -66,11 +67,12 @@ class Scan:
         return RecordingError(f"{self.path}: corrupt MCAP file at byte {offset}: {what}")
 
 
-def mcap_path(bag_dir: str | os.PathLike) -> Path:
-    """The MCAP file of a recording directory (or the file itself when given a .mcap path)."""
+def mcap_paths(bag_dir: str | os.PathLike) -> list[Path]:
+    """The MCAP files of a recording directory in recorded order (metadata.yaml's, else by their
+    index: a resumed run's recording continues in DIR_1.mcap, DIR_2.mcap, ...), or [the file]."""
     p = Path(bag_dir)
     if p.is_file():
-        return p
+        return [p]
     if not p.is_dir():
         raise RecordingError(f"no recording at {p}")
     meta = p / "metadata.yaml"
@@ -78,14 +80,22 @@ def mcap_path(bag_dir: str | os.PathLike) -> Path:
         try:
             info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
             names = [n for n in info.get("relative_file_paths", []) if n.endswith(".mcap")]
-            if names and (p / names[0]).is_file():
-                return p / names[0]
+            if names and all((p / n).is_file() for n in names):
+                return [p / n for n in names]
         except (yaml.YAMLError, KeyError, TypeError, AttributeError):
             pass
-    found = sorted(p.glob("*.mcap"))
+    found = sorted(p.glob("*.mcap"), key=lambda f: (int(m.group(1)) if (m := _INDEX.search(f.name)) else -1, f.name))
     if not found:
         raise RecordingError(f"no .mcap file in {p}")
-    return found[0]
+    return found
+
+
+_INDEX = re.compile(r"_(\d+)\.mcap$")
+
+
+def mcap_path(bag_dir: str | os.PathLike) -> Path:
+    """The first MCAP file of a recording directory (or the file itself when given a .mcap path)."""
+    return mcap_paths(bag_dir)[0]
 
 
 def _parse(scan: Scan, offset: int, kind: type, body: bytes):
@@ -290,14 +300,22 @@ def _summary(scan: Scan, f, start: int, end: int) -> None:
         p += 9 + length
 
 
-def read_raw(bag_dir: str | os.PathLike, topics: Iterable[str] | None = None,
-             scan: Scan | None = None) -> Iterator[RawMessage]:
+def bag_messages(bag_dir: str | os.PathLike, scans: list[Scan] | None = None) -> Iterator[tuple]:
+    """(scan, channel id, sequence, log time, publish time, payload) of every complete message of
+    every file of the recording, in recorded order; scans (if given) receives each file's Scan."""
+    for path in mcap_paths(bag_dir):
+        scan = Scan(path)
+        if scans is not None:
+            scans.append(scan)
+        for msg in scan_messages(path, scan):
+            yield (scan, *msg)
+
+
+def read_raw(bag_dir: str | os.PathLike, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
     """Serialized messages in recorded order (the recorder writes them in log-time order), up to
     the last complete chunk of a recording that was not closed."""
-    path = mcap_path(bag_dir)
-    scan = scan if scan is not None else Scan(path)
     wanted = None if topics is None else set(topics)
-    for cid, seq, log, pub, data in scan_messages(path, scan):
+    for scan, cid, seq, log, pub, data in bag_messages(bag_dir):
         ch = scan.channels[cid]
         if wanted is not None and ch.topic not in wanted:
             continue
@@ -356,25 +374,26 @@ def read_messages(bag_dir: str | os.PathLike, topics: Iterable[str] | None = Non
     Messages are rosbags dataclasses (attribute access like the rclpy ones; arrays as numpy).
     A recording whose recorder was killed is read up to its last complete chunk.
     """
-    path = mcap_path(bag_dir)
-    scan = Scan(path)
-    dec = Decoder(path)
-    for m in read_raw(path, topics, scan=scan):
-        if m.msgtype not in dec.stores:
-            for s in scan.schemas.values():
-                if s.name == m.msgtype:
-                    dec.add(s)
-        yield m.topic, m.log_time_ns, dec.decode(m.data, m.msgtype)
+    wanted = None if topics is None else set(topics)
+    decoders: dict[Path, Decoder] = {}
+    for scan, cid, _, log, _, data in bag_messages(bag_dir):
+        ch = scan.channels[cid]
+        if wanted is not None and ch.topic not in wanted:
+            continue
+        schema = scan.schemas[ch.schema_id]
+        dec = decoders.setdefault(scan.path, Decoder(scan.path))
+        dec.add(schema)
+        yield ch.topic, log, dec.decode(data, schema.name)
 
 
-def scan_counts(bag_dir: str | os.PathLike) -> tuple[Scan, dict[str, int]]:
-    """The whole file scanned (so a corrupt chunk anywhere is found): (scan, messages per topic)."""
-    path = mcap_path(bag_dir)
-    scan = Scan(path)
-    by_id: dict[int, int] = {}
-    for cid, *_ in scan_messages(path, scan):
-        by_id[cid] = by_id.get(cid, 0) + 1
-    return scan, {scan.channels[c].topic: n for c, n in by_id.items()}
+def scan_counts(bag_dir: str | os.PathLike) -> tuple[list[Scan], dict[str, int]]:
+    """Every file scanned (so a corrupt chunk anywhere is found): (each file's scan, messages per topic)."""
+    scans: list[Scan] = []
+    counts: dict[str, int] = {}
+    for scan, cid, *_ in bag_messages(bag_dir, scans):
+        topic = scan.channels[cid].topic
+        counts[topic] = counts.get(topic, 0) + 1
+    return scans, counts
 
 
 def _yaml_custom(bag_dir: str | os.PathLike) -> dict[str, str]:
@@ -399,8 +418,9 @@ def run_metadata(bag_dir: str | os.PathLike) -> dict[str, Any]:
     key of the MCAP ``aeroharvest`` metadata record (falling back to metadata.yaml custom_data when
     the file lacks it), with ``parameters`` parsed from JSON.  Works on truncated recordings.
     """
-    scan, _ = scan_counts(bag_dir)
-    data = scan.metadata.get(METADATA_RECORD)
+    scans, _ = scan_counts(bag_dir)
+    data = next((s.metadata[METADATA_RECORD] for s in reversed(scans) if METADATA_RECORD in s.metadata), None)
+    scan = scans[-1]
     if data is None:
         data = {k[len(CUSTOM_PREFIX):]: v for k, v in _yaml_custom(bag_dir).items()
                 if k.startswith(CUSTOM_PREFIX) and k != CUSTOM_PREFIX + "status"}
@@ -415,13 +435,14 @@ def run_metadata(bag_dir: str | os.PathLike) -> dict[str, Any]:
 
 
 def info(bag_dir: str | os.PathLike) -> dict[str, Any]:
-    """Counts per topic, whether the file was finalised, its complete chunks and compression, and
-    how the recording ended (None: the recorder did not close it)."""
-    scan, counts = scan_counts(bag_dir)
-    return {"path": str(scan.path), "finalised": scan.finalised, "truncated": not scan.finalised,
-            "message_count": sum(counts.values()), "chunks": scan.chunks,
-            "compression": sorted(scan.compression),
-            "topics": {ch.topic: counts.get(ch.topic, 0) for ch in scan.channels.values()},
-            "types": {ch.topic: scan.schemas[ch.schema_id].name for ch in scan.channels.values()
-                      if ch.schema_id in scan.schemas},
-            "end": scan.metadata.get(END_RECORD), "status": recording_status(bag_dir)}
+    """Counts per topic, whether every file was finalised, the complete chunks and compression, and
+    how the recording ended (its last file's end; None: the recorder did not close it)."""
+    scans, counts = scan_counts(bag_dir)
+    channels = {ch.topic: (ch, s) for s in scans for ch in s.channels.values()}
+    return {"path": str(scans[0].path), "files": [str(s.path) for s in scans],
+            "finalised": all(s.finalised for s in scans), "truncated": not scans[-1].finalised,
+            "message_count": sum(counts.values()), "chunks": sum(s.chunks for s in scans),
+            "compression": sorted(set().union(*(s.compression for s in scans))),
+            "topics": {t: counts.get(t, 0) for t in channels},
+            "types": {t: s.schemas[ch.schema_id].name for t, (ch, s) in channels.items() if ch.schema_id in s.schemas},
+            "end": scans[-1].metadata.get(END_RECORD), "status": recording_status(bag_dir)}

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .conventions import STATE_TYPE
-from .reader import Decoder, Scan, mcap_path, scan_messages
+from .reader import Decoder, bag_messages
 
 
 @dataclass
@@ -33,17 +33,17 @@ def committed_states(bag_dir: str | os.PathLike, msgtype: str = STATE_TYPE,
                      topic: str = "/aeroharvest/state") -> CommittedStates:
     """The CommittedState messages on `topic` (the full model's; the twin's is
     /aeroharvest/twin/state), as arrays sorted by step."""
-    path = mcap_path(bag_dir)
-    scan = Scan(path)
-    dec = Decoder(path)
+    scans: list = []
+    decoders: dict = {}
     rows = []
-    for cid, _, log, _, data in scan_messages(path, scan):
+    for scan, cid, _, log, _, data in bag_messages(bag_dir, scans):
         ch = scan.channels[cid]
         if ch.topic != topic:
             continue
         schema = scan.schemas.get(ch.schema_id)
         if schema is None or schema.name != msgtype:
             continue
+        dec = decoders.setdefault(scan.path, Decoder(scan.path))
         dec.add(schema)
         m = dec.decode(data, msgtype)
         rows.append((m.step, m.tau, m.q, m.qd, m.v, m.power, m.f, m.coupling_iterations,
@@ -62,4 +62,4 @@ def committed_states(bag_dir: str | os.PathLike, msgtype: str = STATE_TYPE,
     return CommittedStates(step=step[order], tau=col(1), q=col(2, width=3), qd=col(3, width=3),
                            v=col(4), power=col(5), f=col(6, width=3),
                            coupling_iterations=col(7, np.int64), interface_residual=col(8),
-                           log_time_ns=col(9, np.int64), truncated=not scan.finalised)
+                           log_time_ns=col(9, np.int64), truncated=not scans[-1].finalised)

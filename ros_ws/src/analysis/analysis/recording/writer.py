@@ -46,8 +46,43 @@ def sim_stamp_ns(data: bytes) -> int | None:
     return max(0, sec * 1_000_000_000 + nsec)
 
 
+def read_bag_metadata(bag_dir: str | os.PathLike) -> dict[str, Any]:
+    """metadata.yaml's rosbag2_bagfile_information (ValueError where there is none that parses)."""
+    try:
+        meta = yaml.safe_load((Path(bag_dir) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+        raise ValueError(f"{bag_dir}: no readable metadata.yaml ({type(exc).__name__})") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{bag_dir}: metadata.yaml holds no bag information")
+    return meta
+
+
+def bag_metadata(files: list[dict], topics: list[dict], custom: Mapping[str, str]) -> dict[str, Any]:
+    """rosbag2's metadata of a recording: files, its per-file entries (path, starting_time, duration,
+    message_count) in recorded order; topics, its topics_with_message_count entries (totals)."""
+    start = min((f["starting_time"]["nanoseconds_since_epoch"] for f in files if f["message_count"]), default=0)
+    end = max((f["starting_time"]["nanoseconds_since_epoch"] + f["duration"]["nanoseconds"] for f in files
+               if f["message_count"]), default=start)
+    return {
+        "version": ROSBAG2_VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": end - start},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": sum(f["message_count"] for f in files),
+        "topics_with_message_count": topics,
+        "compression_format": "",   # rosbag2's file/message compression; MCAP compresses its chunks
+        "compression_mode": "",
+        "relative_file_paths": [f["path"] for f in files],
+        "files": files,
+        "custom_data": dict(custom),
+        "ros_distro": "kilted",
+    }
+
+
 class BagWriter:
-    """Writes a rosbag2 directory (version 9) with one chunked MCAP file.
+    """Writes a rosbag2 directory (version 9) with one chunked MCAP file, or with append=True a
+    further file of a closed one (a resumed run's: DIR_1.mcap, DIR_2.mcap, ...; metadata.yaml then
+    lists every file, with the totals of all).
 
     ``topics`` maps topic -> message type; ``qos`` maps topic -> list of QoS dicts (see
     :func:`~.msgdefs.qos_dict`); ``info`` is the run's information (str values) stored in the MCAP
@@ -62,7 +97,7 @@ class BagWriter:
                  qos: Mapping[str, list[dict]] | None = None, info: Mapping[str, str] | None = None,
                  compression: str = COMPRESSION, chunk_messages: int = CHUNK_MESSAGES,
                  chunk_sim_time: float = CHUNK_SIM_TIME, chunk_bytes: int = CHUNK_BYTES,
-                 library: str = "aeroharvest") -> None:
+                 library: str = "aeroharvest", append: bool = False, file_index: int = 0) -> None:
         from mcap.writer import CompressionType, IndexType, Writer
 
         if compression not in COMPRESSIONS:
@@ -71,10 +106,21 @@ class BagWriter:
             raise ValueError(f"chunk bounds must be positive, got {chunk_messages} messages, "
                              f"{chunk_sim_time} sim time, {chunk_bytes} bytes")
         self.dir = Path(bag_dir)
-        if self.dir.exists():
+        self.prior_files: list[dict] = []  # the entries of the files before this one (append)
+        self.prior_topics: dict[str, int] = {}
+        if append:
+            meta = read_bag_metadata(self.dir)
+            if meta.get("custom_data", {}).get(CUSTOM_PREFIX + "status") != "closed":
+                raise ValueError(f"{self.dir}: a recording continues only once it is closed (or finalised)")
+            self.prior_files = list(meta.get("files") or [])
+            self.prior_topics = {t["topic_metadata"]["name"]: int(t["message_count"])
+                                 for t in meta.get("topics_with_message_count") or []}
+            file_index = len(self.prior_files)
+        elif self.dir.exists():
             raise FileExistsError(f"{self.dir} already exists")
-        self.dir.mkdir(parents=True)
-        self.file_name = f"{self.dir.name}_0.mcap"
+        else:
+            self.dir.mkdir(parents=True)
+        self.file_name = f"{self.dir.name}_{file_index}.mcap"
         self.path = self.dir / self.file_name
         self.info = {str(k): str(v) for k, v in (info or {}).items()}
         self.compression = compression
@@ -164,30 +210,21 @@ class BagWriter:
         self._f.close()
         self._write_yaml(status="closed", meta=meta)
 
-    def _metadata(self, status: str) -> dict[str, Any]:
+    def entry(self) -> dict[str, Any]:
+        """This file's entry in metadata.yaml's files."""
         start = self.first_ns or 0
-        duration = (self.last_ns - start + 1) if self.count else 0
+        return {"path": self.file_name, "starting_time": {"nanoseconds_since_epoch": start},
+                "duration": {"nanoseconds": (self.last_ns - start + 1) if self.count else 0},
+                "message_count": self.count}
+
+    def _metadata(self, status: str) -> dict[str, Any]:
         custom = {CUSTOM_PREFIX + k: v for k, v in self.info.items()}
         custom[CUSTOM_PREFIX + "status"] = status
-        return {
-            "version": ROSBAG2_VERSION,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": self.count,
-            "topics_with_message_count": [
-                {"topic_metadata": {"name": topic, "type": t["type"], "serialization_format": "cdr",
-                                    "offered_qos_profiles": t["qos"], "type_description_hash": t["hash"]},
-                 "message_count": t["count"]}
-                for topic, t in self.topics.items()],
-            "compression_format": "",   # rosbag2's file/message compression; MCAP compresses its chunks
-            "compression_mode": "",
-            "relative_file_paths": [self.file_name],
-            "files": [{"path": self.file_name, "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": duration}, "message_count": self.count}],
-            "custom_data": custom,
-            "ros_distro": "kilted",
-        }
+        topics = [{"topic_metadata": {"name": topic, "type": t["type"], "serialization_format": "cdr",
+                                      "offered_qos_profiles": t["qos"], "type_description_hash": t["hash"]},
+                   "message_count": t["count"] + self.prior_topics.get(topic, 0)}
+                  for topic, t in self.topics.items()]
+        return bag_metadata([*self.prior_files, self.entry()], topics, custom)
 
     def _write_yaml(self, status: str, meta: dict | None = None) -> None:
         meta = meta or self._metadata(status)

@@ -27,7 +27,8 @@ from aero_struct.cosim import FlowPartition
 from aero_struct.gust import parse_gust
 from aero_struct.integrate import MarchError
 from aero_struct.nodes import protocol
-from aero_struct.nodes.parameters import FLOW_MODEL, REAL, STARTUP
+from aero_struct.nodes.checkpoints import Checkpoints
+from aero_struct.nodes.parameters import FLOW_MODEL, REAL, RESUME, STARTUP
 from aero_struct.nodes.runfolder import RunSession
 from aero_struct.nodes.runtime import EXIT_OK, Fault, NodeConfig, NodeRuntime, Stopped, git_commit, json_line, node_main
 from aero_struct.nodes.window import LATE, NEXT, REPEAT, START, MotionGate
@@ -50,6 +51,8 @@ class FlowConfig(NodeConfig):
     gust: str | None = None  # the gust SPEC (aero_struct.gust) that drives the model, or None
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0
+    checkpoint_every: int = 100
+    resume_window: int = 0
 
     PARAMETERS: ClassVar[dict] = {
         "aero": ("aerodynamic model: strip or euler", None),
@@ -58,6 +61,7 @@ class FlowConfig(NodeConfig):
         "gust": ("the gust SPEC that drives the model (aero_struct.gust), e.g. 1-cos:amp=0.01,length=20", None),
         "peer_timeout": ("seconds to wait for structure_node's motion", REAL),
         **STARTUP,
+        **RESUME,
     }
 
     def __post_init__(self) -> None:
@@ -80,6 +84,9 @@ class FlowNode:
         # the model's own Newton: on the flow model its tuned LU of the flow block, the march's tolerance
         # (at the default 1e-10 and 8 iterations Newton fails at tau 0.4 on 96x32) and its factor library
         self.part = FlowPartition(self.aero, cfg.dt)
+        self.checkpoints = Checkpoints(None if session is None else session.run_dir, NAME, cfg, cfg.checkpoint_every)
+        if cfg.resume_window:  # the partition after the window's trials (checkpoints.py)
+            self.part.restore(self.checkpoints.read(cfg.resume_window))
         self.rt = rt or NodeRuntime(NAME, domain_id, session=session)
         self._Loads = Loads
         self.loads_pub = self.rt.publisher(Loads, protocol.LOADS, protocol.DATA_QOS)
@@ -95,7 +102,7 @@ class FlowNode:
                                   parameters_json=json_line(asdict(cfg))))
         run_pub.publish(RunInfo(node=NAME, role="flow", parameters_json=json_line(asdict(cfg)), version=__version__,
                                 git_commit=git_commit()))
-        self.gate = MotionGate(cfg.dt)  # the window being iterated: gate.step
+        self.gate = MotionGate(cfg.dt, cfg.resume_window)  # the window being iterated: gate.step
         self.f0 = None  # the loads answering the handshake
 
     @property
@@ -110,11 +117,17 @@ class FlowNode:
         if kind == LATE:
             return  # a handshake attempt that arrived after the run started
         if kind in (START, REPEAT):  # the start-up handshake: every attempt is answered alike
-            if kind == START:
+            if kind == START and self.cfg.resume_window:  # the window the checkpoint's trial ends
+                self.gate.check_tau(msg.tau, self.part.stepper.t)
+                self.f0 = self.part.trial_loads()
+            elif kind == START:
                 self.f0 = self.part.start(q, qd)
             self.reply(msg, self.f0, 0, 0.0)
             return
+        checkpoint = None
         if kind == NEXT and self.part.has_trial:  # the previous window is committed
+            if self.checkpoints.due(msg.step - 1):  # taken before, written after this answer
+                checkpoint = self.part.checkpoint()
             self.part.commit_trial(np.asarray(msg.shift, dtype=float))
         self.gate.check_tau(msg.tau, self.part.stepper.t)
         if kind == NEXT and self.gust_pub is not None:
@@ -124,6 +137,8 @@ class FlowNode:
         else:
             (_, f, its, update), J = self.part.trial(q, qd), ()
         self.reply(msg, f, its, update, J)
+        if checkpoint is not None:
+            self.checkpoints.write(msg.step - 1, **checkpoint)
 
     def publish_gust(self, motion) -> None:
         """Gust(step, tau, w_G/U at tau) of the window motion opens."""
@@ -160,6 +175,8 @@ class FlowNode:
             self.rt.wait.serve(self.inbox, self.handle, lambda: self._structure_ended() and not self.inbox,
                                self.silence_limit,
                                lambda s: f"no motion from structure_node for {s:g} s (after step {self.gate.step})")
+            if self.part.has_trial:  # the last window's, so that the run can be extended
+                self.checkpoints.write(self.gate.step, **self.part.checkpoint())
             print(f"{NAME}: end after {self.gate.step} windows", file=sys.stderr, flush=True)
             return EXIT_OK
         except (Fault, MarchError) as err:

@@ -1,0 +1,110 @@
+"""Rung 8, the co-simulation resumed (aeroharvest cosim --resume): a run whose flow_node or
+structure_node was killed with SIGKILL at a random window, resumed from the checkpoints, equals the
+run that was not interrupted bit for bit in every committed state, and its recording holds every
+window's messages once; a finished run is extended with a later --t-end; what cannot be resumed is
+one line and exit code 2."""
+import json
+import os
+import random
+import signal
+import subprocess
+from collections import Counter
+
+import numpy as np
+import pytest
+from lifecycle import BASE_DOMAIN, BIN, node_pid, wait_for, window_reached
+
+from analysis import recording
+
+pytestmark = pytest.mark.ros
+T_END = 600.0  # 3000 windows of strip theory: about 4 s, long enough to kill a node in the middle
+WINDOWS = 3000
+#: the windows a node is killed at, drawn once (a seed of its own: the test is deterministic)
+KILL_AT = dict(zip(("flow_node", "structure_node"), random.Random(20261217).sample(range(600, 2400), 2)))
+
+
+def domain(offset: int) -> int:
+    return 1 + (BASE_DOMAIN + 215 + offset) % 232
+
+
+def cosim(*args: str, timeout: float = 180) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / "aeroharvest"), "cosim", "--window", "100", "--json", *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def exchanges(bag) -> Counter:
+    """(topic, step, iteration) of every Motion and Loads, and the clock's and states' stamps, counted."""
+    seen = Counter()
+    for topic, _, m in recording.read_messages(bag, ["/aeroharvest/motion", "/aeroharvest/loads",
+                                                    "/aeroharvest/state", "/clock"]):
+        key = (m.clock.sec, m.clock.nanosec) if topic == "/clock" else (m.step, getattr(m, "iteration", -1))
+        seen[(topic, *key)] += 1
+    return seen
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("whole") / "run"
+    out = cosim("--t-end", f"{T_END:g}", "--bag", str(run_dir), "--domain-id", str(domain(0)))
+    assert out.returncode == 0, out.stderr
+    return recording.committed_states(run_dir / "bag"), exchanges(run_dir / "bag")
+
+
+def assert_equal_runs(run_dir, reference):
+    states, seen = reference
+    got = recording.committed_states(run_dir / "bag")
+    assert np.array_equal(got.step, np.arange(WINDOWS + 1))  # every window once
+    for name in ("tau", "q", "qd", "v", "power", "f", "coupling_iterations", "interface_residual"):
+        assert np.array_equal(getattr(got, name), getattr(states, name)), name  # bit for bit
+    assert exchanges(run_dir / "bag") == seen  # every exchange once, none missing or repeated
+
+
+@pytest.mark.parametrize("node", ["flow_node", "structure_node"])
+def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bit(tmp_path, uninterrupted, node):
+    run_dir, dom = tmp_path / "run", domain(1 + (node == "structure_node"))
+    launcher = subprocess.Popen([str(BIN / "aeroharvest"), "cosim", "--window", "100", "--json", "--t-end",
+                                 f"{T_END:g}", "--bag", str(run_dir), "--domain-id", str(dom)],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    wait_for(lambda: window_reached(run_dir, KILL_AT[node]), 120, f"window {KILL_AT[node]}")
+    os.kill(node_pid(run_dir, node), signal.SIGKILL)
+    _, err = launcher.communicate(timeout=120)
+    assert launcher.returncode == 1 and f"{node}: killed by signal SIGKILL" in err, err
+    killed = json.loads((run_dir / "run.json").read_text())["end"]["last_window"]
+    assert KILL_AT[node] <= killed < WINDOWS
+
+    out = cosim("--resume", str(run_dir), "--domain-id", str(dom))
+    assert out.returncode == 0, out.stderr
+    run = json.loads((run_dir / "run.json").read_text())
+    assert run["status"] == "ok"
+    resumed = run["resumed"]
+    # the newest checkpoint (every 100 windows) that both nodes wrote and the recording holds
+    assert resumed["window"] % 100 == 0 and killed - 500 < resumed["window"] <= killed, (resumed, killed)
+    assert resumed["earlier"][0]["status"] == "failed"
+    assert (run_dir / "history" / "1" / "run.json").is_file()
+    info = recording.info(run_dir / "bag")
+    assert len(info["files"]) == 2 and info["finalised"]
+    assert_equal_runs(run_dir, uninterrupted)
+
+
+def test_a_finished_run_is_extended_with_a_later_t_end(tmp_path, uninterrupted):
+    run_dir, dom = tmp_path / "run", domain(3)
+    out = cosim("--t-end", f"{T_END / 2:g}", "--bag", str(run_dir), "--domain-id", str(dom))
+    assert out.returncode == 0, out.stderr
+    again = cosim("--resume", str(run_dir), "--domain-id", str(dom))
+    assert again.returncode == 2 and again.stderr.count("\n") == 1, again.stderr
+    assert "give a --t-end beyond it" in again.stderr
+    out = cosim("--resume", str(run_dir), "--t-end", f"{T_END:g}", "--domain-id", str(dom))
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["last_step"] == WINDOWS
+    assert json.loads((run_dir / "run.json").read_text())["resumed"]["window"] == WINDOWS // 2
+    assert_equal_runs(run_dir, uninterrupted)
+
+
+def test_what_cannot_be_resumed_is_one_line_and_exit_code_2(tmp_path):
+    (tmp_path / "empty").mkdir()
+    for args, words in ((["--resume", str(tmp_path / "empty")], "not the folder of a co-simulation"),
+                        (["--resume", str(tmp_path / "empty"), "--ustar", "7.5"], "--ustar cannot be given"),
+                        (["--resume", str(tmp_path / "empty"), "--bag", str(tmp_path / "b")], "--bag cannot be given"),
+                        ([], "--bag DIR")):
+        out = cosim(*args)
+        assert out.returncode == 2 and out.stderr.count("\n") == 1 and words in out.stderr, (args, out.stderr)
