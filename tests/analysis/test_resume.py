@@ -108,3 +108,25 @@ def test_what_cannot_be_resumed_is_one_line_and_exit_code_2(tmp_path):
                         ([], "--bag DIR")):
         out = cosim(*args)
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and words in out.stderr, (args, out.stderr)
+
+
+def test_a_run_with_the_twin_resumes_and_the_twin_retraces_its_windows(tmp_path):
+    """The twin keeps no checkpoint: the resumed rom_node retraces windows 1..N from the recorded
+    full-model states, so that its states equal those of the twin of the run that was not interrupted."""
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    out = cosim("--t-end", "300", "--twin", "free", "--bag", str(whole), "--domain-id", str(domain(4)))
+    assert out.returncode == 0, out.stderr
+    launcher = subprocess.Popen([str(BIN / "aeroharvest"), "cosim", "--window", "100", "--json", "--t-end", "300",
+                                 "--twin", "free", "--bag", str(cut), "--domain-id", str(domain(5))],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    wait_for(lambda: window_reached(cut, 700), 120, "window 700")
+    os.kill(node_pid(cut, "flow_node"), signal.SIGKILL)
+    _, err = launcher.communicate(timeout=120)
+    assert launcher.returncode == 1, err
+    out = cosim("--resume", str(cut), "--domain-id", str(domain(5)))
+    assert out.returncode == 0, out.stderr
+    for topic in ("/aeroharvest/state", "/aeroharvest/twin/state"):
+        a, b = (recording.committed_states(d / "bag", topic=topic) for d in (whole, cut))
+        assert np.array_equal(b.step, np.arange(1501)), topic  # every window once
+        for name in ("q", "qd", "v", "power"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), (topic, name)

@@ -2,7 +2,8 @@
 killed, a fault, Ctrl-C, the launcher killed) or extend one that finished, from its checkpoints.
 
 The window it continues from is the newest that structure_node and flow_node both have a
-checkpoint of (aero_struct.nodes.checkpoints) and that the recording holds.  The recording is cut
+checkpoint of (aero_struct.nodes.checkpoints) and that the recording holds; a twin (rom_node)
+retraces its windows up to there from the recorded full-model states.  The recording is cut
 after that window (recording.truncate) and continued by the recorder in a further MCAP file of the
 same bag, so that it holds every window once.  What the earlier run left (run.json, status/, logs/)
 moves to DIR/history/K/ (K = 1, 2, ... for each earlier start); params/ is rewritten with the
@@ -14,21 +15,25 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
 import yaml
 
+from aero_struct.checkpoint import write_npz
 from aero_struct.checks import InputError
 from aero_struct.nodes import protocol
-from aero_struct.nodes.checkpoints import resume_window
+from aero_struct.nodes.checkpoints import folder, resume_window
 from aero_struct.nodes.runfolder import RUN_JSON, STATUS_DIR, ProcessId, read_json, write_json
 from aero_struct.nodes.runtime import domain_from_env
 from aero_struct.nodes.structure_node import StructureConfig
 from euler_flow.nodes.flow_node import FlowConfig
+from harvester_rom.nodes.rom_node import RETRACE, RomConfig
 
 from . import recording
 from .launch import LAUNCH_JSON, start_detached, supervise
 
-#: The nodes whose checkpoints a resume needs.
+#: The nodes whose checkpoints a resume needs (the twin retraces its windows from the recording).
 STATEFUL = ("structure_node", "flow_node")
+CONFIGS = {"structure_node": StructureConfig, "flow_node": FlowConfig, "rom_node": RomConfig}
 HISTORY = "history"
 
 
@@ -55,9 +60,6 @@ def plan(run_dir: Path, t_end: float | None = None) -> dict:
     if alive:
         raise InputError(f"--resume {run_dir}: the run is still running ({', '.join(alive)} alive); "
                          f"end it first with aeroharvest stop {run_dir}")
-    if "rom_node" in spec["nodes"]:
-        raise InputError(f"--resume {run_dir}: a run with the twin (--twin) cannot be resumed: rom_node keeps no "
-                         "checkpoint")
     _, sp = _parameters(run_dir / "params" / "structure.yaml")
     dt, planned = float(sp.get("dt", 0.2)), float(sp.get("t_end", StructureConfig.t_end))
     bag = run_dir / "bag"
@@ -82,15 +84,21 @@ def resume(run_dir: str | Path, t_end: float | None = None, domain_id: int | Non
     p = plan(run_dir, t_end)
     window, spec = p["window"], p["spec"]
     domain = domain_from_env(domain_id) if domain_id is not None else spec["domain_id"]
-    files = {n: run_dir / "params" / f"{n.removesuffix('_node')}.yaml" for n in STATEFUL}
     new = {}
-    for name, path in files.items():  # checked before anything is moved or cut
+    for name in (n for n in CONFIGS if n in spec["nodes"]):  # checked before anything is moved or cut
+        path = run_dir / "params" / f"{name.removesuffix('_node')}.yaml"
         data, params = _parameters(path)
-        params = {**params, "resume_window": window, **({"t_end": p["t_end"]} if name == "structure_node" else {})}
-        cls = StructureConfig if name == "structure_node" else FlowConfig
-        cls.from_dict(params)
+        params = {**params, "resume_window": window, **({"t_end": p["t_end"]} if name != "flow_node" else {})}
+        CONFIGS[name].from_dict(params)
         new[path] = {next(iter(data)): {"ros__parameters": params}}
-    recording.truncate(run_dir / "bag", window, protocol.WINDOW_TOPICS)
+    bag = run_dir / "bag"
+    stamp = recording.truncate(bag, window, protocol.WINDOW_TOPICS)["cut"]["publish_time_ns"]
+    if "rom_node" in spec["nodes"]:  # the full-model states the twin retraces, and its own windows recorded
+        full, twin = recording.committed_states(bag), recording.committed_states(bag, topic=protocol.TWIN_STATE)
+        if not np.array_equal(full.step, np.arange(window + 1)):
+            raise InputError(f"--resume {run_dir}: the recording does not hold every window 0..{window} for the twin")
+        write_npz(folder(run_dir, "rom_node") / RETRACE, step=full.step, tau=full.tau,
+                  s=np.column_stack([full.q, full.qd, full.v]), published=np.array(twin.step[-1] if len(twin) else -1))
     earlier_starts = run_dir / HISTORY
     history = earlier_starts / str(len(list(earlier_starts.iterdir())) + 1 if earlier_starts.is_dir() else 1)
     history.mkdir(parents=True)
@@ -101,11 +109,13 @@ def resume(run_dir: str | Path, t_end: float | None = None, domain_id: int | Non
     for path, data in new.items():
         path.write_text(yaml.safe_dump(data, sort_keys=False))
     recorder = list(spec["nodes"]["recorder"])
-    if "--continue-after" in recorder:
-        i = recorder.index("--continue-after")
-        del recorder[i:i + 2]
+    for option in ("--continue-after", "--continue-stamp"):  # an earlier resume's
+        if option in recorder:
+            i = recorder.index(option)
+            del recorder[i:i + 2]
     at = recorder.index("--ros-args") if "--ros-args" in recorder else len(recorder)
-    spec["nodes"]["recorder"] = recorder[:at] + ["--continue-after", str(window)] + recorder[at:]
+    spec["nodes"]["recorder"] = (recorder[:at] + ["--continue-after", str(window), "--continue-stamp", str(stamp)]
+                                 + recorder[at:])
     run = p["run"]
     earlier = list(spec.get("resumed", {}).get("earlier", []))
     earlier.append({"history": str(history), "status": run.get("status"), "end": run.get("end"),

@@ -28,8 +28,8 @@ its last complete chunk: a chunk is flushed every ``--chunk-messages`` messages 
 With ``--continue-after N`` it continues the closed recording DIR, which holds a run up to its
 committed window N (aeroharvest cosim --resume cuts it there), in a further MCAP file of the same
 bag (BagWriter(append=True): DIR_1.mcap, ...; metadata.yaml lists them all).  It leaves out the
-resumed run's start-up handshake (Motion and Loads of step N), so that the recording holds each
-window's exchanges once.
+resumed run's start-up handshake (Motion and Loads stamped with window N's sim time,
+``--continue-stamp``, whenever they arrive), so that the recording holds each window's exchanges once.
 Bad arguments (an existing --bag, or with --continue-after a missing one) exit 2 with one line; a
 failure while recording exits 1.
 """
@@ -60,10 +60,10 @@ from aero_struct.nodes.runtime import (
     message_class,
 )
 from aero_struct.nodes.window import Stopped
-from aeroharvest_msgs.msg import CommittedState, Event, Loads, Motion, RunInfo
+from aeroharvest_msgs.msg import CommittedState, Event, RunInfo
 
 from .. import __version__
-from ..recording import BagWriter, qos_dict
+from ..recording import BagWriter, qos_dict, sim_stamp_ns
 from ..recording.conventions import CHUNK_MESSAGES, CHUNK_SIM_TIME
 
 PROG = "aeroharvest-recorder"
@@ -116,12 +116,17 @@ def _parse(argv: list[str] | None):
     p.add_argument("--owner", type=int, default=None, help="the launcher's PID: the recording ends when it is gone")
     p.add_argument("--continue-after", type=int, default=None, metavar="N",
                    help="continue the closed recording --bag, which holds the run up to its committed window N")
+    p.add_argument("--continue-stamp", type=int, default=None, metavar="NS",
+                   help="with --continue-after: window N's sim-time stamp in ns (its Motion and Loads, the resumed "
+                        "run's handshake, are left out)")
     a = p.parse_node_args(argv)
     a.ros_args = [PROG, *argv]
     if a.continue_after is None and os.path.lexists(a.bag):
         p.error(f"--bag {a.bag} already exists")
     if a.continue_after is not None and (a.continue_after < 1 or not os.path.isdir(a.bag)):
         p.error(f"--continue-after {a.continue_after}: needs a window >= 1 and the recording --bag {a.bag} to continue")
+    if (a.continue_stamp is None) != (a.continue_after is None):
+        p.error("--continue-after and --continue-stamp go together")
     if a.domain_id is not None and not 0 <= a.domain_id <= 232:
         p.error(f"--domain-id must be in 0..232, got {a.domain_id}")
     if not a.linger >= 0:
@@ -188,10 +193,9 @@ class Recorder:
         self.reported = -math.inf
 
     def on_message(self, topic: str, data: bytes) -> None:
-        if self.origin is not None and self.last_window == self.origin and topic in (P.MOTION, P.LOADS):
-            cls = Motion if topic == P.MOTION else Loads
-            if deserialize_message(data, cls).step == self.origin:
-                return  # the resumed run's handshake: the recording holds that window's own exchanges
+        if self.a.continue_stamp is not None and topic in (P.MOTION, P.LOADS) and \
+                (sim_stamp_ns(data) or 0) <= self.a.continue_stamp:
+            return  # the resumed run's handshake (at window N's tau): the recording holds that window's own
         try:
             self.writer.write(topic, data, time.time_ns())
         except Exception as exc:  # disk full, closed writer ...

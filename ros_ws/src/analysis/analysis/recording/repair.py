@@ -146,7 +146,8 @@ def truncate(bag_dir: str | os.PathLike, window: int, window_topics) -> dict[str
     stamped with their window's sim time) are kept up to that state's sim time, the others (run
     information, events) up to its receive time; later files go.  The recording is finalised, so
     that a recorder can append to it (BagWriter(append=True)).  RecordingError where no file holds
-    the window.  Returns :func:`info` of the cut recording."""
+    the window.  Returns :func:`info` of the cut recording with ``cut``: the window and its
+    state's log and publish (sim) times in ns."""
     bag = Path(bag_dir)
     paths = mcap_paths(bag)
     window_topics = set(window_topics)
@@ -162,7 +163,7 @@ def truncate(bag_dir: str | os.PathLike, window: int, window_topics) -> dict[str
         return pub <= pub_n if topic in window_topics else log <= log_n
 
     _replace_last(bag, paths[:k + 1], keep, reason=f"cut after window {window} (a resumed run continues it)")
-    return info(bag)
+    return {**info(bag), "cut": {"window": window, "log_time_ns": log_n, "publish_time_ns": pub_n}}
 
 
 def _state_times(path: Path, window: int) -> tuple[int, int] | None:

@@ -5,7 +5,11 @@ over the same windows (harvester_rom.twin), and publishes its own state on /aero
 (the CommittedState message of the full model) and the live comparison on
 /aeroharvest/twin/metrics.  When it has advanced the last window it reports `done`, which
 structure_node waits for before it ends the run, so the recording holds every twin window.
-It works the same on a replay of a recording.
+It works the same on a replay of a recording.  A resumed run (`resume_window` N; aeroharvest cosim
+--resume) needs no checkpoint of the twin: it retraces windows 1..N from the full model's committed
+states the recording holds (DIR/checkpoints/rom_node/retrace.npz, written by the launcher), the
+same arithmetic as the run that was not interrupted, publishes the windows the recording lacks,
+then goes on live.
 
     aeroharvest-rom [--domain-id N] [--ros-args --params-file FILE.yaml -p NAME:=VALUE ...]
 """
@@ -19,9 +23,11 @@ import numpy as np
 from rclpy.executors import ExternalShutdownException
 
 from aero_struct import CoupledSystem, InputError, SectionParams, Transducer, __version__
+from aero_struct.checkpoint import read_npz
 from aero_struct.checks import check_ustar
 from aero_struct.nodes import protocol
-from aero_struct.nodes.parameters import COUNT, FLOW_MODEL, REAL, STARTUP
+from aero_struct.nodes.checkpoints import folder
+from aero_struct.nodes.parameters import COUNT, FLOW_MODEL, NATURAL, REAL, STARTUP
 from aero_struct.nodes.runfolder import RunSession
 from aero_struct.nodes.runtime import EXIT_OK, CaseConfig, Fault, NodeRuntime, Stopped, git_commit, json_line, node_main
 from euler_flow.registry import case_options, make_aero
@@ -30,6 +36,8 @@ from ..model import build_rom
 from ..twin import MODES, Twin
 
 NAME = "rom_node"
+#: The recorded full-model states a resumed twin retraces (in checkpoints.folder(run_dir, NAME)).
+RETRACE = "retrace.npz"
 
 
 @dataclass(frozen=True)
@@ -46,6 +54,7 @@ class RomConfig(CaseConfig):
     every: int = 10
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0
+    resume_window: int = 0
 
     PARAMETERS: ClassVar[dict] = {
         **CaseConfig.PARAMETERS,
@@ -57,6 +66,8 @@ class RomConfig(CaseConfig):
         "every": ("assimilate: windows between re-projections of the measured state", COUNT),
         "peer_timeout": ("seconds to wait for the full model's next window", REAL),
         **STARTUP,
+        "resume_window": ("continue after this window, retracing windows 1..N from the recorded full-model states "
+                          "(0: a fresh start; aeroharvest cosim --resume)", NATURAL),
     }
 
     def __post_init__(self) -> None:
@@ -97,6 +108,27 @@ class RomNode:
                     git_commit=git_commit()))
         self.max_lag = 0
         self.started = False
+        self.session = session
+
+    def retrace(self) -> None:
+        """A resumed run's windows 0..resume_window from the recorded full-model states (RETRACE in the
+        run folder: step, tau, s = (q, q', v); published: the twin's last window the recording holds),
+        publishing those after `published`."""
+        n = self.cfg.resume_window
+        path = None if self.session is None or self.session.run_dir is None else (
+            folder(self.session.run_dir, NAME) / RETRACE)
+        if path is None or not path.is_file():
+            raise InputError(f"resume_window {n}: no recorded full-model states to retrace ({path or 'no --run-dir'})")
+        rec = read_npz(path)
+        if not np.array_equal(rec["step"], np.arange(n + 1)):
+            raise InputError(f"{path}: the full-model states are not those of windows 0..{n}")
+        published = int(rec["published"])
+        ts = self.twin.start(float(rec["tau"][0]), rec["s"][0])
+        for k in range(1, n + 1):
+            ts = self.twin.advance(k, float(rec["tau"][k]), rec["s"][k])
+            if k > published:
+                self._publish(ts, 0)
+        self.started = True
 
     @property
     def last_window(self) -> int:
@@ -149,6 +181,8 @@ class RomNode:
         cfg = self.cfg
         print(f"{NAME}: {cfg.mode} twin, basis {cfg.basis} ({self.rom.m} coordinates), waiting for the full model",
               file=sys.stderr, flush=True)
+        if cfg.resume_window:
+            self.retrace()
         self.rt.event("ready")
         try:
             self.rt.wait.serve(self.inbox, lambda msg: self.handle(msg, len(self.inbox)), self._done,
