@@ -1,8 +1,9 @@
 """Rung 8, the co-simulation resumed (aeroharvest cosim --resume): a run whose flow_node or
 structure_node was killed with SIGKILL at a random window, resumed from the checkpoints, equals the
 run that was not interrupted bit for bit in every committed state, and its recording holds every
-window's messages once; a finished run is extended with a later --t-end; what cannot be resumed is
-one line and exit code 2."""
+window's messages once (strip theory, and the flow model on 16x6); a finished run is extended with a
+later --t-end; a run with the twin resumes with the twin; what cannot be resumed is one line and exit
+code 2."""
 import json
 import os
 import random
@@ -19,8 +20,11 @@ from analysis import recording
 pytestmark = pytest.mark.ros
 T_END = 600.0  # 3000 windows of strip theory: about 4 s, long enough to kill a node in the middle
 WINDOWS = 3000
-#: the windows a node is killed at, drawn once (a seed of its own: the test is deterministic)
-KILL_AT = dict(zip(("flow_node", "structure_node"), random.Random(20261217).sample(range(600, 2400), 2)))
+#: the runs whose node is killed, and the windows they are killed at, drawn once (a seed of its own: the
+#: test is deterministic); the flow model on 16x6 (its partition keeps factors and interface Jacobians)
+KILLED = (("strip", "flow_node"), ("strip", "structure_node"), ("euler", "flow_node"))
+KILL_AT = dict(zip(KILLED, random.Random(20261217).sample(range(600, 2400), len(KILLED))))
+MODEL = {"strip": ["--aero", "strip"], "euler": ["--aero", "euler", "--mesh", "16x6"]}
 
 
 def domain(offset: int) -> int:
@@ -43,11 +47,20 @@ def exchanges(bag) -> Counter:
 
 
 @pytest.fixture(scope="module")
-def uninterrupted(tmp_path_factory):
-    run_dir = tmp_path_factory.mktemp("whole") / "run"
-    out = cosim("--t-end", f"{T_END:g}", "--bag", str(run_dir), "--domain-id", str(domain(0)))
-    assert out.returncode == 0, out.stderr
-    return recording.committed_states(run_dir / "bag"), exchanges(run_dir / "bag")
+def runs(tmp_path_factory):
+    """The uninterrupted run of each model, made once when first asked for."""
+    made = {}
+
+    def run(aero: str):
+        if aero not in made:
+            run_dir = tmp_path_factory.mktemp("whole") / aero
+            out = cosim(*MODEL[aero], "--t-end", f"{T_END:g}", "--bag", str(run_dir), "--domain-id",
+                        str(domain(6 if aero == "euler" else 0)))
+            assert out.returncode == 0, out.stderr
+            made[aero] = recording.committed_states(run_dir / "bag"), exchanges(run_dir / "bag")
+        return made[aero]
+
+    return run
 
 
 def assert_equal_runs(run_dir, reference):
@@ -59,18 +72,18 @@ def assert_equal_runs(run_dir, reference):
     assert exchanges(run_dir / "bag") == seen  # every exchange once, none missing or repeated
 
 
-@pytest.mark.parametrize("node", ["flow_node", "structure_node"])
-def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bit(tmp_path, uninterrupted, node):
-    run_dir, dom = tmp_path / "run", domain(1 + (node == "structure_node"))
-    launcher = subprocess.Popen([str(BIN / "aeroharvest"), "cosim", "--window", "100", "--json", "--t-end",
-                                 f"{T_END:g}", "--bag", str(run_dir), "--domain-id", str(dom)],
+@pytest.mark.parametrize("aero,node", KILLED)
+def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bit(tmp_path, runs, aero, node):
+    run_dir, dom, at = tmp_path / "run", domain(1 + KILLED.index((aero, node))), KILL_AT[aero, node]
+    launcher = subprocess.Popen([str(BIN / "aeroharvest"), "cosim", *MODEL[aero], "--window", "100", "--json",
+                                 "--t-end", f"{T_END:g}", "--bag", str(run_dir), "--domain-id", str(dom)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    wait_for(lambda: window_reached(run_dir, KILL_AT[node]), 120, f"window {KILL_AT[node]}")
+    wait_for(lambda: window_reached(run_dir, at), 120, f"window {at}")
     os.kill(node_pid(run_dir, node), signal.SIGKILL)
     _, err = launcher.communicate(timeout=120)
     assert launcher.returncode == 1 and f"{node}: killed by signal SIGKILL" in err, err
     killed = json.loads((run_dir / "run.json").read_text())["end"]["last_window"]
-    assert KILL_AT[node] <= killed < WINDOWS
+    assert at <= killed < WINDOWS
 
     out = cosim("--resume", str(run_dir), "--domain-id", str(dom))
     assert out.returncode == 0, out.stderr
@@ -83,11 +96,11 @@ def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bi
     assert (run_dir / "history" / "1" / "run.json").is_file()
     info = recording.info(run_dir / "bag")
     assert len(info["files"]) == 2 and info["finalised"]
-    assert_equal_runs(run_dir, uninterrupted)
+    assert_equal_runs(run_dir, runs(aero))
 
 
-def test_a_finished_run_is_extended_with_a_later_t_end(tmp_path, uninterrupted):
-    run_dir, dom = tmp_path / "run", domain(3)
+def test_a_finished_run_is_extended_with_a_later_t_end(tmp_path, runs):
+    run_dir, dom = tmp_path / "run", domain(4)
     out = cosim("--t-end", f"{T_END / 2:g}", "--bag", str(run_dir), "--domain-id", str(dom))
     assert out.returncode == 0, out.stderr
     again = cosim("--resume", str(run_dir), "--domain-id", str(dom))
@@ -97,7 +110,7 @@ def test_a_finished_run_is_extended_with_a_later_t_end(tmp_path, uninterrupted):
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["last_step"] == WINDOWS
     assert json.loads((run_dir / "run.json").read_text())["resumed"]["window"] == WINDOWS // 2
-    assert_equal_runs(run_dir, uninterrupted)
+    assert_equal_runs(run_dir, runs("strip"))
 
 
 def test_what_cannot_be_resumed_is_one_line_and_exit_code_2(tmp_path):
@@ -114,16 +127,16 @@ def test_a_run_with_the_twin_resumes_and_the_twin_retraces_its_windows(tmp_path)
     """The twin keeps no checkpoint: the resumed rom_node retraces windows 1..N from the recorded
     full-model states, so that its states equal those of the twin of the run that was not interrupted."""
     whole, cut = tmp_path / "whole", tmp_path / "cut"
-    out = cosim("--t-end", "300", "--twin", "free", "--bag", str(whole), "--domain-id", str(domain(4)))
+    out = cosim("--t-end", "300", "--twin", "free", "--bag", str(whole), "--domain-id", str(domain(5)))
     assert out.returncode == 0, out.stderr
     launcher = subprocess.Popen([str(BIN / "aeroharvest"), "cosim", "--window", "100", "--json", "--t-end", "300",
-                                 "--twin", "free", "--bag", str(cut), "--domain-id", str(domain(5))],
+                                 "--twin", "free", "--bag", str(cut), "--domain-id", str(domain(7))],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wait_for(lambda: window_reached(cut, 700), 120, "window 700")
     os.kill(node_pid(cut, "flow_node"), signal.SIGKILL)
     _, err = launcher.communicate(timeout=120)
     assert launcher.returncode == 1, err
-    out = cosim("--resume", str(cut), "--domain-id", str(domain(5)))
+    out = cosim("--resume", str(cut), "--domain-id", str(domain(7)))
     assert out.returncode == 0, out.stderr
     for topic in ("/aeroharvest/state", "/aeroharvest/twin/state"):
         a, b = (recording.committed_states(d / "bag", topic=topic) for d in (whole, cut))
