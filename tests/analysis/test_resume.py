@@ -20,9 +20,10 @@ from analysis import recording
 pytestmark = pytest.mark.ros
 T_END = 600.0  # 3000 windows of strip theory: about 4 s, long enough to kill a node in the middle
 WINDOWS = 3000
-#: the runs whose node is killed, and the windows they are killed at, drawn once (a seed of its own: the
-#: test is deterministic); the flow model on 16x6 (its partition keeps factors and interface Jacobians)
-KILLED = (("strip", "flow_node"), ("strip", "structure_node"), ("euler", "flow_node"))
+#: the runs whose node is killed (or whose launcher gets SIGINT, Ctrl-C), and the windows they stop at,
+#: drawn once (a seed of its own: the test is deterministic); the flow model on 16x6 (its partition keeps
+#: factors and interface Jacobians)
+KILLED = (("strip", "flow_node"), ("strip", "structure_node"), ("euler", "flow_node"), ("strip", "launcher"))
 KILL_AT = dict(zip(KILLED, random.Random(20261217).sample(range(600, 2400), len(KILLED))))
 MODEL = {"strip": ["--aero", "strip"], "euler": ["--aero", "euler", "--mesh", "16x6"]}
 
@@ -79,9 +80,13 @@ def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bi
                                  "--t-end", f"{T_END:g}", "--bag", str(run_dir), "--domain-id", str(dom)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wait_for(lambda: window_reached(run_dir, at), 120, f"window {at}")
-    os.kill(node_pid(run_dir, node), signal.SIGKILL)
+    if node == "launcher":
+        launcher.send_signal(signal.SIGINT)
+    else:
+        os.kill(node_pid(run_dir, node), signal.SIGKILL)
     _, err = launcher.communicate(timeout=120)
-    assert launcher.returncode == 1 and f"{node}: killed by signal SIGKILL" in err, err
+    assert launcher.returncode == 1, err
+    assert ("interrupted" if node == "launcher" else f"{node}: killed by signal SIGKILL") in err, err
     killed = json.loads((run_dir / "run.json").read_text())["end"]["last_window"]
     assert at <= killed < WINDOWS
 
@@ -92,7 +97,7 @@ def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bi
     resumed = run["resumed"]
     # the newest checkpoint (every 100 windows) that both nodes wrote and the recording holds
     assert resumed["window"] % 100 == 0 and killed - 500 < resumed["window"] <= killed, (resumed, killed)
-    assert resumed["earlier"][0]["status"] == "failed"
+    assert resumed["earlier"][0]["status"] == ("interrupted" if node == "launcher" else "failed")
     assert (run_dir / "history" / "1" / "run.json").is_file()
     info = recording.info(run_dir / "bag")
     assert len(info["files"]) == 2 and info["finalised"]
@@ -100,7 +105,7 @@ def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bi
 
 
 def test_a_finished_run_is_extended_with_a_later_t_end(tmp_path, runs):
-    run_dir, dom = tmp_path / "run", domain(4)
+    run_dir, dom = tmp_path / "run", domain(8)
     out = cosim("--t-end", f"{T_END / 2:g}", "--bag", str(run_dir), "--domain-id", str(dom))
     assert out.returncode == 0, out.stderr
     again = cosim("--resume", str(run_dir), "--domain-id", str(dom))
