@@ -13,3 +13,5 @@ flow_node:
     # gust: "1-cos:amp=0.01,length=20,start=10"
     peer_timeout: 10.0
     startup_timeout: 60.0
+    checkpoint_every: 100 # windows between checkpoints in the run folder (0: only the run's last window)
+    resume_window: 0      # continue from the checkpoints of this window (aeroharvest cosim --resume sets it)

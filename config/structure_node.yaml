@@ -25,3 +25,5 @@ structure_node:
     # wait_ready: [recorder, rom_node]   # nodes whose ready event the first window waits for (default none)
     # wait_done: [rom_node]              # nodes whose done event the end of the run waits for (default none)
     progress_every: 500   # windows between progress lines
+    checkpoint_every: 100 # windows between checkpoints in the run folder (0: only the run's last window)
+    resume_window: 0      # continue from the checkpoints of this window (aeroharvest cosim --resume sets it)

@@ -5,7 +5,8 @@ The run folder DIR holds params/ (each node's YAML parameter file, so a node can
 alone on another host with the same file; launch.json, the launch itself), logs/ (each node's
 stderr, written by the node), bag/ (the rosbag2 recording, MCAP storage), status/ (each node's
 own end), progress.json and run.json (aero_struct.nodes.runfolder: status, cause, last committed
-window, each process).  A node that fails stops the run: the others are interrupted (SIGINT, then
+window, each process), checkpoints/ (structure_node's and flow_node's, for analysis.resume) and,
+once resumed, history/.  A node that fails stops the run: the others are interrupted (SIGINT, then
 SIGCONT for a stopped one; SIGKILL after GRACE_S) and the recorder closes its bag; a recording
 whose recorder was killed is finalised from its complete chunks; what killed processes left in
 /dev/shm is removed.  SIGINT, SIGTERM or SIGHUP of the launcher ends the run the same way.  When

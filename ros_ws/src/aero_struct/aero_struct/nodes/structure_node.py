@@ -7,7 +7,9 @@ Jacobian asked for in every Motion and the accepted shift sent with the next win
 then commits, publishes CommittedState and /clock (sim time tau).
 Anything unexpected (a silent peer, the recorder included, a wrong step or iteration, a
 duplicate, a NaN) stops the run: a fault event, one line on stderr, exit code 3.  With the
-launcher's --run-dir it writes DIR/progress.json once a second and its end to DIR/status/.
+launcher's --run-dir it writes DIR/progress.json once a second, its end to DIR/status/ and a
+checkpoint every checkpoint_every windows and at the last (checkpoints.py); resume_window N continues
+from its checkpoint of window N (aeroharvest cosim --resume).
 
     aeroharvest-structure [--domain-id N] [--ros-args --params-file FILE.yaml -p NAME:=VALUE ...]
 """

@@ -9,7 +9,10 @@ as well (cosim.FlowPartition.interface_jacobian), and the trial is committed mov
 the next window's first Motion carries (cosim.FlowPartition.commit_trial).  With a gust
 (`gust`: an aero_struct.gust SPEC) its model is driven by it and the gust of every window is
 published on protocol.GUST at the window's first iteration.  A wrong step
-or iteration, a duplicate, a NaN or a silent structure beyond the timeout stops the run.
+or iteration, a duplicate, a NaN or a silent structure beyond the timeout stops the run.  With the
+launcher's --run-dir it writes a checkpoint of its partition every checkpoint_every windows and at
+the end of the run (aero_struct.nodes.checkpoints); resume_window N continues from its checkpoint of
+window N (aeroharvest cosim --resume).
 
     aeroharvest-flow [--domain-id N] [--ros-args --params-file FILE.yaml -p NAME:=VALUE ...]
 """
