@@ -148,3 +148,28 @@ def test_a_run_with_the_twin_resumes_and_the_twin_retraces_its_windows(tmp_path)
         assert np.array_equal(b.step, np.arange(1501)), topic  # every window once
         for name in ("q", "qd", "v", "power"):
             assert np.array_equal(getattr(a, name), getattr(b, name)), (topic, name)
+
+
+@pytest.mark.slow
+def test_the_paper_mesh_run_resumes_bit_for_bit(tmp_path):
+    """96x32 (slow): flow_node killed at window 700 of 1500, the run resumed from window 600 (its
+    flow partition's kept factors made again from their points) equals the run that was not
+    interrupted bit for bit."""
+    paper = ["--aero", "euler", "--mesh", "96x32", "--t-end", "300"]
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    out = cosim(*paper, "--bag", str(whole), "--domain-id", str(domain(9)), timeout=900)
+    assert out.returncode == 0, out.stderr
+    launcher = subprocess.Popen([str(BIN / "aeroharvest"), "cosim", *paper, "--window", "100", "--json", "--bag",
+                                 str(cut), "--domain-id", str(domain(10))],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    wait_for(lambda: window_reached(cut, 700), 900, "window 700")
+    os.kill(node_pid(cut, "flow_node"), signal.SIGKILL)
+    _, err = launcher.communicate(timeout=120)
+    assert launcher.returncode == 1, err
+    out = cosim("--resume", str(cut), "--domain-id", str(domain(10)), timeout=900)
+    assert out.returncode == 0, out.stderr
+    assert json.loads((cut / "run.json").read_text())["resumed"]["window"] >= 600
+    a, b = (recording.committed_states(d / "bag") for d in (whole, cut))
+    assert np.array_equal(b.step, np.arange(1501))
+    for name in ("q", "qd", "v", "f", "coupling_iterations"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
