@@ -116,6 +116,13 @@ def test_a_finished_run_is_extended_with_a_later_t_end(tmp_path, runs):
     assert json.loads(out.stdout)["last_step"] == WINDOWS
     assert json.loads((run_dir / "run.json").read_text())["resumed"]["window"] == WINDOWS // 2
     assert_equal_runs(run_dir, runs("strip"))
+    st = subprocess.run([str(BIN / "aeroharvest"), "status", str(run_dir), "--json"], capture_output=True, text=True,
+                        timeout=60)
+    st = json.loads(st.stdout)
+    progress = json.loads((run_dir / "progress.json").read_text())
+    assert st["resumed_from"] == WINDOWS // 2 and st["windows_done"] == WINDOWS
+    # the rate of the resumed start: its wall time over its own windows
+    assert st["wall_per_window_s"] == pytest.approx(progress["wall_s"] / (WINDOWS // 2), rel=1e-12)
 
 
 def test_what_cannot_be_resumed_is_one_line_and_exit_code_2(tmp_path):

@@ -26,7 +26,8 @@ def _run_record(run_dir: Path) -> dict:
 def run_state(run_dir: str | Path) -> dict:
     """The run's status ('running', 'ok', 'failed', 'interrupted'; 'abandoned' where run.json says
     running but the launcher and every node are gone), its cause, progress (windows done of all,
-    tau, wall time, the expected end while it runs) and each process alive or not."""
+    tau, wall time, the expected end while it runs; a resumed run's wall time and rate are those since
+    its resume, resumed_from its window) and each process alive or not."""
     run_dir = Path(run_dir)
     run = _run_record(run_dir)
     ends = node_ends(run_dir)
@@ -38,14 +39,15 @@ def run_state(run_dir: str | Path) -> dict:
     if status == "running" and not launcher_alive and not any(alive.values()):
         status = "abandoned"
     prog = read_json(run_dir / PROGRESS_JSON) or {}
-    done, total = prog.get("window"), prog.get("windows")
-    per_window = prog["wall_s"] / done if done else None
+    done, total, since = prog.get("window"), prog.get("windows"), prog.get("since", 0)  # since: a resume's window
+    per_window = prog["wall_s"] / (done - since) if done and done > since else None
     state = {
         "run_dir": str(run_dir), "status": status, "cause": (run.get("end") or {}).get("cause"),
         "failure": run.get("failure"), "windows_done": done, "windows": total, "tau": prog.get("tau"),
         "last_window": (run.get("end") or {}).get("last_window", last_window(ends)),
         "wall_s": (run.get("wall_s") if status != "running" else time.time() - run["started"]),
         "wall_per_window_s": per_window, "expected_end_in_s": None,
+        "resumed_from": (run.get("resumed") or {}).get("window"),
         "launcher": {"pid": None if launcher is None else launcher.pid, "alive": launcher_alive},
         "nodes": {name: {"pid": None if p is None else p.pid, "alive": alive[name],
                          "outcome": ends.get(name, {}).get("outcome")} for name, p in procs.items()},

@@ -239,7 +239,7 @@ class StructureNode:
                 if cfg.progress_every and part.step % cfg.progress_every == 0:
                     print(f"{NAME}: {line}", file=sys.stderr, flush=True)
                 self.session.progress(window=part.step, windows=cfg.n_windows, tau=part.tau,
-                                      wall_s=time.perf_counter() - wall0)
+                                      wall_s=time.perf_counter() - wall0, since=origin)
 
             for n in range(origin + 1, cfg.n_windows + 1):
                 tau = part.tau + cfg.dt
@@ -280,7 +280,8 @@ class StructureNode:
                        "iterations_mean": float(iterations[0] / cfg.n_windows), "iterations_max": int(iterations[1]),
                        "round_trip_median_s": float(np.median(rt)), "round_trip_p99_s": float(np.percentile(rt, 99)),
                        **({"resumed_from": origin} if origin else {})}
-            self.session.progress(window=cfg.n_windows, windows=cfg.n_windows, tau=part.tau, wall_s=wall, final=True)
+            self.session.progress(window=cfg.n_windows, windows=cfg.n_windows, tau=part.tau, wall_s=wall,
+                                  since=origin, final=True)
             self.rt.event("end", cfg.n_windows, json_line(summary), part.tau)
             print(f"{NAME}: end: {json_line(summary)}", file=sys.stderr, flush=True)
             self.rt.wait.spin_for(0.5)  # let the recorder and the flow take the end event

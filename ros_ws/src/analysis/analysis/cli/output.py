@@ -114,6 +114,8 @@ def status_lines(st: dict) -> None:
     done, total = st["windows_done"], st["windows"]
     prog = f", window {done} of {total} (tau {st['tau']:.6g})" if done is not None else ""
     rate = f", {1e3 * st['wall_per_window_s']:.2f} ms a window" if st["wall_per_window_s"] else ""
+    if st.get("resumed_from"):
+        prog += f", resumed from window {st['resumed_from']}"
     if st["status"] == "running":
         left = st["expected_end_in_s"]
         end = f", expected end in {left:.0f} s" if left is not None else ""
@@ -122,7 +124,8 @@ def status_lines(st: dict) -> None:
         last = f", last committed window {st['last_window']}" if st["last_window"] is not None else ""
         wall = f", {st['wall_s']:.1f} s" if st["wall_s"] is not None else ""
         why = st["cause"] or "the launcher and every node are gone without writing the run's end"
-        print(f"run {st['run_dir']}: {st['status']} ({why}){last}{wall}")
+        since = f", resumed from window {st['resumed_from']}" if st.get("resumed_from") else ""
+        print(f"run {st['run_dir']}: {st['status']} ({why}){last}{since}{wall}")
     procs = [("launcher", st["launcher"])] + list(st["nodes"].items())
     print("  " + "; ".join(f"{name} pid {p['pid']} {'alive' if p['alive'] else 'ended'}"
                            + (f" ({p['outcome']})" if p.get("outcome") else "") for name, p in procs))
