@@ -1,7 +1,9 @@
-"""Recordings: rosbag2-format directories with one MCAP file, written and read without ROS.
+"""Recordings: rosbag2-format directories of MCAP files, written and read without ROS.
 
 A recording directory holds ``metadata.yaml`` (rosbag2 format version 9) and ``<dir>_0.mcap``
-(profile ``ros2``, ``ros2msg`` schemas with their dependencies, CDR messages), written through
+(profile ``ros2``, ``ros2msg`` schemas with their dependencies, CDR messages; a resumed run continues
+the recording in ``<dir>_1.mcap``, ..., see :func:`truncate` and BagWriter(append=True), and every
+reader here reads the files in order), written through
 mcap's own ``Writer``: chunked, each chunk zstd-compressed with its message index, and at close the
 summary (schemas, channels, statistics, chunk and metadata indexes, summary offsets) and footer,
 as ``ros2 bag record -s mcap`` writes them.  It opens with ``rosbags`` (``rosbags.rosbag2.Reader``,

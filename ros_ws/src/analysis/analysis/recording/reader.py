@@ -1,5 +1,6 @@
-"""Reading a recording without ROS: a record scan of the MCAP file that tolerates a cut end,
-the serialized messages, decoding through rosbags typestores, info() and the run's information.
+"""Reading a recording without ROS: a record scan of each MCAP file that tolerates a cut end,
+the serialized messages of every file in order (bag_messages), decoding through rosbags
+typestores, info() and the run's information.
 
 The scan reads the data section record by record and expands each chunk (decompressed, its size
 and CRC checked).  Where it stops:
@@ -439,8 +440,9 @@ def info(bag_dir: str | os.PathLike) -> dict[str, Any]:
     how the recording ended (its last file's end; None: the recorder did not close it)."""
     scans, counts = scan_counts(bag_dir)
     channels = {ch.topic: (ch, s) for s in scans for ch in s.channels.values()}
+    finalised = all(s.finalised for s in scans)
     return {"path": str(scans[0].path), "files": [str(s.path) for s in scans],
-            "finalised": all(s.finalised for s in scans), "truncated": not scans[-1].finalised,
+            "finalised": finalised, "truncated": not finalised,
             "message_count": sum(counts.values()), "chunks": sum(s.chunks for s in scans),
             "compression": sorted(set().union(*(s.compression for s in scans))),
             "topics": {t: counts.get(t, 0) for t in channels},

@@ -62,4 +62,4 @@ def committed_states(bag_dir: str | os.PathLike, msgtype: str = STATE_TYPE,
     return CommittedStates(step=step[order], tau=col(1), q=col(2, width=3), qd=col(3, width=3),
                            v=col(4), power=col(5), f=col(6, width=3),
                            coupling_iterations=col(7, np.int64), interface_residual=col(8),
-                           log_time_ns=col(9, np.int64), truncated=not scans[-1].finalised)
+                           log_time_ns=col(9, np.int64), truncated=not all(s.finalised for s in scans))

@@ -1,4 +1,5 @@
-"""BagWriter: a rosbag2 directory (metadata.yaml version 9) with one chunked, compressed MCAP file
+"""BagWriter: a rosbag2 directory (metadata.yaml version 9) with one chunked, compressed MCAP file (or a
+further file of a closed one)
 written through ``mcap.writer.Writer``, with the message indexes and summary (schemas, channels,
 statistics, chunk and metadata indexes, summary offsets) that ``ros2 bag record -s mcap`` writes.
 
