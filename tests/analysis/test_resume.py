@@ -113,7 +113,8 @@ def test_a_finished_run_is_extended_with_a_later_t_end(tmp_path, runs):
     assert "give a --t-end beyond it" in again.stderr
     out = cosim("--resume", str(run_dir), "--t-end", f"{T_END:g}", "--domain-id", str(dom))
     assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout)["last_step"] == WINDOWS
+    report = json.loads(out.stdout)
+    assert report["last_step"] == report["windows_expected"] == WINDOWS and report["complete"]  # the new t_end's
     assert json.loads((run_dir / "run.json").read_text())["resumed"]["window"] == WINDOWS // 2
     assert_equal_runs(run_dir, runs("strip"))
     st = subprocess.run([str(BIN / "aeroharvest"), "status", str(run_dir), "--json"], capture_output=True, text=True,

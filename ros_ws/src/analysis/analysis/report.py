@@ -38,12 +38,15 @@ class RunRecording:
         self._parameters: dict[str, dict] = {}
 
     def parameters(self, node: str = "structure_node") -> dict:
-        """A node's parameters from its first RunInfo message (the scan stops there: the nodes
-        announce themselves at the start)."""
+        """A node's parameters from the RunInfo of its latest start: the first in the last file that
+        has one (a resumed run's file: the same case, its own t_end; each scan stops there, as the
+        nodes announce themselves at the start)."""
         if node not in self._parameters:
-            for _, _, msg in recording.read_messages(self.dir, topics=[protocol.RUN_INFO]):
-                if msg.node == node:
-                    self._parameters[node] = json.loads(msg.parameters_json)
+            for path in reversed(recording.mcap_paths(self.dir)):
+                found = next((m for _, _, m in recording.read_messages(path, topics=[protocol.RUN_INFO])
+                              if m.node == node), None)
+                if found is not None:
+                    self._parameters[node] = json.loads(found.parameters_json)
                     break
             else:
                 raise ValueError(f"{self.dir}: the recording holds no RunInfo of {node}")

@@ -40,13 +40,22 @@ typestores built from the schemas stored in the file.
 """
 from .conventions import STATE_TYPE, RecordingError
 from .msgdefs import message_definition, qos_dict
-from .reader import RawMessage, info, mcap_path, read_messages, read_raw, recording_status, run_metadata
+from .reader import (
+    RawMessage,
+    info,
+    mcap_path,
+    mcap_paths,
+    read_messages,
+    read_raw,
+    recording_status,
+    run_metadata,
+)
 from .repair import finalise, repair, truncate
 from .states import CommittedStates, committed_states
 from .writer import BagWriter, sim_stamp_ns
 
 __all__ = [
     "BagWriter", "CommittedStates", "RawMessage", "RecordingError", "STATE_TYPE", "committed_states", "info",
-    "finalise", "mcap_path", "message_definition", "qos_dict", "read_messages", "read_raw", "recording_status",
-    "repair", "run_metadata", "sim_stamp_ns", "truncate",
+    "finalise", "mcap_path", "mcap_paths", "message_definition", "qos_dict", "read_messages", "read_raw",
+    "recording_status", "repair", "run_metadata", "sim_stamp_ns", "truncate",
 ]
