@@ -54,14 +54,15 @@ def test_interface_newton_equals_the_monolithic_march(flow16, rtol):
 def test_the_flow_partition_restored_from_its_checkpoint_continues_bit_for_bit(flow16, tmp_path):
     """The flow partition's checkpoint (its pending trial, Newton's state, the kept factors rebuilt
     from their points, the interface Jacobians from theirs) continues the run bit for bit.  Newton
-    at 3 iterations and a start at alpha 0.05, U* 8, so that it refactorises often, splits its first
-    steps and keeps several factors (measured: 37 factorisations, 3 kept)."""
+    at 4 iterations and a start at alpha 0.15, U* 10, so that it refactorises often, keeps several
+    factors and, after the checkpoint, changes to another kept one (measured: factorisations at
+    windows 30 and 95, 6 kept, the library's choice moving from the sixth to the fifth at window 200)."""
     from aero_struct.checkpoint import read_npz, write_npz
     from aero_struct.cosim import make_accelerator, run_windows
 
     def fresh():
-        return (StructurePartition(SEC, TR, 8.0, flow16.structural_terms(), DT, 0.05),
-                FlowPartition(flow16, DT, Newton(flow16.flow_factor, rtol=1e-8, atol=1e-15, max_iter=3)))
+        return (StructurePartition(SEC, TR, 10.0, flow16.structural_terms(), DT, 0.15),
+                FlowPartition(flow16, DT, Newton(flow16.flow_factor, rtol=1e-8, atol=1e-15, max_iter=4)))
 
     def started():
         st, fp = fresh()
@@ -69,16 +70,18 @@ def test_the_flow_partition_restored_from_its_checkpoint_continues_bit_for_bit(f
         return st, fp
 
     st, fp = started()
-    whole, _, _ = run_windows(st, fp, 120, make_accelerator("newton"), "implicit", NEWTON_TOL)
+    whole, _, _ = run_windows(st, fp, 250, make_accelerator("newton"), "implicit", NEWTON_TOL)
     made = fp.newton.stats["factorisations"]
     st, fp = started()
-    first, _, shift = run_windows(st, fp, 37, make_accelerator("newton"), "implicit", NEWTON_TOL)
-    assert len(fp.library.kept) >= 2  # the library is part of what is restored
+    first, _, shift = run_windows(st, fp, 150, make_accelerator("newton"), "implicit", NEWTON_TOL)
+    chosen = fp.library.current
+    assert len(fp.library.kept) >= 5  # the library is part of what is restored
     write_npz(tmp_path / "s.npz", **st.checkpoint())
     write_npz(tmp_path / "f.npz", **fp.checkpoint())
     st, fp = fresh()
     st.restore(read_npz(tmp_path / "s.npz"))
     fp.restore(read_npz(tmp_path / "f.npz"))
-    rest, _, _ = run_windows(st, fp, 83, make_accelerator("newton"), "implicit", NEWTON_TOL, shift=shift)
+    rest, _, _ = run_windows(st, fp, 100, make_accelerator("newton"), "implicit", NEWTON_TOL, shift=shift)
+    assert fp.library.current != chosen  # the restored library chose another kept factor
     assert np.array_equal(np.vstack([first, rest]), whole)
     assert fp.newton.stats["factorisations"] == made  # the restored factors are not counted again
