@@ -3,7 +3,7 @@
   aeroharvest-recorder --bag DIR [--topics TOPIC|TOPIC=pkg/msg/Type ...] [--metadata-json FILE_OR_JSON]
                        [--domain-id N] [--linger S] [--chunk-messages N] [--chunk-sim-time T]
                        [--executor {events,single}] [--startup-timeout S] [--idle-timeout S]
-                       [--run-dir DIR] [--owner PID] [--continue-after N]
+                       [--run-dir DIR] [--owner PID] [--continue-after N --continue-stamp NS]
 
 Subscribes raw (serialized bytes, never deserialised except the events it acts on) to every topic
 of ``protocol.TOPIC_TYPES`` (or ``--topics``) with the protocol's QoS (DATA_QOS: reliable,
@@ -195,7 +195,7 @@ class Recorder:
     def on_message(self, topic: str, data: bytes) -> None:
         if self.a.continue_stamp is not None and topic in (P.MOTION, P.LOADS) and \
                 (sim_stamp_ns(data) or 0) <= self.a.continue_stamp:
-            return  # the resumed run's handshake (at window N's tau): the recording holds that window's own
+            return  # the resumed run's handshake (window N's tau): the recording holds N's own exchanges
         try:
             self.writer.write(topic, data, time.time_ns())
         except Exception as exc:  # disk full, closed writer ...
