@@ -20,10 +20,12 @@ from analysis import recording
 pytestmark = pytest.mark.ros
 T_END = 600.0  # 3000 windows of strip theory: about 4 s, long enough to kill a node in the middle
 WINDOWS = 3000
-#: the runs whose node is killed (or whose launcher gets SIGINT, Ctrl-C), and the windows they stop at,
+#: the runs whose node is killed (or whose launcher gets SIGINT, Ctrl-C; a killed recorder loses its open
+#: chunk, so the run continues from a checkpoint its recording holds), and the windows they stop at,
 #: drawn once (a seed of its own: the test is deterministic); the flow model on 16x6 (its partition keeps
 #: factors and interface Jacobians)
-KILLED = (("strip", "flow_node"), ("strip", "structure_node"), ("euler", "flow_node"), ("strip", "launcher"))
+KILLED = (("strip", "flow_node"), ("strip", "structure_node"), ("euler", "flow_node"), ("strip", "launcher"),
+          ("strip", "recorder"))
 KILL_AT = dict(zip(KILLED, random.Random(20261217).sample(range(600, 2400), len(KILLED))))
 MODEL = {"strip": ["--aero", "strip"], "euler": ["--aero", "euler", "--mesh", "16x6"]}
 
@@ -140,7 +142,7 @@ def test_a_run_with_the_twin_resumes_and_the_twin_retraces_its_windows(tmp_path)
     """The twin keeps no checkpoint: the resumed rom_node retraces windows 1..N from the recorded
     full-model states, so that its states equal those of the twin of the run that was not interrupted."""
     whole, cut = tmp_path / "whole", tmp_path / "cut"
-    out = cosim("--t-end", "300", "--twin", "free", "--bag", str(whole), "--domain-id", str(domain(5)))
+    out = cosim("--t-end", "300", "--twin", "free", "--bag", str(whole), "--domain-id", str(domain(11)))
     assert out.returncode == 0, out.stderr
     launcher = subprocess.Popen([str(BIN / "aeroharvest"), "cosim", "--window", "100", "--json", "--t-end", "300",
                                  "--twin", "free", "--bag", str(cut), "--domain-id", str(domain(7))],

@@ -2,14 +2,14 @@
 
 structure_node and flow_node each write DIR/checkpoints/NODE/window_NNNNNNNN.npz every
 `checkpoint_every` windows and at the last window of the run (aero_struct.checkpoint.write_npz:
-atomic), keeping the newest KEPT.  A checkpoint of window N holds what the node needs to take
-window N + 1 exactly as the run that was not interrupted would: structure_node its partition after
-committing N, its accelerator's memory and the shift the next window's first motion carries;
-flow_node its partition after window N's trials, before the last is committed (the next first
-motion commits it; cosim.FlowPartition.checkpoint).  Each file carries the node's identity, a hash
-of the parameters that define its arithmetic (not t_end, timeouts or checkpoint settings), so that a
-checkpoint is never taken for another case's.  A run resumes from the newest window that every
-node has a checkpoint of and that its recording holds (resume_window).
+atomic), keeping those of the last KEEP_WINDOWS windows (at least two).  A checkpoint of window N
+holds what the node needs to take window N + 1 exactly as the run that was not interrupted would:
+structure_node its partition after committing N, its accelerator's memory and the shift the next
+window's first motion carries; flow_node its partition after window N's trials, before the last is
+committed (the next first motion commits it; cosim.FlowPartition.checkpoint).  Each file carries
+the node's identity, a hash of the parameters that define its arithmetic (not t_end, timeouts or
+checkpoint settings), so that a checkpoint is never taken for another case's.  A run resumes from
+the newest window that every node has a checkpoint of and that its recording holds (resume_window).
 """
 from __future__ import annotations
 
@@ -26,9 +26,11 @@ from ..checks import InputError
 
 CHECKPOINT_DIR = "checkpoints"
 SCHEMA = "aeroharvest-cosim-checkpoint-v1"
-#: Checkpoints kept per node: at the default of every 100 windows they reach 300 windows back, beyond
-#: the recorder's open chunk (at most 50 tau, 250 windows of dt 0.2), which a killed recorder loses.
-KEPT = 4
+#: How far back (windows) a node keeps its checkpoints: as far as a recording may end behind the
+#: structure, so that a checkpoint the recording holds is always left.  The recorder may fall 1000
+#: windows behind (structure_node.RECORDER_LAG) and a killed one loses its open chunk (at most 2500
+#: messages, 500 windows at 5 a window); at the default of every 100 windows that is 16 checkpoints.
+KEEP_WINDOWS = 1500
 #: Parameters that leave a node's arithmetic as it is: a resumed run may change them.
 RESUMABLE = ("t_end", "resume_window", "checkpoint_every", "peer_timeout", "startup_timeout", "wait_ready",
              "wait_done", "progress_every")
@@ -72,13 +74,14 @@ class Checkpoints:
         return self.dir is not None and self.every > 0 and window % self.every == 0
 
     def write(self, window: int, **arrays) -> None:
-        """Window's checkpoint, then the oldest beyond KEPT removed."""
+        """Window's checkpoint, then those older than KEEP_WINDOWS windows removed (two kept at least)."""
         if self.dir is None:
             return
         write_npz(self.dir / f"window_{window:08d}.npz", schema=np.array(SCHEMA), identity=np.array(self.identity),
                   window=np.array(window), **arrays)
-        for old in windows(self.dir.parent.parent, self.node)[:-KEPT]:
-            (self.dir / f"window_{old:08d}.npz").unlink(missing_ok=True)
+        for old in windows(self.dir.parent.parent, self.node)[:-2]:
+            if old < window - KEEP_WINDOWS:
+                (self.dir / f"window_{old:08d}.npz").unlink(missing_ok=True)
 
     def read(self, window: int) -> dict:
         """The checkpoint of window; InputError (one line) where there is none or it is another case's."""
