@@ -185,6 +185,12 @@ class StructureNode:
         if cfg.wait_ready:
             self.rt.wait.until(lambda: self._check_peers() or self._reported("ready", cfg.wait_ready),
                                cfg.startup_timeout, f"{', '.join(cfg.wait_ready)} did not report ready")
+        if "recorder" in cfg.wait_ready:
+            # /clock is volatile (a late joiner must not receive old clocks): a recorder whose
+            # subscription is matched after the first windows would miss their clocks for good
+            # (seen once in about ten runs: the first 15 of 3001), so the first window waits for the match
+            self.rt.wait.until(lambda: self._check_peers() or self.clock_pub.get_subscription_count() >= 1,
+                               cfg.startup_timeout, "the recorder's /clock subscription did not match")
 
         def attempt(k: int):
             self._publish_motion(part.step, k, part.tau, part.s[0:3], part.s[3:6])
