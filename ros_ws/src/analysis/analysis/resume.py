@@ -61,7 +61,7 @@ def plan(run_dir: Path, t_end: float | None = None) -> dict:
         raise InputError(f"--resume {run_dir}: the run is still running ({', '.join(alive)} alive); "
                          f"end it first with aeroharvest stop {run_dir}")
     _, sp = _parameters(run_dir / "params" / "structure.yaml")
-    dt, planned = float(sp.get("dt", 0.2)), float(sp.get("t_end", StructureConfig.t_end))
+    dt, planned = float(sp.get("dt", StructureConfig.dt)), float(sp.get("t_end", StructureConfig.t_end))
     bag = run_dir / "bag"
     recording.finalise(bag)
     steps = recording.committed_states(bag).step

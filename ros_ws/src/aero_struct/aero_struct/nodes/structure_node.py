@@ -211,13 +211,13 @@ class StructureNode:
             acc = make_accelerator(cfg.accel)
             newton = isinstance(acc, InterfaceNewton) and cfg.coupling == "implicit"
             shift = np.zeros(6)  # interface Newton: the last window's accepted motion less its last one sent
-            iterations = np.zeros(2, dtype=np.int64)  # coupling iterations of the run: sum, largest
+            its_sum = its_max = 0  # coupling iterations of the run: their sum and the largest
             origin = cfg.resume_window
             if origin:
                 cp = self.checkpoints.read(origin)
                 part.restore(cp)
                 acc.restore(cp)
-                shift, iterations = np.array(cp["shift"]), np.array(cp["iterations"])
+                shift, (its_sum, its_max) = np.array(cp["shift"]), map(int, cp["iterations"])
                 self.recorded = origin  # the recording holds the run up to here
             reply = self.handshake(part)
             if not origin:
@@ -268,10 +268,11 @@ class StructureNode:
                 if newton:
                     shift = res.shift
                 part.commit(res.s, res.f_flow)
-                iterations = np.array([iterations[0] + res.iterations, max(iterations[1], res.iterations)])
+                its_sum, its_max = its_sum + res.iterations, max(its_max, res.iterations)
                 committed = (res.f, res.iterations, res.residual)
                 checkpoint = (None if not (self.checkpoints.due(n) or n == cfg.n_windows) else
-                              {**part.checkpoint(), **acc.state(), "shift": shift, "iterations": iterations})
+                              {**part.checkpoint(), **acc.state(), "shift": shift,
+                               "iterations": np.array([its_sum, its_max])})
             publish_committed()  # the last window's
             wall = time.perf_counter() - wall0
             if cfg.wait_done:
@@ -283,7 +284,7 @@ class StructureNode:
             rt = np.array(self.round_trips)
             ran = cfg.n_windows - origin  # the windows of this process (a resumed run's since its resume)
             summary = {"windows": cfg.n_windows, "wall_s": wall, "wall_per_window_s": wall / ran,
-                       "iterations_mean": float(iterations[0] / cfg.n_windows), "iterations_max": int(iterations[1]),
+                       "iterations_mean": its_sum / cfg.n_windows, "iterations_max": its_max,
                        "round_trip_median_s": float(np.median(rt)), "round_trip_p99_s": float(np.percentile(rt, 99)),
                        **({"resumed_from": origin} if origin else {})}
             self.session.progress(window=cfg.n_windows, windows=cfg.n_windows, tau=part.tau, wall_s=wall,
