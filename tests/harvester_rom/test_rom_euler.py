@@ -262,7 +262,14 @@ def test_the_far_field_cells_decide_the_second_pair_and_the_voltage_error():
     assert fd.alpha == pytest.approx(f32.alpha, rel=0.02) and fd.v == pytest.approx(f32.v, rel=0.02)
 
 
-def test_the_basis_refuses_a_mode_of_the_wake_far_field():
+@pytest.fixture(scope="module")
+def wake32():
+    from euler_flow.params import FlowParams
+
+    return EulerFlow(SEC, mesh="32x10", flow=FlowParams(far_field="wake"))
+
+
+def test_the_basis_refuses_a_mode_of_the_wake_far_field(wake32):
     """With the wake far field the paper's second pair is a loop mode of the far field's wake line
     (selection.py, far-field participation): 32x10, U* 7, plunge chi 0.2 r 1.  The free stream's
     basis has no far-field states; the wake's flutter pair has a few hundredths of its participation
@@ -272,12 +279,37 @@ def test_the_basis_refuses_a_mode_of_the_wake_far_field():
 
     free = EulerFlow(SEC, mesh="32x10", flow=FlowParams(far_field="freestream"))
     rom = build_rom(lambda u: CoupledSystem(SEC, TR, free, u), 7.0)
+    assert rom.build["basis"] == "paper"
     assert all(m.far_field == 0.0 for _, m in rom.basis.modes)
-    wake = EulerFlow(SEC, mesh="32x10", flow=FlowParams(far_field="wake"))
+    wake = wake32
     system = CoupledSystem(SEC, TR, wake, 7.0)
     solver = wake.eigen_analysis().eigensolver(freedoms=("plunge", "pitch"))
     elig = eligible_pairs(classify(eigenpairs(system, solver), system))
     assert elig[0].far_field < 0.05 and elig[1].far_field > 0.5
     with pytest.raises(ModeSelectionError, match=r"^basis 'paper': its second mode .* of its participation in the "
                                                  r"far field's states, a mode of the boundary"):
-        build_rom(lambda u: CoupledSystem(SEC, TR, wake, u), 7.0)
+        build_rom(lambda u: CoupledSystem(SEC, TR, wake, u), 7.0, basis="paper")
+
+
+def test_the_forced_basis_on_the_wake_far_field(wake32):
+    """Where the paper's basis is refused (above), the forced basis (the flutter pair and the
+    system's response to the cubic spring at i omega_F, basis.with_forced_pair) is built: its one
+    mode is the flutter pair, W V = I, L carries lambda_F, and the reduced transfer function from the
+    spring's force to alpha equals the full model's at the shift with its slope, through the
+    bordered sparse solves (measured on 32x10: 2.0e-14 and 3.3e-14 relative).  It is the basis
+    'auto' (the default) names on this far field; on the free stream 'auto' is the paper's."""
+    rom = build_rom(lambda u: CoupledSystem(SEC, TR, wake32, u), 7.0)
+    assert rom.build["basis"] == "forced"
+    b, s = rom.basis, rom.system
+    (role, flutter), = b.modes
+    assert role == "flutter" and flutter.far_field < 0.05
+    assert b.real_form_error() < 1e-10
+    assert np.abs(rom.eigenvalues() - flutter.eigenvalue).min() < 1e-10 * abs(flutter.eigenvalue)
+    solve = wake32.shifted_solver(s, b.forced_shift)
+    x = solve(s.b_nl)
+    full = -x[1], -solve(x)[1]  # c^T (sigma - A)^-1 b and its slope -c^T (sigma - A)^-2 b
+    eye = np.eye(b.m)
+    xr = np.linalg.solve(b.forced_shift * eye - rom.L, b.W @ s.b_nl)
+    red = b.V[1] @ xr, -b.V[1] @ np.linalg.solve(b.forced_shift * eye - rom.L, xr)
+    assert abs(red[0] - full[0]) < 1e-9 * abs(full[0])
+    assert abs(red[1] - full[1]) < 1e-8 * abs(full[1])

@@ -33,8 +33,8 @@ Its capabilities, here with the defaults of a small dense model (strip theory):
   co-simulation's flow partition);
 * ``factor_library()``: a store of Newton's factorisations matched to the motion (euler_flow.factors)
   where factorisations are dear, else None;
-* ``shifted_solver(system, sigma)``: b -> (A - sigma I)^-1 b with A the coupled Jacobian at the
-  equilibrium;
+* ``shifted_solver(system, sigma, adjoint=False)``: b -> (A - sigma I)^-1 b with A the coupled
+  Jacobian at the equilibrium, or (A - sigma I)^-H b;
 * ``eigen_analysis()``: the model's eigen-analysis (stability.DenseEigenAnalysis here; the flow
   model's shift-invert one): its flutter scan, flutter_boundary, mode_table and the eigensolver
   the reduced model is built with;
@@ -96,9 +96,12 @@ class AeroModel(ABC):
         """None: factorisations of a small model are cheap, Newton keeps only the one in use."""
         return None
 
-    def shifted_solver(self, system, sigma: complex) -> Callable[[np.ndarray], np.ndarray]:
-        """b -> (A - sigma I)^-1 b by a dense solve of the coupled Jacobian at the equilibrium."""
+    def shifted_solver(self, system, sigma: complex, adjoint: bool = False) -> Callable[[np.ndarray], np.ndarray]:
+        """b -> (A - sigma I)^-1 b (adjoint: (A - sigma I)^-H b) by a dense solve of the coupled
+        Jacobian at the equilibrium."""
         M = np.asarray(system.equilibrium_jacobian()) - sigma * np.eye(system.n)
+        if adjoint:
+            M = M.conj().T
         return lambda b: np.linalg.solve(M, np.asarray(b, dtype=complex))
 
     def eigen_analysis(self):

@@ -12,6 +12,21 @@ phi_r with the row psi_r^H is the paper's "left vector halved" in the 2 Re(.) fo
 
 Projection of a full-model state history X (rows x(t)) is X_p = x_e + (X - x_e) W^T V^T: what
 the basis can represent of it, the best any reduced model on this basis could do.
+
+The forced pair (``with_forced_pair``; the basis ``forced``, docs/rom_method.md, section 2) is not a
+mode: it is the coupled system's response to the cubic spring's force at the flutter frequency,
+tested by the adjoint's response at the pitch angle, the one state the spring depends on. With
+A the coupled Jacobian at the equilibrium, b_nl the spring's column and sigma = i omega_F
+(omega_F = Im lambda of the retained flutter pair),
+
+    x_F = (A - sigma I)^-1 b_nl,      y_F = (A - sigma I)^-H e_alpha,
+
+the columns Re x_F, Im x_F less their flutter-pair part (V_1 W_1 x_F) join V, the rows Re y_F,
+Im y_F join W, and W is made biorthonormal to V, W <- (W V)^-1 W, which leaves the flutter rows
+as they are. The reduced transfer function from the spring's force to alpha then equals the full
+model's at sigma with its derivative (two-sided rational interpolation): the part of the cycle's
+shape that every other mode of the full model carries, in two states, where an eigenvector pair
+must be found among the modes (the flow model's wake far field has none to offer).
 """
 from __future__ import annotations
 
@@ -36,6 +51,7 @@ class Basis:
     modes: tuple[tuple[str, ModeInfo], ...]
     labels: tuple[str, ...]
     eig: Eigenpairs
+    forced_shift: complex | None = None  # sigma of the forced pair (with_forced_pair), or None
 
     @property
     def m(self) -> int:
@@ -83,6 +99,27 @@ def make_basis(system: CoupledSystem, eig: Eigenpairs, retained: list[tuple[str,
             labels.append(f"z[{role}]")
     return Basis(V=np.column_stack(cols), W=np.vstack(rows), x_eq=np.asarray(system.equilibrium(), dtype=float),
                  modes=tuple(retained), labels=tuple(labels), eig=eig)
+
+
+def with_forced_pair(system: CoupledSystem, basis: Basis) -> Basis:
+    """basis (its first pair the flutter pair) with the forced pair at sigma = i omega_F (module doc):
+    two complex shifted solves of the full model, one of them adjoint (AeroModel.shifted_solver).
+    The new columns are scaled to the flutter columns' structural size, so that the four
+    coordinates are of one size (unscaled, on 96x32 the reduced march's Newton failed at its first
+    step)."""
+    sigma = 1j * basis.modes[0][1].eigenvalue.imag
+    x = system.aero.shifted_solver(system, sigma)(system.b_nl)
+    e_alpha = np.zeros(system.n)
+    e_alpha[1] = 1.0
+    y = system.aero.shifted_solver(system, sigma, adjoint=True)(e_alpha)
+    X = np.column_stack([x.real, x.imag])
+    X -= basis.V @ (basis.W @ X)
+    X *= np.linalg.norm(basis.V[:6, :2]) / np.linalg.norm(X[:6])
+    V = np.hstack([basis.V, X])
+    W0 = np.vstack([basis.W, y.real, y.imag])
+    W = np.linalg.solve(W0 @ V, W0)
+    return Basis(V=V, W=W, x_eq=basis.x_eq, modes=basis.modes, labels=basis.labels + ("Re y[forced]", "Im y[forced]"),
+                 eig=basis.eig, forced_shift=complex(sigma))
 
 
 @dataclass(frozen=True)

@@ -29,10 +29,10 @@ from aero_struct.integrate import SCHEMES, MarchResult
 from aero_struct.section import FREEDOMS
 
 from . import compiled
-from .basis import Basis, Outputs, make_basis, outputs
+from .basis import Basis, Outputs, make_basis, outputs, with_forced_pair
 from .eigen import Eigensolver, eigenpairs
 from .harmonic import CubicTerms, Harmonic, cubic_terms, first_harmonic, full_response, reduced_response
-from .selection import FewPairsError, SelectionParams, classify, parse_basis, select
+from .selection import FewPairsError, SelectionParams, classify, default_basis, parse_basis, select
 from .tensors import DifferenceParams, power_sums, reduced_tensors, spring_tensor
 
 #: What the reduced cubic holds: "residual", the directional differences of F (the paper's method),
@@ -153,6 +153,7 @@ class ReducedModel:
             "m": self.m,
             "modes": [{"role": role, **mode.as_dict()} for role, mode in self.basis.modes],
             "coordinates": list(self.basis.labels),
+            "forced_shift": None if self.basis.forced_shift is None else self.basis.forced_shift.imag,
             "biorthonormality_error": self.basis.biorthonormality_error(),
             "real_form_error": self.basis.real_form_error(),
             "b_over_c": self.b_over_c,
@@ -168,20 +169,20 @@ class ReducedModel:
         }
 
 
-def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: str = "paper",
+def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: str = "auto",
               basis_at: float | None = None, *, eigensolver: Eigensolver | None = None,
               selection: SelectionParams = SelectionParams(), differences: DifferenceParams = DifferenceParams(),
               weights: np.ndarray | None = None, measure: str = "auto", cubic: str = "residual") -> ReducedModel:
-    """The reduced model at the march velocity `ustar` on the named basis of eigenvectors taken at
-    `basis_at` (default: `ustar`).  system_at: U* -> CoupledSystem (same section, transducer and
-    aerodynamic model); eigensolver: system -> (lam, Phi, Psi), by default the model's own
-    (AeroModel.eigen_analysis().eigensolver: the dense solve on strip theory; on the flow model
-    shift-invert Arnoldi about the uncoupled plunge and pitch frequencies, with the flap frequency
-    when the basis needs the flap pair and the transducer pole -1/(U* r) when it needs the
-    electrical mode); weights: the structural-fraction weights (default
-    selection.state_weights); measure: what decides "structural" (selection.structural_measure:
-    by default the weighted norm fraction on strip theory, the participation on the flow model);
-    cubic: one of CUBICS."""
+    """The reduced model at the march velocity `ustar` on the named basis (selection.py; 'auto': the
+    model's default_basis) of eigenvectors taken at `basis_at` (default: `ustar`). system_at: U* ->
+    CoupledSystem (same section, transducer and aerodynamic model); eigensolver: system -> (lam,
+    Phi, Psi), by default the model's own (AeroModel.eigen_analysis().eigensolver: the dense solve
+    on strip theory; on the flow model shift-invert Arnoldi about the uncoupled plunge and pitch
+    frequencies, with the flap frequency when the basis needs the flap pair and the transducer pole
+    -1/(U* r) when it needs the electrical mode); weights: the structural-fraction weights (default
+    selection.state_weights); measure: what decides "structural" (selection.structural_measure: by
+    default the weighted norm fraction on strip theory, the participation on the flow model); cubic:
+    one of CUBICS."""
     if cubic not in CUBICS:
         raise InputError(f"unknown cubic {cubic!r}; choose one of {', '.join(CUBICS)}")
     t0 = time.perf_counter()
@@ -190,6 +191,8 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     system = system_at(ustar)
     construction = system if u0 == ustar else system_at(u0)
     own = eigensolver is None
+    if basis == "auto":
+        basis = default_basis(construction.aero)
     n_pairs, added = parse_basis(basis)
     t_eig = time.perf_counter()
     for widen in (1, 2):  # a basis of more eligible pairs than the search found: once more, twice as wide
@@ -205,8 +208,10 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
         except FewPairsError:
             if not own or widen == 2:
                 raise
-    t_eig = time.perf_counter() - t_eig
     b = make_basis(construction, eig, retained)
+    if "forced" in added:
+        b = with_forced_pair(construction, b)
+    t_eig = time.perf_counter() - t_eig
     L = reduced_linear(system, b)
     t_ten = time.perf_counter()
     if cubic == "spring":

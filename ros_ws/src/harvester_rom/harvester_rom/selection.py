@@ -31,6 +31,12 @@ the *eligible* pairs are the structural, not flap-dominated pairs with Im lambda
     +lag         paper and the plunge lag mode: the least damped real structural mode with
                  plunge the largest share
     +all         paper and the three above
+    auto         the model's: forced where the aerodynamic model has far-field states of its own (the
+                 flow model's wake far field, whose spectrum has no second pair of the section),
+                 else paper (default_basis)
+    forced       the flutter pair and the forced pair, the system's response to the cubic spring at
+                 the flutter frequency (not a mode: basis.with_forced_pair); it needs no second
+                 eligible pair, so it is defined where the paper's is not
 
 A retained mode whose far-field participation exceeds far_field_max is refused (ModeSelectionError):
 it is a mode of the boundary, not of the section.  The flow model's wake far field has a family of
@@ -51,7 +57,7 @@ from aero_struct.section import FREEDOMS
 from .eigen import Eigenpairs
 from .shape import eigenvector_shape
 
-BASES = ("paper", "+flap", "+electrical", "+lag", "+all", "pairs:N")
+BASES = ("auto", "paper", "+flap", "+electrical", "+lag", "+all", "pairs:N", "forced")
 
 
 class ModeSelectionError(InputError):
@@ -197,12 +203,19 @@ def _electrical(modes: list[ModeInfo], params: SelectionParams) -> list[ModeInfo
     return [m for m in sorted(modes, key=lambda m: -m.electrical)[:1] if m.electrical >= params.electrical_min]
 
 
+def default_basis(aero) -> str:
+    """The basis 'auto' names (module doc): 'forced' where the aerodynamic model has far-field states
+    (AeroModel.far_field_states: its wake is not truncated, and the modes between the flutter pair
+    and the flow's damped modes are the wake line's), else 'paper'."""
+    return "paper" if aero.far_field_states() is None else "forced"
+
+
 def parse_basis(name: str) -> tuple[int, tuple[str, ...]]:
     """(number of eligible pairs, added roles) of a basis name (module doc)."""
     added = {"paper": (), "+flap": ("flap",), "+electrical": ("electrical",), "+lag": ("lag",),
-             "+all": ("flap", "electrical", "lag")}
+             "+all": ("flap", "electrical", "lag"), "forced": ("forced",)}
     if name in added:
-        return 2, added[name]
+        return (1 if name == "forced" else 2), added[name]
     if name.startswith("pairs:"):
         try:
             n = int(name[6:])
@@ -216,7 +229,7 @@ def parse_basis(name: str) -> tuple[int, tuple[str, ...]]:
 def select(modes: list[ModeInfo], basis: str = "paper",
            params: SelectionParams = SelectionParams()) -> list[tuple[str, ModeInfo]]:
     """The retained modes of a named basis as (role, mode): roles 'flutter', 'second', 'pair N'
-    (N >= 3), 'flap', 'electrical', 'lag'."""
+    (N >= 3), 'flap', 'electrical', 'lag' ('forced' is not a mode: basis.with_forced_pair adds it)."""
     n_pairs, added = parse_basis(basis)
     elig = eligible_pairs(modes, params)
     if len(elig) < n_pairs:
@@ -229,7 +242,7 @@ def select(modes: list[ModeInfo], basis: str = "paper",
         "electrical": _electrical(modes, params),
         "lag": [m for m in structural if m.type == "real" and m.dominant == "plunge"],
     }
-    for role in added:
+    for role in (r for r in added if r in pick):
         if not pick[role]:
             hint = " (for a shift-invert solver, add a shift at the transducer pole)" if role == "electrical" else ""
             raise ModeSelectionError(f"basis {basis!r}: the spectrum has no {role} mode{hint}")
@@ -242,5 +255,6 @@ def select(modes: list[ModeInfo], basis: str = "paper",
             raise ModeSelectionError(
                 f"basis {basis!r}: its {role} mode {lam.real:+.4f}{lam.imag:+.4f}i has {100 * m.far_field:.0f} % of "
                 f"its participation in the far field's states, a mode of the boundary, not of the section; the basis "
-                f"needs a far field that truncates the wake (--far-field freestream; docs/euler_model.md, Far field)")
+                f"needs a far field that truncates the wake (--far-field freestream), or take --basis forced "
+                f"(docs/rom_method.md, section 2)")
     return out

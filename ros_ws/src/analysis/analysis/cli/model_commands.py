@@ -51,7 +51,8 @@ def cmd_lco(args) -> int:
     if args.model == "rom":
         rom = build_rom(args, case)
         run = rom_lco(rom, args.scheme, args.dt, args.t_end, args.window, args.alpha0)
-        extra = {"basis": args.basis, "basis_at": rom.summary()["basis_at"], "rom_modes": rom.m, "cubic": args.cubic}
+        extra = {"basis": rom.build["basis"], "basis_at": rom.summary()["basis_at"], "rom_modes": rom.m,
+                 "cubic": args.cubic}
     elif long_march:  # minutes long: progress lines (stderr) also with --json
         run = run_lco(system, args.scheme, args.dt, args.t_end, args.window, args.alpha0,
                       progress=output.march_progress, checkpoint=args.checkpoint)
@@ -114,7 +115,7 @@ def cmd_rom(args) -> int:
                                  "flutter_cubic": rom.flutter_cubic_terms().as_dict()}
     if args.json:
         return output.emit_json(out)
-    output.rom_table(out, case.model, args.basis, args.ustar)
+    output.rom_table(out, case.model, rom.build["basis"], args.ustar)
     return 0
 
 
@@ -123,10 +124,10 @@ def cmd_project(args) -> int:
     rom = build_rom(args, case)
     out = project_cycle(rom, args.dt, args.t_end, args.window, args.alpha0,
                         progress=output.march_progress if rom.system.aero.has_flow_states else None)
-    out.update(case.record(), basis=args.basis)
+    out.update(case.record(), basis=rom.build["basis"])
     if args.json:
         return output.emit_json(out)
-    output.projection_table(out, args.basis, rom.m, args.ustar)
+    output.projection_table(out, rom.build["basis"], rom.m, args.ustar)
     return 0
 
 

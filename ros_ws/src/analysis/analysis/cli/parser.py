@@ -70,7 +70,8 @@ def _common(p: argparse.ArgumentParser, ustar: bool, lco: bool = False) -> None:
 
 
 def _basis_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--basis", default="paper", help="reduced basis: paper, +flap, +electrical, +lag, +all, pairs:N")
+    p.add_argument("--basis", default="auto", help="reduced basis: auto (default: paper, or forced on the flow model's "
+                   "wake far field), paper, +flap, +electrical, +lag, +all, pairs:N, forced (docs/rom_method.md)")
     p.add_argument("--basis-at", type=finite, default=None, metavar="U0",
                    help="U* of the eigenvectors (default: the march velocity); operators at the march U*")
 
@@ -252,7 +253,8 @@ def build_parser() -> Parser:
     p.add_argument("--far-field", choices=FAR_FIELDS, default=None, help="euler: far-field reference state")
     p.add_argument("--mount", choices=("plunge", "pitch", "flap"), default="plunge")
     p.add_argument("--model", choices=("fom", "rom"), default="fom", help="full or reduced model (rebuilt per cell)")
-    p.add_argument("--basis", default=None, help="--model rom: the basis (default paper)")
+    p.add_argument("--basis", default=None, help="--model rom: the basis (default auto: paper, or forced on the wake "
+                   "far field)")
     p.add_argument("--ustar", type=finite, default=PAPER["ustar"], help="reduced velocity U* (default 7.0)")
     p.add_argument("--chi", type=finite, nargs="+", default=None,
                    help="couplings (default 0.05 0.1 0.2 0.3 0.4 0.5 0.75 1.0; flap 0.1 0.3 0.5 1.0)")

@@ -48,7 +48,7 @@ class RomConfig(CaseConfig):
     mach: float | None = None  # euler: Mach number (default 0.10)
     mesh: str | None = None  # euler: mesh label NIxNJ (default 96x32)
     far_field: str | None = None  # euler: far-field reference state (default freestream)
-    basis: str = "paper"
+    basis: str = "auto"
     basis_at: float | None = None
     mode: str = "free"
     every: int = 10
@@ -60,7 +60,8 @@ class RomConfig(CaseConfig):
         **CaseConfig.PARAMETERS,
         "aero": ("aerodynamic model of the reduced model's construction: strip or euler", None),
         **FLOW_MODEL,
-        "basis": ("reduced basis: paper, +flap, +electrical, +lag, +all or pairs:N", None),
+        "basis": ("reduced basis: auto (paper, or forced on the wake far field), paper, +flap, +electrical, +lag, "
+                  "+all, pairs:N or forced", None),
         "basis_at": ("U* of the basis's eigenvectors (default the run's)", REAL),
         "mode": ("twin mode: free or assimilate", None),
         "every": ("assimilate: windows between re-projections of the measured state", COUNT),
@@ -179,8 +180,8 @@ class RomNode:
 
     def run(self) -> int:
         cfg = self.cfg
-        print(f"{NAME}: {cfg.mode} twin, basis {cfg.basis} ({self.rom.m} coordinates), waiting for the full model",
-              file=sys.stderr, flush=True)
+        print(f"{NAME}: {cfg.mode} twin, basis {self.rom.build['basis']} ({self.rom.m} coordinates), waiting for the "
+              f"full model", file=sys.stderr, flush=True)
         if cfg.resume_window:
             self.retrace()
         self.rt.event("ready")

@@ -1,0 +1,86 @@
+"""Rung 6 (ROM), the forced pair on strip theory (basis.with_forced_pair, basis 'forced'): the flutter
+pair and the system's response to the cubic spring at the flutter frequency, tested by the adjoint's
+response at the pitch angle.  What it must be, exactly: W V = I, the flutter pair's eigenvalues in
+L, and the reduced transfer function from the spring's force to alpha equal to the full model's at
+sigma = i omega_F with its derivative (two-sided rational interpolation).  What it gives, measured:
+the strip-theory cycle at U* 7 to a few percent in every output, the voltage the paper's basis
+loses a fifth of included."""
+import numpy as np
+import pytest
+
+from aero_struct import InputError, SectionParams, Transducer
+from aero_struct.cycles import measure_cycle
+from aero_struct.integrate import march_bdf2
+from analysis.runs import system_factory
+from harvester_rom import build_rom
+from harvester_rom.selection import parse_basis
+
+TR = Transducer("plunge", 0.2, 1.0)
+AT = system_factory("strip", SectionParams(), TR)
+CF = TR.common_factor(SectionParams())
+
+
+@pytest.fixture(scope="module")
+def forced7():
+    return build_rom(AT, 7.0, "forced", 7.0)
+
+
+def transfer(A, b, c, s):
+    """c^T (s I - A)^-1 b and its derivative in s, -c^T (s I - A)^-2 b."""
+    x = np.linalg.solve(s * np.eye(A.shape[0]) - A, b)
+    return c @ x, -c @ np.linalg.solve(s * np.eye(A.shape[0]) - A, x)
+
+
+def test_the_forced_basis_is_one_pair_and_the_forced_pair():
+    assert parse_basis("forced") == (1, ("forced",))
+
+
+def test_biorthonormal_and_the_flutter_pair_kept(forced7):
+    b = forced7.basis
+    assert b.m == 4 and [role for role, _ in b.modes] == ["flutter"]
+    assert b.real_form_error() < 1e-12
+    lam = b.modes[0][1].eigenvalue
+    assert b.forced_shift == pytest.approx(1j * lam.imag, abs=0.0)
+    # W's flutter rows are psi's, so L is block triangular and carries lambda_F exactly
+    assert np.abs(forced7.eigenvalues() - lam).min() < 1e-13
+    assert np.abs(forced7.eigenvalues() - lam.conjugate()).min() < 1e-13
+
+
+def test_the_reduced_transfer_function_interpolates_the_full_one_at_the_shift(forced7):
+    """From the spring's force b_nl to alpha: value and slope equal at sigma (round-off of dense
+    16 x 16 solves: measured 7e-16 and 1.0e-15 relative), and not elsewhere (at 2 sigma 2.0 % apart)."""
+    s, b = forced7.system, forced7.basis
+    A = np.asarray(s.equilibrium_jacobian())
+    e_alpha = np.zeros(s.n)
+    e_alpha[1] = 1.0
+    sigma = b.forced_shift
+    full = transfer(A, s.b_nl, e_alpha, sigma)
+    red = transfer(forced7.L, b.W @ s.b_nl, b.V[1], sigma)
+    assert abs(red[0] - full[0]) < 1e-10 * abs(full[0])
+    assert abs(red[1] - full[1]) < 1e-9 * abs(full[1])
+    off = transfer(A, s.b_nl, e_alpha, 2 * sigma)[0], transfer(forced7.L, b.W @ s.b_nl, b.V[1], 2 * sigma)[0]
+    assert abs(off[1] - off[0]) > 1e-3 * abs(off[0])
+
+
+def test_the_forced_reduced_model_carries_the_cycle_and_its_voltage(forced7):
+    """U* 7, BDF2 dt 0.2 on both models, cycle of the last 1000 tau.  Measured: alpha +0.2 %,
+    xi -3.4 %, v +0.7 %, <p> +3.5 %, period +0.02 %, phase of xi on alpha -0.1 deg (the paper's
+    basis: v -21.9 %, <p> -27.9 %, phase +24 deg; test_rom_march.py)."""
+    s = forced7.system
+    full = march_bdf2(s.F, s.jacobian, s.initial_state(), 0.2, 15000)
+    x = full.y
+    f = measure_cycle(full.t, x[:, 1], x[:, 0], x[:, 2], x[:, s.iv], s.power(x[:, s.iv]), 1000.0, CF)
+    red = forced7.march(3000.0, 0.2, "bdf2")
+    r = measure_cycle(red.t, red.q[:, 1], red.q[:, 0], red.q[:, 2], red.v, red.power, 1000.0, CF)
+    assert f.status == r.status == "settled"
+    assert abs(r.alpha / f.alpha - 1.0) < 0.01
+    assert abs(r.xi / f.xi - 1.0) < 0.05
+    assert abs(r.v / f.v - 1.0) < 0.02
+    assert abs(r.power / f.power - 1.0) < 0.06
+    assert abs(r.period / f.period - 1.0) < 0.005
+    assert abs(r.phase_xi_alpha_deg - f.phase_xi_alpha_deg) < 1.0
+
+
+def test_forced_takes_no_added_mode():
+    with pytest.raises(InputError, match="unknown basis 'forced\\+flap'"):
+        parse_basis("forced+flap")
