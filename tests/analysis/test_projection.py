@@ -15,10 +15,11 @@ TR = Transducer("plunge", 0.2, 1.0)
 def test_projection_recorded_during_the_march_equals_projecting_every_state():
     """project_cycle keeps only the coordinates W (x - x_e) of each level of the flow march; they
     give what projecting the whole recorded state history gives (on 16x6 the flutter pair is still
-    stable at U* = 7: the response decays, which is enough to compare the two paths)."""
+    stable at U* = 7: the response decays, which is enough to compare the two paths; the default
+    far field, the wake, with the flutter pair alone: on 16x6 the forced pair is refused)."""
     flow = EulerFlow(SEC, mach=0.10, mesh="16x6")
     system_at = lambda u: CoupledSystem(SEC, TR, flow, u)  # noqa: E731
-    rom = build_rom(system_at, 7.0, basis="paper")
+    rom = build_rom(system_at, 7.0, basis="pairs:1")
     s = system_at(7.0)
     whole = march(s, 0.2, 750, record=lambda x: x.copy())
     run = run_lco(s, "bdf2", 0.2, 150.0, 75.0, extra=rom.basis.coordinates)

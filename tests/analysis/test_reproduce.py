@@ -189,3 +189,22 @@ def test_the_estimate_counts_what_is_left(tmp_path):
     assert (todo, done) == (len(plan.cases), 0) and seconds == pytest.approx(expect / 2)
     coarse = rp.Case("lco", {"aero": "euler", "mesh": "48x16", "model": "fom"})
     assert rp.case_cost(coarse) == pytest.approx(rp.COST_S[("euler", "lco", "fom")] / 4 ** 1.2)
+
+
+@pytest.mark.parametrize("given, moved", [({}, "freestream"), ({"far_field": "wake"}, "freestream"),
+                                          ({"far_field": "freestream"}, None)])
+def test_the_paper_s_bases_are_studied_where_they_exist(tmp_path, given, moved):
+    """The flow model's reduced model takes the default basis ('auto'); the studies of the paper's bases
+    (variants, span) need its second pair, which the wake far field's spectrum has not: on the wake
+    (the default) they run on the free stream, on the free stream on the run's own far field."""
+    plan = rp.Plan(tmp_path, dict(given))
+    rp.plan_cases(plan, ("lco", "variants", "span"), ("euler",))
+    own = given.get("far_field")
+    for u in pv.LCO:
+        params = plan.cases[rp.lco_label("euler", "rom", u)].params
+        assert params["basis"] == "auto" and params.get("far_field") == own
+    for basis, u in rp.VARIANTS["euler"]:
+        params = plan.cases[rp.lco_label("euler", "rom", u, basis, far_field=moved)].params
+        assert params["basis"] == basis and params.get("far_field") == (moved or own)
+    for basis in rp.SPAN_BASES["euler"]:
+        assert plan.cases[rp.span_label("euler", basis, moved)].params.get("far_field") == (moved or own)

@@ -111,13 +111,14 @@ def test_a_twin_driven_by_replay_equals_the_live_twin(twin_run, tmp_path):
 
 
 def test_a_twin_on_the_flow_model_keeps_up(tmp_path):
-    """The rom_node builds the reduced model of the flow model (16x6 here) and follows the
+    """The rom_node builds the reduced model of the flow model (16x6 here, the default wake far field;
+    the flutter pair alone, since on this coarse mesh the forced pair is refused) and follows the
     co-simulation window by window; its state is the reduced model's own march."""
     run_dir = tmp_path / "run"
     t_end = 40.0
     rec = launch(run_dir, StructureConfig(section=SEC, t_end=t_end), FlowConfig(aero="euler", mesh="16x6", section=SEC),
                  domain_id=domain(7), quiet=True,
-                 twin=RomConfig(aero="euler", mesh="16x6", section=SEC, t_end=t_end, basis_at=7.0))
+                 twin=RomConfig(aero="euler", mesh="16x6", section=SEC, t_end=t_end, basis="pairs:1", basis_at=7.0))
     assert rec["status"] == "ok", rec
     res = compare(run_dir, window=20.0)
     assert res["twin_windows"] == res["windows"] == 200 and res["gaps"] == 0
@@ -125,7 +126,7 @@ def test_a_twin_on_the_flow_model_keeps_up(tmp_path):
     twin = recording.committed_states(run_dir / "bag", topic=protocol.TWIN_STATE)
     sec = SectionParams()
     flow = EulerFlow(sec, mach=0.10, mesh="16x6")
-    rom = build_rom(lambda u: CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), flow, u), 7.0, "paper", 7.0)
+    rom = build_rom(lambda u: CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), flow, u), 7.0, "pairs:1", 7.0)
     alone = rom.march(t_end, 0.2, "bdf2")
     # the same reduced model and stepper in another process: equal to round-off
     np.testing.assert_allclose(twin.q, alone.q, rtol=0, atol=1e-12)

@@ -1,5 +1,6 @@
 """Shared fixtures of the Euler tests: a private cache folder so tests never read stale entries,
-and the 16x6 flow model (one per test module)."""
+and the 16x6 flow model (one per test module) on the free-stream far field: the tests that use it
+quote figures measured on it (the wake far field, the default, has tests of its own)."""
 import pytest
 
 from aero_struct import SectionParams
@@ -16,4 +17,4 @@ def _private_cache(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def flow16():
-    return EulerFlow(SectionParams(), mach=0.10, mesh="16x6")
+    return EulerFlow(SectionParams(), mach=0.10, mesh="16x6", far_field="freestream")

@@ -22,7 +22,9 @@ PAIRS = ("plunge", "pitch")
 
 @pytest.fixture(scope="module")
 def flow32():
-    return EulerFlow(SEC, mach=0.10, mesh="32x10")
+    """The free-stream far field: continuation follows the paper's pairs, which the wake far field's
+    spectrum does not have (the forced basis needs none: tests/harvester_rom)."""
+    return EulerFlow(SEC, mach=0.10, mesh="32x10", far_field="freestream")
 
 
 def test_the_adjoint_series_is_the_flow_resolvent_s_adjoint(flow16):

@@ -140,10 +140,11 @@ def test_transducer_shift_directions_small_mesh(flow16):
 
 def test_registry(tmp_path, monkeypatch):
     monkeypatch.setenv("AEROHARVEST_CACHE", str(tmp_path))
-    # the case options of each model, with the paper's defaults for the flow model
+    # the case options of each model, with the paper's defaults for the flow model and the wake far field
     assert case_options("strip", mach=None, mesh=None) == {}
-    assert case_options("euler") == {"mach": 0.10, "mesh": "96x32", "far_field": "freestream"}
-    assert case_options("euler", mesh="64x24", far_field="wake") == {"mach": 0.10, "mesh": "64x24", "far_field": "wake"}
+    assert case_options("euler") == {"mach": 0.10, "mesh": "96x32", "far_field": "wake"}
+    assert case_options("euler", mesh="64x24", far_field="freestream") == {"mach": 0.10, "mesh": "64x24",
+                                                                          "far_field": "freestream"}
     with pytest.raises(InputError, match="strip theory takes no options, got mach"):
         case_options("strip", mach=0.2)
     with pytest.raises(InputError, match="unknown aerodynamic model 'panel'; choose one of strip, euler"):

@@ -30,7 +30,9 @@ def drag(fl):
 
 @pytest.fixture(scope="module")
 def flow64():
-    return EulerFlow(SEC, mach=0.10, mesh="64x24")
+    """The free-stream far field: these tests, and the figures they quote, are of the cells alone
+    (the wake far field's tests are below)."""
+    return EulerFlow(SEC, mach=0.10, mesh="64x24", far_field="freestream")
 
 
 def test_zero_lift_at_zero_incidence(flow64):
@@ -68,7 +70,7 @@ def test_far_cells_converge_to_the_round_off_of_their_fluxes():
     from euler_flow.residual import flux_magnitude, residual
     from euler_flow.steady import ROUNDOFF, steady_state
 
-    fl = EulerFlow(SEC, mach=0.10, mesh="32x12:radius=3000", use_cache=False)
+    fl = EulerFlow(SEC, mach=0.10, mesh="32x12:radius=3000", far_field="freestream", use_cache=False)
     g, fp = fl.g0, fl.flow
     Vc = np.repeat(g.V.ravel(), 4)
     res = steady_state(g, fp, fl.cj, fl.flow_perm)
@@ -99,7 +101,7 @@ def test_vortex_far_field_removes_the_radius_dependence_of_the_lift_slope():
 
 def test_nonlinear_incidence_matches_linear_slope():
     """A steady state converged on a mesh pitched by 0.005 rad gives the linearised load slopes."""
-    fl = EulerFlow(SEC, mach=0.10, mesh="32x10")
+    fl = EulerFlow(SEC, mach=0.10, mesh="32x10", far_field="freestream")
     from euler_flow.steady import steady_state
 
     a = 0.005
@@ -133,16 +135,18 @@ def test_load_signs_against_strip_theory(flow64):
 
 def test_cache_round_trip(tmp_path, monkeypatch):
     monkeypatch.setenv("AEROHARVEST_CACHE", str(tmp_path))
-    a = EulerFlow(SEC, mach=0.2, mesh="16x6")
+    a = EulerFlow(SEC, mach=0.2, mesh="16x6", far_field="freestream")
     assert not a.from_cache
-    b = EulerFlow(SEC, mach=0.2, mesh="16x6")
+    b = EulerFlow(SEC, mach=0.2, mesh="16x6", far_field="freestream")
     assert b.from_cache and np.array_equal(a.w_s, b.w_s)
     ba, bb = a.jacobian_blocks(a.w_s, np.zeros(3), np.zeros(3)), b.jacobian_blocks(b.w_s, np.zeros(3), np.zeros(3))
     assert (ba["R_w"] != bb["R_w"]).nnz == 0 and np.array_equal(ba["R_q"], bb["R_q"])
     # another Mach number or another section geometry is another entry
-    assert EulerFlow(SEC, mach=0.3, mesh="16x6").fingerprint != a.fingerprint
-    assert EulerFlow(SEC.with_values(a_h=-0.4), mach=0.2, mesh="16x6").fingerprint != a.fingerprint
-    assert len(list((tmp_path / "euler_flow").glob("*.npz"))) == 3
+    assert EulerFlow(SEC, mach=0.3, mesh="16x6", far_field="freestream").fingerprint != a.fingerprint
+    other = EulerFlow(SEC.with_values(a_h=-0.4), mach=0.2, mesh="16x6", far_field="freestream")
+    assert other.fingerprint != a.fingerprint
+    assert EulerFlow(SEC, mach=0.2, mesh="16x6").fingerprint != a.fingerprint  # the default far field, the wake
+    assert len(list((tmp_path / "euler_flow").glob("*.npz"))) == 4
     # the cached flow block equals a fresh coloured complex-step evaluation at the equilibrium
     fresh = b.cj.flow_jacobian(b.w_s, b.g0, b.flow)
     assert (fresh != bb["R_w"]).nnz == 0
@@ -150,7 +154,8 @@ def test_cache_round_trip(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_lift_slope_paper_mesh():
-    """96x32, M = 0.1: C_L_alpha within 0.5 % of 2 pi (1 + 0.77 t/c)/sqrt(1 - M^2) (measured 0.07 %)."""
+    """96x32, M = 0.1, the default (wake) far field: C_L_alpha within 0.5 % of 2 pi (1 + 0.77 t/c)/sqrt(1 - M^2)
+    (measured +0.38 %, the R -> infinity slope's +0.39 %; the free stream's, which the radius lowers, -0.08 %)."""
     fl = EulerFlow(SEC, mach=0.10, mesh="96x32")
     cla = -fl.steady_load_slopes()[0]
     assert cla == pytest.approx(theory_lift_slope(0.10), rel=0.005)

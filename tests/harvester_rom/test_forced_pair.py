@@ -81,6 +81,13 @@ def test_the_forced_reduced_model_carries_the_cycle_and_its_voltage(forced7):
     assert abs(r.phase_xi_alpha_deg - f.phase_xi_alpha_deg) < 1.0
 
 
+def test_a_growing_forced_pair_is_refused():
+    """Strip theory, U* 10: the forced pair's interpolant has the pole +1.37 (measured), which no mode of
+    the full model has (its least damped other mode decays): refused in one line, not marched."""
+    with pytest.raises(InputError, match=r"^basis 'forced': the forced pair has the growing pole \+1\.37"):
+        build_rom(AT, 10.0, "forced")
+
+
 def test_forced_takes_no_added_mode():
     with pytest.raises(InputError, match="unknown basis 'forced\\+flap'"):
         parse_basis("forced+flap")

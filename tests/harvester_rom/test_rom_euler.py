@@ -27,7 +27,9 @@ TR = Transducer("plunge", 0.2, 1.0)
 
 @pytest.fixture(scope="module")
 def flow16():
-    return EulerFlow(SEC, mach=0.10, mesh="16x8")
+    """The free-stream far field, whose spectrum has the paper's second pair (the wake far field,
+    the default, has not: its tests are at the end)."""
+    return EulerFlow(SEC, mach=0.10, mesh="16x8", far_field="freestream")
 
 
 @pytest.fixture(scope="module")
@@ -181,7 +183,7 @@ def test_electrical_mode_on_32x10():
     """The transducer pole of the flow model, found from the real shift -1/(U* r) alone: the real
     mode of largest electrical participation (measured -0.14469, participation 0.773, against
     -1/(U* r) = -0.14286; every other mode <= 0.03)."""
-    S = CoupledSystem(SEC, TR, EulerFlow(SEC, mach=0.10, mesh="32x10"), 7.0)
+    S = CoupledSystem(SEC, TR, EulerFlow(SEC, mach=0.10, mesh="32x10", far_field="freestream"), 7.0)
     fe = FlowEigen(S.aero, **TABLE_EIGEN)
     modes = classify(eigenpairs(S, fe.eigensolver(shifts=(complex(-S.decay_rate),))), S)
     pole = max(modes, key=lambda m: m.electrical)
@@ -192,11 +194,12 @@ def test_electrical_mode_on_32x10():
 
 @pytest.mark.slow  # the paper mesh: one shift-invert eigensolve and 161 residual evaluations
 def test_build_on_the_paper_mesh():
-    """96x32, U* = 7.0, plunge, chi 0.2, r 1.0, the CLI path (build_rom's default flow eigensolver).
+    """96x32 with the free-stream far field (the paper's basis), U* = 7.0, plunge, chi 0.2, r 1.0, the
+    CLI path (build_rom's default flow eigensolver).
     Measured: flutter pair +0.02039 + 0.07526i (paper Table 4 +0.02162 +- 0.07490i, the bounds of
     tests/euler_flow/test_euler_paper_mesh.py), participation 0.755; second pair -0.04396 + 0.07658i,
     participation 0.161; max|Psi^H Phi - I| 8.2e-11; |eig(L) - lambda| 1.1e-12."""
-    fl = EulerFlow(SEC, mach=0.10, mesh="96x32")
+    fl = EulerFlow(SEC, mach=0.10, mesh="96x32", far_field="freestream")
     rom = build_rom(lambda u: CoupledSystem(SEC, TR, fl, u), 7.0)
     flutter, second = (m for _, m in rom.basis.modes)
     assert flutter.eigenvalue.real == pytest.approx(0.02162, rel=0.10)
@@ -213,16 +216,17 @@ def test_build_on_the_paper_mesh():
 
 @pytest.mark.slow  # the paper mesh: two 3000-tau flow marches (about 10 minutes) and two ROM builds
 def test_orbit_shape_error_does_not_depend_on_the_cycle_size():
-    """Paper section 4.8 on 96x32: beta_alpha 100 -> 6.25 makes the cycle four times larger.  The
-    full model's plunge to pitch ratio does not change with the size (measured 2.957 and 2.976;
-    paper 2.893 and 2.899), and the reduced model's error in it stays of the same size (measured
-    +18.3 % and +23.3 %; the paper's plunge error moves from +26.8 to +31.3 % over the same range),
-    as a property of the basis, not of the cubic expansion, would have it: a shortcoming of the
-    expansion would change the error about sixteenfold with the square of the amplitude, so a band
-    of a factor 2 about the first error separates the two."""
+    """Paper section 4.8 on 96x32 (the free-stream far field and the paper's basis): beta_alpha 100
+    -> 6.25 makes the cycle four times larger. The full model's plunge to pitch ratio does not
+    change with the size (measured 2.957 and 2.976; paper 2.893 and 2.899), and the reduced model's
+    error in it stays of the same size (measured +18.3 % and +23.3 %; the paper's plunge error moves
+    from +26.8 to +31.3 % over the same range), as a property of the basis, not of the cubic
+    expansion, would have it: a shortcoming of the expansion would change the error about
+    sixteenfold with the square of the amplitude, so a band of a factor 2 about the first error
+    separates the two."""
     from analysis.runs import rom_lco, run_lco
 
-    fl = EulerFlow(SEC, mach=0.10, mesh="96x32")
+    fl = EulerFlow(SEC, mach=0.10, mesh="96x32", far_field="freestream")
     out = {}
     for beta in (100.0, 6.25):
         sec = SEC.with_values(beta_alpha=beta)
@@ -241,17 +245,17 @@ def test_orbit_shape_error_does_not_depend_on_the_cycle_size():
 
 @pytest.mark.slow  # three flow meshes: eigen-analyses and first-harmonic balances, about 3 minutes
 def test_the_far_field_cells_decide_the_second_pair_and_the_voltage_error():
-    """The README's mesh study: the retained second pair is a flow-dominated mode whose frequency the
-    outer cells decide.  With the default square far-field cells (2.6 b on 96x32) it sits at
-    -0.03949 + 0.08603i (paper -0.03969 + 0.08788i) and moves by 1.1 % to 128x48; with the same
-    96x32 cells but the outer ones 9.11 b deep (the geometric stretching's last cell) it falls to
-    -0.04363 + 0.07686i, and the first-harmonic voltage error of the paper basis rises from +0.3 % to
-    +9.5 % (128x48: -0.5 %), while the full model's first-harmonic cycle moves by about 1 %
-    (alpha 0.05034 / 0.05088, v 0.07692 / 0.07620)."""
+    """The mesh study (free-stream far field, docs/flow_rom_study.md): the retained second pair is a
+    flow-dominated mode whose frequency the outer cells decide. With the default square far-field
+    cells (2.6 b on 96x32) it sits at -0.03949 + 0.08603i (paper -0.03969 + 0.08788i) and moves by
+    1.1 % to 128x48; with the same 96x32 cells but the outer ones 9.11 b deep (the geometric
+    stretching's last cell) it falls to -0.04363 + 0.07686i, and the first-harmonic voltage error of
+    the paper basis rises from +0.3 % to +9.5 % (128x48: -0.5 %), while the full model's
+    first-harmonic cycle moves by about 1 % (alpha 0.05034 / 0.05088, v 0.07692 / 0.07620)."""
     res = {}
     for name, mesh in (("96x32", MeshParams(96, 32)), ("deep", MeshParams(96, 32, far_height=9.11)),
                        ("128x48", MeshParams(128, 48))):
-        fl = EulerFlow(SEC, mach=0.10, mesh=mesh)
+        fl = EulerFlow(SEC, mach=0.10, mesh=mesh, far_field="freestream")
         rom = build_rom(lambda u, fl=fl: CoupledSystem(SEC, TR, fl, u), 7.0, "paper", 7.0)
         full, reduced = rom.first_harmonic()
         res[name] = (rom.basis.modes[1][1].eigenvalue, full, reduced.errors_pct(full))
@@ -313,3 +317,37 @@ def test_the_forced_basis_on_the_wake_far_field(wake32):
     red = b.V[1] @ xr, -b.V[1] @ np.linalg.solve(b.forced_shift * eye - rom.L, xr)
     assert abs(red[0] - full[0]) < 1e-9 * abs(full[0])
     assert abs(red[1] - full[1]) < 1e-8 * abs(full[1])
+
+
+def test_a_growing_forced_pair_is_refused():
+    """The forced pair's poles are an interpolant's, and nothing makes them stable: on 16x6 (default
+    wake far field, U* 7, where this coarse mesh's flutter pair still decays, -0.0137 + 0.0515i) one
+    grows (measured +0.0384), so the basis is refused in one line; the flutter pair alone is built."""
+    flow = EulerFlow(SEC, mach=0.10, mesh="16x6")
+    at = lambda u: CoupledSystem(SEC, TR, flow, u)  # noqa: E731
+    with pytest.raises(ModeSelectionError, match=r"^basis 'forced': the forced pair has the growing pole \+0\.03"):
+        build_rom(at, 7.0)
+    assert build_rom(at, 7.0, "pairs:1").m == 2
+
+
+@pytest.mark.slow  # the paper mesh: one 3000-tau flow march (3 to 6 minutes) and the ROM build
+def test_the_forced_basis_on_the_paper_mesh():
+    """96x32 with the default (wake) far field, U* 7, plunge, chi 0.2, r 1, beta 100, BDF2 dt 0.2 on
+    both models, the basis 'auto' names (forced, built at 7): the reduced cycle against the full one.
+    Measured: alpha +1.1, xi -4.7, v -0.2, <p> +3.2, period +0.6 %, phase of xi on alpha +1.2 deg (the
+    free stream's paper basis: +5.1, +24.2, +2.9, +5.7, -0.04 %, +27 deg; docs/flow_rom_study.md)."""
+    from analysis.runs import rom_lco, run_lco
+
+    fl = EulerFlow(SEC, mach=0.10, mesh="96x32")
+    at = lambda u: CoupledSystem(SEC, TR, fl, u)  # noqa: E731
+    rom = build_rom(at, 7.0)
+    assert rom.build["basis"] == "forced"
+    f = run_lco(at(7.0), "bdf2", 0.2).measure
+    r = rom_lco(rom, "bdf2", 0.2).measure
+    assert f.status == r.status == "settled"
+    assert abs(r.alpha / f.alpha - 1.0) < 0.03
+    assert abs(r.xi / f.xi - 1.0) < 0.08
+    assert abs(r.v / f.v - 1.0) < 0.03
+    assert abs(r.power / f.power - 1.0) < 0.06
+    assert abs(r.period / f.period - 1.0) < 0.02
+    assert abs(r.phase_xi_alpha_deg - f.phase_xi_alpha_deg) < 5.0

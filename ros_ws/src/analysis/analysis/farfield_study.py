@@ -1,6 +1,6 @@
 """The far-field radius study of the flow model (docs/euler_model.md, Far field).
 
-  python -m analysis.farfield_study [--far-field vortex|freestream] [--radii 20 40 80 160 320]
+  python -m analysis.farfield_study [--far-field wake|freestream|vortex] [--radii 20 40 80 160 320]
                                    [--mach 0.1] [--json FILE]
 
 For each radius R the paper's 96x32 mesh is extended outward with the wall spacing held: first

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from aero_struct import InputError
+from euler_flow.params import FlowParams
 
 from . import paper_values as pv
 from . import powermap as pm
@@ -80,22 +81,33 @@ class Plan:
     def common(self, aero: str) -> dict:
         return {"aero": aero, **(self.euler if aero == "euler" else {})}
 
+    def paper_far_field(self, aero: str) -> str | None:
+        """The far field of the studies of the paper's bases (variants, span) where it is not the run's:
+        the free stream when the flow model's is the wake, whose spectrum has no second pair of the
+        section (docs/rom_method.md, section 2); else None."""
+        ff = self.euler.get("far_field") or FlowParams().far_field
+        return "freestream" if aero == "euler" and ff == "wake" else None
+
     def flutter(self, aero: str, mount: str = "none", chi: float = 0.2, r: float = 1.0, **extra) -> str:
         params = {**self.common(aero), **extra, "mount": mount, "chi": chi, "r": r}
         return self.add(flutter_label(aero, mount, chi, r, **extra), "flutter", params)
 
-    def lco(self, aero: str, model: str, ustar: float, basis: str = "paper", beta: float = BETA, **point) -> str:
-        """A limit cycle; the paper's basis and cubic spring at U* 7 carry the history Figure D draws."""
+    def lco(self, aero: str, model: str, ustar: float, basis: str = "auto", beta: float = BETA,
+            far_field: str | None = None, **point) -> str:
+        """A limit cycle (far_field: another than the run's); the default basis and the paper's cubic
+        spring at U* 7 carry the history Figure D draws."""
         point = {**POINT, **point}
         params = {**self.common(aero), **point, "ustar": ustar, "beta": beta, "model": model, **MARCH[aero],
                   "t_end": T_END, "window": WINDOW}
+        if far_field is not None:
+            params["far_field"] = far_field
         if model == "rom":
             params["basis"] = basis
             if aero == "strip":  # the companion paper's eigenvectors are those at U* 7 for every U*
                 params["basis_at"] = USTAR
-        if ustar == USTAR and beta == BETA and basis == "paper" and point == POINT:
+        if ustar == USTAR and beta == BETA and basis == "auto" and far_field is None and point == POINT:
             params["history"] = str(self.history(aero, model).resolve())
-        return self.add(lco_label(aero, model, ustar, basis, beta, **point), "lco", params)
+        return self.add(lco_label(aero, model, ustar, basis, beta, far_field, **point), "lco", params)
 
     def history(self, aero: str, model: str) -> Path:
         return self.out / "histories" / f"{aero}_{model}_ustar7.npz"
@@ -105,9 +117,15 @@ def flutter_label(aero: str, mount: str = "none", chi: float = 0.2, r: float = 1
     return f"flutter/{aero}/{mount}/{chi!r}/{r!r}/" + "_".join(f"{k}{v}" for k, v in extra.items())
 
 
-def lco_label(aero: str, model: str, ustar: float, basis: str = "paper", beta: float = BETA, **point) -> str:
+def lco_label(aero: str, model: str, ustar: float, basis: str = "auto", beta: float = BETA,
+              far_field: str | None = None, **point) -> str:
     p = {**POINT, **point}
-    return f"lco/{aero}/{model}/{ustar!r}/{basis}/{beta!r}/{p['mount']}/{p['chi']!r}/{p['r']!r}"
+    return (f"lco/{aero}/{model}/{ustar!r}/{basis}/{beta!r}/{p['mount']}/{p['chi']!r}/{p['r']!r}"
+            + ("" if far_field is None else f"/{far_field}"))
+
+
+def span_label(aero: str, basis: str, far_field: str | None = None) -> str:
+    return f"project/{aero}/{basis}" + ("" if far_field is None else f"/{far_field}")
 
 
 def plan_cases(plan: Plan, names, aeros) -> None:
@@ -134,14 +152,16 @@ def plan_cases(plan: Plan, names, aeros) -> None:
             for u in LCO_USTAR[aero]:
                 for model in ("fom", "rom"):
                     plan.lco(aero, model, u)
+        ff = plan.paper_far_field(aero)
         if "variants" in names:
             for basis, u in VARIANTS[aero]:
-                plan.lco(aero, "fom", u)
-                plan.lco(aero, "rom", u, basis)
+                plan.lco(aero, "fom", u, far_field=ff)
+                plan.lco(aero, "rom", u, basis, far_field=ff)
         if "span" in names:
             for basis in SPAN_BASES[aero]:
-                plan.add(f"project/{aero}/{basis}", "project", {**plan.common(aero), **POINT, "ustar": USTAR,
-                                                               "beta": BETA, "basis": basis})
+                plan.add(span_label(aero, basis, ff), "project", {**plan.common(aero), **POINT, "ustar": USTAR,
+                                                                  "beta": BETA, "basis": basis,
+                                                                  **({} if ff is None else {"far_field": ff})})
         if "shape" in names:
             for beta in pv.SHAPE_BETA:
                 for model in ("fom", "rom"):

@@ -31,6 +31,7 @@ from .reproduce import (
     VARIANTS,
     flutter_label,
     lco_label,
+    span_label,
     write_csv,
 )
 
@@ -288,11 +289,18 @@ def _lco(res: Results, out: Path, aeros) -> list[Path]:
     return [*files, figures.figure_c(rows, aeros, out / "figure_C.png")]
 
 
+#: where the flow model's rows of the paper's bases come from when the run's far field is the wake
+FREE_STREAM_NOTE = ("Where the run's flow model has the wake far field (the default), its rows are on the free "
+                    "stream (`--far-field freestream`): the paper's bases need a second pair that the wake's "
+                    "spectrum does not have (docs/rom_method.md, section 2).")
+
+
 def _variants(res: Results, out: Path, aeros) -> list[Path]:
     rows, md = [], []
     for aero in aeros:
+        ff = res.plan.paper_far_field(aero)
         for basis, u in VARIANTS[aero]:
-            fom, rom = res.lco(aero, "fom", u), res.lco(aero, "rom", u, basis)
+            fom, rom = res.lco(aero, "fom", u, far_field=ff), res.lco(aero, "rom", u, basis, far_field=ff)
             d = differences(rom, fom, ERRORS) if fom and rom else {}
             words, _, paper = pv.VARIANTS[(basis, u)] if aero == "euler" else (basis, None, None)
             rows.append({"aero": aero, "basis": basis, "ustar": u, "rom_states": rom and rom["rom_modes"],
@@ -304,14 +312,14 @@ def _variants(res: Results, out: Path, aeros) -> list[Path]:
     return [write_csv(out / "variants_table.csv", rows[0].keys(), rows),
             write_md(out / "variants_table.md", TITLES["variants"], ("model", "basis", "U*", "states", *ERRORS), md,
                      "The reduced model's differences from the full model in percent, plunge mounting, chi 0.2, r 1; "
-                     "in brackets the paper's (the flow model).")]
+                     "in brackets the paper's (the flow model). " + FREE_STREAM_NOTE)]
 
 
 def _span(res: Results, out: Path, aeros) -> list[Path]:
     rows, md = [], []
     for aero in aeros:
         for basis in SPAN_BASES[aero]:
-            got = res.get(f"project/{aero}/{basis}")
+            got = res.get(span_label(aero, basis, res.plan.paper_far_field(aero)))
             paper = pv.SPAN.get(basis, {}) if aero == "euler" else {}
             for k in ERRORS:
                 proj = got["projected_error_percent"].get(k) if got else None
@@ -326,7 +334,7 @@ def _span(res: Results, out: Path, aeros) -> list[Path]:
                                                              "reduced march [%]"), md,
                      "U* 7: the full model's cycle projected onto the basis (the best it can represent) and the "
                      "reduced model's own march, both from the full model in percent (the reduced march here by "
-                     "BDF2 dt 0.2, as `aeroharvest project` does); in brackets the paper's.")]
+                     "BDF2 dt 0.2, as `aeroharvest project` does); in brackets the paper's. " + FREE_STREAM_NOTE)]
 
 
 def _shape(res: Results, out: Path, aeros) -> list[Path]:

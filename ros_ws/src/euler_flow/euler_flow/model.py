@@ -41,7 +41,7 @@ VARIABLES = ("rho", "rho_u", "rho_v", "E")
 class EulerFlow(AeroModel):
     """Compressible Euler aerodynamics of the section (NACA 0012 O-mesh) at one Mach number.
 
-    ``EulerFlow(section, mach=0.10, mesh='96x32', far_field='freestream')``; ``mesh`` is a label
+    ``EulerFlow(section, mach=0.10, mesh='96x32', far_field='wake')``; ``mesh`` is a label
     NIxNJ[:radius=R][:first=H][:far=H] or a MeshParams, ``far_field`` one of params.FAR_FIELDS
     (farfield.py; with ``wake`` the flow state w holds the cells' unknowns, then the wake's), mach
     and far_field taken from ``flow`` where a FlowParams is given.  Of the contract's capabilities:

@@ -135,9 +135,10 @@ class FlowParams:
     smax_delta    delta of the smooth max of the two neighbouring pressure sensors
     lam_delta     delta of the smooth |V.S - v_g.S| in the face spectral radius (units of U)
     far_eps       epsilon of the smooth wave selector, as a fraction of c_inf
-    far_field     reference state of the far-field condition (farfield.py): "freestream", "vortex"
-                  (plus the compressible point vortex of the instantaneous circulation) or "wake"
-                  (plus the bound vortex and the wake it has shed, whose circulation is a state)
+    far_field     reference state of the far-field condition (farfield.py): "wake" (the default:
+                  the free stream plus the bound vortex and the wake it has shed, whose circulation
+                  is a state; its answer does not depend on the far field's radius), "freestream"
+                  or "vortex" (plus the compressible point vortex of the instantaneous circulation)
     """
 
     mach: float = 0.10
@@ -147,7 +148,7 @@ class FlowParams:
     smax_delta: float = 1e-6
     lam_delta: float = 1e-2
     far_eps: float = 0.05
-    far_field: str = "freestream"
+    far_field: str = "wake"
 
     def __post_init__(self) -> None:
         for name, v in asdict(self).items():

@@ -3,7 +3,7 @@ where a name becomes a model.
 
   make_aero("strip", section)                                   strip theory (no options)
   make_aero(name, section, gust=aero_struct.gust.parse_gust("1-cos:amp=0.01,length=20"))   driven by a gust
-  make_aero("euler", section, mach=0.10, mesh="96x32", far_field="freestream", ...)   the Euler flow model
+  make_aero("euler", section, mach=0.10, mesh="96x32", far_field="wake", ...)   the Euler flow model
 
 Options of "euler" are those of EulerFlow (mach, mesh, far_field, flow, blend_x, blend_r, steady,
 use_cache); its steady state and Jacobian per (mesh, Mach) come from the on-disk cache (cache.py)
@@ -19,7 +19,7 @@ from aero_struct.aero_model import AeroModel
 AERO_MODELS = ("strip", "euler")
 #: The options that define a case of each model, with their defaults (the paper's comparison Mach
 #: number and mesh for the flow model); what a result records beside its figures.
-CASE_OPTIONS = {"strip": {}, "euler": {"mach": 0.10, "mesh": "96x32", "far_field": "freestream"}}
+CASE_OPTIONS = {"strip": {}, "euler": {"mach": 0.10, "mesh": "96x32", "far_field": "wake"}}
 EULER_OPTIONS = ("mach", "mesh", "far_field", "flow", "blend_x", "blend_r", "steady", "use_cache")
 
 

@@ -27,6 +27,10 @@ as they are. The reduced transfer function from the spring's force to alpha then
 model's at sigma with its derivative (two-sided rational interpolation): the part of the cycle's
 shape that every other mode of the full model carries, in two states, where an eigenvector pair
 must be found among the modes (the flow model's wake far field has none to offer).
+
+The forced pair's two poles in L are those of a Pade-type approximant of what the other modes
+contribute, and nothing makes them stable: where one grows (strip theory, plunge chi 0.2 r 1:
+at U* 5 and below and at U* 10; the coarse 16x6 at U* 7) the basis is refused in one line rather than marched.
 """
 from __future__ import annotations
 
@@ -37,7 +41,7 @@ import numpy as np
 from aero_struct.coupled import CoupledSystem
 
 from .eigen import Eigenpairs
-from .selection import ModeInfo
+from .selection import ModeInfo, ModeSelectionError
 
 
 @dataclass(frozen=True)
@@ -118,6 +122,14 @@ def with_forced_pair(system: CoupledSystem, basis: Basis) -> Basis:
     V = np.hstack([basis.V, X])
     W0 = np.vstack([basis.W, y.real, y.imag])
     W = np.linalg.solve(W0 @ V, W0)
+    # L is block triangular (W's flutter rows are psi's): the forced pair's poles are its last block's
+    poles = np.linalg.eigvals(W[2:] @ np.asarray(system.equilibrium_jacobian() @ V[:, 2:]))
+    if poles.real.max() > 0.0:
+        z = poles[np.argmax(poles.real)]
+        raise ModeSelectionError(
+            f"basis 'forced': the forced pair has the growing pole {z.real:+.4f}{z.imag:+.4f}i in the reduced model, a "
+            f"pole of the interpolation that no mode of the full model has; take --basis pairs:1 (the flutter pair "
+            f"alone), or paper where the far field truncates the wake (docs/rom_method.md, section 2)")
     return Basis(V=V, W=W, x_eq=basis.x_eq, modes=basis.modes, labels=basis.labels + ("Re y[forced]", "Im y[forced]"),
                  eig=basis.eig, forced_shift=complex(sigma))
 

@@ -28,7 +28,7 @@ INT_MAX = 2**31 - 1
 FLOW_MODEL = {
     "mach": ("euler: Mach number (default 0.10)", REAL),
     "mesh": ("euler: mesh label NIxNJ[:radius=R][:first=H][:far=H] (default 96x32)", None),
-    "far_field": ("euler: far-field reference state, freestream, vortex or wake (default freestream)", None),
+    "far_field": ("euler: far-field reference state, wake, freestream or vortex (default wake)", None),
 }
 STARTUP = {"startup_timeout": ("seconds to wait for the peers at start-up", REAL)}
 #: The parameters that structure_node and flow_node share: their checkpoints and the resume.

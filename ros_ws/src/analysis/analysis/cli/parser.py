@@ -54,8 +54,9 @@ def _common(p: argparse.ArgumentParser, ustar: bool, lco: bool = False) -> None:
                         "suffixes :radius=R (far-field radius in b, default 40), :first=H (wall cell height in b, "
                         "default 0.1024/NJ) and :far=H (far-field cell height in b, default square cells)")
     p.add_argument("--far-field", choices=FAR_FIELDS, default=None,
-                   help="euler: far-field reference state: freestream (default), vortex (plus the point vortex "
-                        "of the circulation) or wake (plus the bound vortex and its shed wake; docs/euler_model.md)")
+                   help="euler: far-field reference state: wake (default: plus the bound vortex and its shed "
+                        "wake, independent of the radius), freestream, or vortex (plus the point vortex of the "
+                        "circulation); docs/euler_model.md")
     if ustar:
         p.add_argument("--ustar", type=finite, default=PAPER["ustar"], help="reduced velocity U* (default 7.0)")
     p.add_argument("--mount", choices=tuple(MOUNTS), default=PAPER["mount"] if ustar else "none",

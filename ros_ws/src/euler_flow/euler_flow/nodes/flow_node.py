@@ -50,7 +50,7 @@ class FlowConfig(NodeConfig):
     dt: float = 0.2
     mach: float | None = None  # euler: Mach number (default 0.10)
     mesh: str | None = None  # euler: mesh label NIxNJ (default 96x32)
-    far_field: str | None = None  # euler: far-field reference state (default freestream)
+    far_field: str | None = None  # euler: far-field reference state (default wake)
     gust: str | None = None  # the gust SPEC (aero_struct.gust) that drives the model, or None
     peer_timeout: float = 10.0
     startup_timeout: float = 60.0

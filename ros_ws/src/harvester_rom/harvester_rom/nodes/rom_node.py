@@ -47,7 +47,7 @@ class RomConfig(CaseConfig):
     aero: str = "strip"
     mach: float | None = None  # euler: Mach number (default 0.10)
     mesh: str | None = None  # euler: mesh label NIxNJ (default 96x32)
-    far_field: str | None = None  # euler: far-field reference state (default freestream)
+    far_field: str | None = None  # euler: far-field reference state (default wake)
     basis: str = "auto"
     basis_at: float | None = None
     mode: str = "free"
