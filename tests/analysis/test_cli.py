@@ -64,6 +64,18 @@ def test_rom_json_with_the_first_harmonic(capsys):
     assert h["rom_error_percent"]["v"] == pytest.approx(100.0 * (h["rom"]["v"] / h["fom"]["v"] - 1.0))
 
 
+def test_rom_json_of_the_forced_basis(capsys):
+    """The forced basis (docs/rom_method.md, section 2): the flutter pair as its one mode, two more
+    coordinates, its shift the flutter pair's frequency; the JSON names the basis used."""
+    assert main(["rom", "--basis", "forced", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["basis"] == "forced" and out["m"] == 4 and [m["role"] for m in out["modes"]] == ["flutter"]
+    assert out["forced_shift"] == out["modes"][0]["imag"]
+    assert out["coordinates"][2:] == ["Re y[forced]", "Im y[forced]"]
+    assert main(["rom", "--json"]) == 0  # the default on strip theory, auto, is the paper's
+    assert json.loads(capsys.readouterr().out)["basis"] == "paper"
+
+
 def test_set_changes_the_section(capsys):
     assert main(["flutter", "--set", "omega_delta=1000", "--json"]) == 0
     assert round(json.loads(capsys.readouterr().out)["ustar_f"], 4) == 6.2851  # the flap-locked 2-DOF section
@@ -99,6 +111,7 @@ BAD = [
     (["lco", "--model", "rom", "--basis", "pairs:x"], "basis"),
     (["rom", "--mount", "plunge", "--basis", "pairs:3"], "needs 3 eligible pairs"),
     (["rom", "--mount", "plunge", "--ustar", "6.0", "--harmonic"], "no first-harmonic cycle"),
+    (["rom", "--ustar", "10", "--basis", "forced"], "the forced pair has the growing pole"),
     (["lco", "--cubic", "spring"], "--model rom"),
     (["lco", "--history", "run.csv"], "--history must name a .npz file"),
     (["rom", "--cubic", "quadratic"], "invalid choice"),
