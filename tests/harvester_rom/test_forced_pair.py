@@ -9,15 +9,12 @@ import numpy as np
 import pytest
 
 from aero_struct import InputError, SectionParams, Transducer
-from aero_struct.cycles import measure_cycle
-from aero_struct.integrate import march_bdf2
-from analysis.runs import system_factory
+from analysis.runs import rom_lco, run_lco, system_factory
 from harvester_rom import build_rom
 from harvester_rom.selection import parse_basis
 
 TR = Transducer("plunge", 0.2, 1.0)
 AT = system_factory("strip", SectionParams(), TR)
-CF = TR.common_factor(SectionParams())
 
 
 @pytest.fixture(scope="module")
@@ -66,12 +63,8 @@ def test_the_forced_reduced_model_carries_the_cycle_and_its_voltage(forced7):
     """U* 7, BDF2 dt 0.2 on both models, cycle of the last 1000 tau.  Measured: alpha +0.2 %,
     xi -3.4 %, v +0.7 %, <p> +3.5 %, period +0.02 %, phase of xi on alpha -0.1 deg (the paper's
     basis: v -21.9 %, <p> -27.9 %, phase +24 deg; test_rom_march.py)."""
-    s = forced7.system
-    full = march_bdf2(s.F, s.jacobian, s.initial_state(), 0.2, 15000)
-    x = full.y
-    f = measure_cycle(full.t, x[:, 1], x[:, 0], x[:, 2], x[:, s.iv], s.power(x[:, s.iv]), 1000.0, CF)
-    red = forced7.march(3000.0, 0.2, "bdf2")
-    r = measure_cycle(red.t, red.q[:, 1], red.q[:, 0], red.q[:, 2], red.v, red.power, 1000.0, CF)
+    f = run_lco(forced7.system, "bdf2", 0.2).measure
+    r = rom_lco(forced7, "bdf2", 0.2).measure
     assert f.status == r.status == "settled"
     assert abs(r.alpha / f.alpha - 1.0) < 0.01
     assert abs(r.xi / f.xi - 1.0) < 0.05

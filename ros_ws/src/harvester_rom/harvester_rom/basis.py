@@ -29,8 +29,9 @@ shape that every other mode of the full model carries, in two states, where an e
 must be found among the modes (the flow model's wake far field has none to offer).
 
 The forced pair's two poles in L are those of a Pade-type approximant of what the other modes
-contribute, and nothing makes them stable: where one grows (strip theory, plunge chi 0.2 r 1:
-at U* 5 and below and at U* 10; the coarse 16x6 at U* 7) the basis is refused in one line rather than marched.
+contribute, and nothing makes them stable: where one grows (strip theory, plunge chi 0.2 r 1: at
+U* 5 and below and at U* 10; the coarse 16x6 at U* 7) the basis is refused in one line rather
+than marched.
 """
 from __future__ import annotations
 
