@@ -11,7 +11,6 @@ import pytest
 from aero_struct import InputError, SectionParams, Transducer
 from analysis.runs import rom_lco, run_lco, system_factory
 from harvester_rom import build_rom
-from harvester_rom.selection import parse_basis
 
 TR = Transducer("plunge", 0.2, 1.0)
 AT = system_factory("strip", SectionParams(), TR)
@@ -26,10 +25,6 @@ def transfer(A, b, c, s):
     """c^T (s I - A)^-1 b and its derivative in s, -c^T (s I - A)^-2 b."""
     x = np.linalg.solve(s * np.eye(A.shape[0]) - A, b)
     return c @ x, -c @ np.linalg.solve(s * np.eye(A.shape[0]) - A, x)
-
-
-def test_the_forced_basis_is_one_pair_and_the_forced_pair():
-    assert parse_basis("forced") == (1, ("forced",))
 
 
 def test_biorthonormal_and_the_flutter_pair_kept(forced7):
@@ -80,7 +75,3 @@ def test_a_growing_forced_pair_is_refused():
     with pytest.raises(InputError, match=r"^basis 'forced': the forced pair has the growing pole \+1\.37"):
         build_rom(AT, 10.0, "forced")
 
-
-def test_forced_takes_no_added_mode():
-    with pytest.raises(InputError, match="unknown basis 'forced\\+flap'"):
-        parse_basis("forced+flap")

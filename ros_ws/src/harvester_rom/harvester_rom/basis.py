@@ -123,16 +123,20 @@ def with_forced_pair(system: CoupledSystem, basis: Basis) -> Basis:
     V = np.hstack([basis.V, X])
     W0 = np.vstack([basis.W, y.real, y.imag])
     W = np.linalg.solve(W0 @ V, W0)
-    # L is block triangular (W's flutter rows are psi's): the forced pair's poles are its last block's
-    poles = np.linalg.eigvals(W[2:] @ np.asarray(system.equilibrium_jacobian() @ V[:, 2:]))
+    return Basis(V=V, W=W, x_eq=basis.x_eq, modes=basis.modes, labels=basis.labels + ("Re y[forced]", "Im y[forced]"),
+                 eig=basis.eig, forced_shift=complex(sigma))
+
+
+def check_forced_poles(L: np.ndarray) -> None:
+    """Refuse a forced pair with a growing pole (module doc), L = W A V at the construction velocity:
+    block triangular, since W's flutter rows are psi's, so the forced pair's poles are its last block's."""
+    poles = np.linalg.eigvals(L[2:, 2:])
     if poles.real.max() > 0.0:
         z = poles[np.argmax(poles.real)]
         raise ModeSelectionError(
             f"basis 'forced': the forced pair has the growing pole {z.real:+.4f}{z.imag:+.4f}i in the reduced model, a "
             f"pole of the interpolation that no mode of the full model has; take --basis pairs:1 (the flutter pair "
             f"alone), or paper where the far field truncates the wake (docs/rom_method.md, section 2)")
-    return Basis(V=V, W=W, x_eq=basis.x_eq, modes=basis.modes, labels=basis.labels + ("Re y[forced]", "Im y[forced]"),
-                 eig=basis.eig, forced_shift=complex(sigma))
 
 
 @dataclass(frozen=True)

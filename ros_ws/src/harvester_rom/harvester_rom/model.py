@@ -29,7 +29,7 @@ from aero_struct.integrate import SCHEMES, MarchResult
 from aero_struct.section import FREEDOMS
 
 from . import compiled
-from .basis import Basis, Outputs, make_basis, outputs, with_forced_pair
+from .basis import Basis, Outputs, check_forced_poles, make_basis, outputs, with_forced_pair
 from .eigen import Eigensolver, eigenpairs
 from .harmonic import CubicTerms, Harmonic, cubic_terms, first_harmonic, full_response, reduced_response
 from .selection import FewPairsError, SelectionParams, classify, default_basis, parse_basis, select
@@ -213,6 +213,8 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
         b = with_forced_pair(construction, b)
     t_eig = time.perf_counter() - t_eig
     L = reduced_linear(system, b)
+    if "forced" in added:  # its poles at the construction velocity: L itself where that is the march's
+        check_forced_poles(L if construction is system else reduced_linear(construction, b))
     t_ten = time.perf_counter()
     if cubic == "spring":
         B_r, C_r, evals = np.zeros((b.m,) * 3), spring_tensor(system.b_nl, b.V, b.W), 0
