@@ -58,6 +58,19 @@ def test_a_cell_not_settled_at_3000_tau_is_marched_to_12000(tmp_path):
         assert res["rows"][0]["power_common"] is None  # marked, not given a value
 
 
+def test_a_failed_cell_is_recorded_with_its_line_and_not_marched_again(tmp_path):
+    """At U* 10 the forced pair's pole of plunge chi 0.2, r 1 grows (+1.37): the reduced model is
+    refused, the cell is failed with the refusal's line, and a longer march, which would be refused
+    alike, is not tried."""
+    res = powermap.power_map("strip", "plunge", "rom", [0.2], [1.0], 10.0, tmp_path, jobs=1, refine=0,
+                             progress=lambda line: None, march={"basis": "forced"})
+    assert res["rows"][0]["status"] == "failed" and res["rows"][0]["power_common"] is None
+    assert res["counts"]["failed"] == 1 and res["optimum"] is None
+    first = json.loads(next((tmp_path / "lco" / "cases").glob("*.json")).read_text())
+    assert first["status"] == "failed" and "forced" in first["error"]
+    assert not (tmp_path / "lco_long").exists()
+
+
 def test_the_refined_optimum_is_at_least_the_best_cell_and_inside_the_grid(tmp_path):
     res = powermap.power_map("strip", "plunge", "fom", [0.5, 1.0], [1.0, 3.16], 7.0, tmp_path, jobs=2, refine=12,
                              progress=lambda line: None)

@@ -13,8 +13,8 @@ Per cell (chi, r):
    marched and its cell marked decayed, never given a value;
 2. the limit cycle (`lco --model fom|rom`, 3000 tau measured over the last 1000; the reduced model
    rebuilt at the cell);
-3. a cell not settled at 3000 tau marched again to 12 000; one still growing is marked, not given
-   a value.
+3. a cell growing or decayed at 3000 tau marched again to 12 000; one still growing is marked, not
+   given a value.  A failed cell (its one line recorded) is not marched again.
 
 The paper gives eight couplings and thirteen resistances for plunge and pitch and a coarser flap
 grid, not their values: the defaults below are assumed (r = 10^(k/4), k = -4..8, is the paper's
@@ -91,7 +91,8 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
     stability = {cell: _stability(boundary[cell], ustar) for cell in cells}
     unstable = [cell for cell in cells if stability[cell] == "unstable"]
     first = campaign(lco_cases(common, lco, unstable, T_END), "lco") if unstable else {}
-    again = [cell for cell in unstable if _status(first[cell]) != "settled"]
+    # a failed case (a refused basis, a march that broke down) fails again over a longer march
+    again = [cell for cell in unstable if _status(first[cell]) in ("growing", "decayed")]
     long = campaign(lco_cases(common, lco, again, T_LONG), "lco_long") if again else {}
     rows = []
     for cell in cells:
