@@ -51,7 +51,7 @@ def figure_a(rows: list[dict], aeros, path: Path) -> Path:
 
 def figure_c(rows: list[dict], aeros, path: Path) -> Path:
     """alpha, v and <p> against U*: strip theory full (solid) and reduced (dashed), the flow model's
-    full (filled) and reduced (open) model, the paper's printed flow-model values as grey crosses."""
+    full (filled) and reduced (open) model, the paper's printed flow-model values in grey (full x, reduced +)."""
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.0))
     styles = {("strip", "fom"): dict(color="C0", ls="-"), ("strip", "rom"): dict(color="C0", ls="--"),
               ("euler", "fom"): dict(color="C3", ls="none", marker="o"),
@@ -66,9 +66,9 @@ def figure_c(rows: list[dict], aeros, path: Path) -> Path:
                     ax.plot(*zip(*pts), label=f"{NAMES[aero]}, {'full' if model == 'fom' else 'reduced'}",
                             **styles[(aero, model)])
         i = pv.LCO_KEYS.index(key)
-        for model in ("fom", "rom"):
-            ax.plot(list(pv.LCO), [pv.LCO[u][model][i] for u in pv.LCO], "x", color="grey",
-                    label="the paper, flow model" if model == "fom" else None)
+        for model, marker in (("fom", "x"), ("rom", "+")):
+            ax.plot(list(pv.LCO), [pv.LCO[u][model][i] for u in pv.LCO], marker, color="grey", ms=7,
+                    label=f"the paper, flow model, {'full' if model == 'fom' else 'reduced'}")
         ax.set_xlabel(r"$U^*$")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)

@@ -389,7 +389,8 @@ def write_index(out: Path, files: dict, names, aeros, wall: float, estimate: flo
              f"{code_version()}" + (f"; the flow model with {', '.join(f'{k} {v}' for k, v in euler.items())}"
                                     if euler else "") + ".",
              f"Wall time {duration(wall)} (estimated {duration(estimate)}); "
-             + (f"**{failed} cases failed** (their error lines in the tables and campaign/results.csv)."
+             + (f"**{failed} case{'s' if failed > 1 else ''} failed** (their error lines in the tables and "
+                "campaign/results.csv)."
                 if failed else "every case finished."), ""]
     for name in names:
         lines.append(f"## {TITLES[name]}")
