@@ -16,6 +16,14 @@ the solution's relative difference from today's solve, and the solve's ratio aga
   python-mumps has no wheel: it builds against a system MUMPS, e.g. Debian's libmumps-seq-dev).
 
     .venv/bin/python benchmarks/solvers.py [--mesh 96x32] [--rounds 3]
+
+With --adjoint: the adjoint solve Z^H y = b of the complex flow block Z = R_w - sigma I of the
+shift-invert solves (the default far field, sigma = i omega_F of the baseline), both ways in one
+process: today's plain solve of the factor the forward solves use, conjugated (euler_flow/linsolve.py),
+against the factor of P Z P^T made for the adjoint solves as before (its factorisation and its
+H solve); and the number of adjoint solves that the second factor would need to repay itself.
+
+    .venv/bin/python benchmarks/solvers.py --adjoint [--mesh 96x32] [--rounds 3]
 """
 from __future__ import annotations
 
@@ -157,11 +165,53 @@ class Mumps:
         return self.ctx.solve(b)
 
 
+def adjoint(mesh: str, rounds: int) -> None:
+    fl = EulerFlow(SectionParams(), mach=0.10, mesh=mesh)
+    sigma = 1j * 0.0866
+    Z = (sp.csc_matrix(fl.jacobian_blocks(fl.w_s, np.zeros(3), np.zeros(3))["R_w"], dtype=complex)
+         - sigma * sp.identity(fl.n, dtype=complex, format="csc")).tocsc()
+    lu = fl.flow_factor(Z)
+    perm = lu.perm
+    Zp = Z[perm][:, perm].tocsc()
+    t_second = median_time(lambda: spla.splu(Zp, **TUNED_OPTIONS), 3)
+    second = spla.splu(Zp, **TUNED_OPTIONS)
+
+    def before(b):
+        y = second.solve(np.ascontiguousarray(b[perm]), trans="H")
+        out = np.empty_like(y)
+        out[perm] = y
+        return out
+
+    rng = np.random.default_rng(1)
+    b = rng.standard_normal(fl.n) + 1j * rng.standard_normal(fl.n)
+    ts = {"today": [], "before": []}
+    for _ in range(rounds):
+        ts["today"].append(median_time(lambda: lu.solve(b, trans="H"), 40))
+        ts["before"].append(median_time(lambda: before(b), 40))
+    x, x0 = lu.solve(b, trans="H"), before(b)
+    res = {k: np.linalg.norm(Z.conj().T @ v - b) / np.linalg.norm(b) for k, v in (("today", x), ("before", x0))}
+    t, t0 = statistics.median(ts["today"]), statistics.median(ts["before"])
+    print(f"mesh {mesh}, {fl.flow.far_field} far field: Z = R_w - {sigma.imag:g}i I, n = {fl.n}")
+    print(f"  adjoint solve, plain solve of the forward factor (today's)  {1e3 * t:6.2f} ms "
+          f"({1e3 * min(ts['today']):.2f}-{1e3 * max(ts['today']):.2f}), relres {res['today']:.1e}")
+    print(f"  adjoint solve, H solve of a factor of P Z P^T (before)      {1e3 * t0:6.2f} ms "
+          f"({1e3 * min(ts['before']):.2f}-{1e3 * max(ts['before']):.2f}), relres {res['before']:.1e}; "
+          f"that factorisation {1e3 * t_second:.1f} ms")
+    print(f"  ratio today/before per solve {t / t0:.2f}; solutions differ by "
+          f"{np.linalg.norm(x - x0) / np.linalg.norm(x0):.1e}; the first adjoint solve costs {1e3 * t:.1f} ms "
+          f"against {1e3 * (t_second + t0):.1f} ms (ratio {t / (t_second + t0):.3f})"
+          + (f"; the second factor repays itself after {t_second / (t - t0):.0f} adjoint solves" if t > t0 else
+             "; the second factor never repays itself"))
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--mesh", default="96x32")
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--adjoint", action="store_true", help="the adjoint solves of the shift-invert flow block")
     a = ap.parse_args()
+    if a.adjoint:
+        return adjoint(a.mesh, a.rounds)
     sec = SectionParams()
     fl = EulerFlow(sec, mach=0.10, mesh=a.mesh)
     S = CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), fl, 7.0)

@@ -13,8 +13,11 @@ has changed with scipy: with scipy 1.17, on 96x32, the plain solve of the factor
 three interleaved rounds of 40), and 16.6-20.2 ms against 16.1-16.4 ms complex (with the scipy
 of before, the transposed solve was the faster one in both: 7.5-10 ms against 14-18 ms real).  So
 a real matrix is factorised as P A P^T and solved plainly (its T and H solves from the same
-factor); a complex one as (P A P^T)^T, A x = b being a transposed solve of that factor, with its
-adjoint solves on a factor of P A P^T made on first use.  Never combine a fill-reducing order
+factor); a complex one as B = (P A P^T)^T, A x = b being a transposed solve of that factor, and
+its T and H solves plain solves of the same factor (A^T y = b is B y = P b, A^H y = b is B
+conj(y) = conj(P b)).  A factor of P A P^T for the adjoint solves, as before, costs a second
+factorisation (on 96x32, wake, J - sigma I: benchmarks/solvers.py --adjoint) for a saving per
+solve that would take hundreds of solves to repay.  Never combine a fill-reducing order
 with scipy's default threshold 1.0 (measured 4 s to 73 s).  After each factorisation the
 relative residual of one random solve is checked; above RELRES_MAX it falls back to scipy's
 default (COLAMD, threshold 1.0), which never collapses.
@@ -103,8 +106,8 @@ class TunedLU:
 
     A x = b is solved as (P A P^T)(P x) = P b.  Real A: on SuperLU's factor of P A P^T, its plain
     solve (and its T and H solves for A^T, A^H).  Complex A (`transposed`): on the factor of
-    B = (P A P^T)^T with its transposed solve B^T y = P b, and the first A^T or A^H solve
-    factorises P A P^T as well (C^T y, C^H y = P b): the faster paths (module docstring).
+    B = (P A P^T)^T with its transposed solve B^T y = P b, and A^T, A^H solves by the plain solve
+    of the same factor (module docstring).
     `transposed` set overrides the choice by type (benchmarks/euler.py measures both).
     """
 
@@ -114,9 +117,8 @@ class TunedLU:
         self.perm = np.asarray(perm)
         self.fallback = False
         self.transposed = np.iscomplexobj(A.data) if transposed is None else transposed
-        self._Ap = A[self.perm][:, self.perm].tocsc()
-        self._lu = spla.splu(self._Ap.T.tocsc() if self.transposed else self._Ap, **TUNED_OPTIONS)
-        self._lu_adjoint = None
+        Ap = A[self.perm][:, self.perm].tocsc()
+        self._lu = spla.splu(Ap.T.tocsc() if self.transposed else Ap, **TUNED_OPTIONS)
         self.relres = None
         if check:
             rng = np.random.default_rng(0)
@@ -143,10 +145,10 @@ class TunedLU:
             y = self._lu.solve(bp, trans=trans)
         elif trans == "N":
             y = self._lu.solve(bp, trans="T")
+        elif trans == "T":
+            y = self._lu.solve(bp)
         else:
-            if self._lu_adjoint is None:
-                self._lu_adjoint = spla.splu(self._Ap, **TUNED_OPTIONS)
-            y = self._lu_adjoint.solve(bp, trans=trans)
+            y = self._lu.solve(bp.conj()).conj()
         out = np.empty_like(y)
         out[self.perm] = y
         return out
