@@ -309,7 +309,7 @@ def test_the_forced_basis_on_the_wake_far_field(wake32):
     assert role == "flutter" and flutter.far_field < 0.05
     assert b.real_form_error() < 1e-10
     assert np.abs(rom.eigenvalues() - flutter.eigenvalue).min() < 1e-10 * abs(flutter.eigenvalue)
-    solve = wake32.shifted_solver(s, b.forced_shift)
+    solve = wake32.shifted_solver(s, b.forced_shift).solve
     x = solve(s.b_nl)
     full = -x[1], -solve(x)[1]  # c^T (sigma - A)^-1 b and its slope -c^T (sigma - A)^-2 b
     eye = np.eye(b.m)

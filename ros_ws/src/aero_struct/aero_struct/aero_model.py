@@ -33,8 +33,8 @@ Its capabilities, here with the defaults of a small dense model (strip theory):
   co-simulation's flow partition);
 * ``factor_library()``: a store of Newton's factorisations matched to the motion (euler_flow.factors)
   where factorisations are dear, else None;
-* ``shifted_solver(system, sigma, adjoint=False)``: b -> (A - sigma I)^-1 b with A the coupled
-  Jacobian at the equilibrium, or (A - sigma I)^-H b;
+* ``shifted_solver(system, sigma)``: one factorisation of A - sigma I, A the coupled Jacobian at
+  the equilibrium, with ``.solve(b)`` = (A - sigma I)^-1 b and ``.solve_h(b)`` = (A - sigma I)^-H b;
 * ``eigen_analysis()``: the model's eigen-analysis (stability.DenseEigenAnalysis here; the flow
   model's shift-invert one): its flutter scan, flutter_boundary, mode_table and the eigensolver
   the reduced model is built with;
@@ -51,6 +51,7 @@ from abc import ABC, abstractmethod
 from typing import Callable
 
 import numpy as np
+import scipy.linalg
 
 from .integrate import default_factor
 
@@ -96,13 +97,9 @@ class AeroModel(ABC):
         """None: factorisations of a small model are cheap, Newton keeps only the one in use."""
         return None
 
-    def shifted_solver(self, system, sigma: complex, adjoint: bool = False) -> Callable[[np.ndarray], np.ndarray]:
-        """b -> (A - sigma I)^-1 b (adjoint: (A - sigma I)^-H b) by a dense solve of the coupled
-        Jacobian at the equilibrium."""
-        M = np.asarray(system.equilibrium_jacobian()) - sigma * np.eye(system.n)
-        if adjoint:
-            M = M.conj().T
-        return lambda b: np.linalg.solve(M, np.asarray(b, dtype=complex))
+    def shifted_solver(self, system, sigma: complex) -> DenseShifted:
+        """The dense LU of A - sigma I, A the coupled Jacobian at the equilibrium."""
+        return DenseShifted(np.asarray(system.equilibrium_jacobian()) - sigma * np.eye(system.n))
 
     def eigen_analysis(self):
         """The dense eigen-analysis of the whole coupled Jacobian."""
@@ -115,3 +112,16 @@ class AeroModel(ABC):
 
     def far_field_states(self) -> np.ndarray | None:
         return None
+
+
+class DenseShifted:
+    """solve(b) = M^-1 b and solve_h(b) = M^-H b on one dense LU of M (AeroModel.shifted_solver)."""
+
+    def __init__(self, M: np.ndarray):
+        self.lu = scipy.linalg.lu_factor(np.asarray(M, dtype=complex))
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return scipy.linalg.lu_solve(self.lu, np.asarray(b, dtype=complex))
+
+    def solve_h(self, b: np.ndarray) -> np.ndarray:
+        return scipy.linalg.lu_solve(self.lu, np.asarray(b, dtype=complex), trans=2)

@@ -16,7 +16,7 @@ a real matrix is factorised as P A P^T and solved plainly (its T and H solves fr
 factor); a complex one as B = (P A P^T)^T, A x = b being a transposed solve of that factor, and
 its T and H solves plain solves of the same factor (A^T y = b is B y = P b, A^H y = b is B
 conj(y) = conj(P b)).  A factor of P A P^T for the adjoint solves, as before, costs a second
-factorisation (on 96x32, wake, J - sigma I: benchmarks/solvers.py --adjoint) for a saving per
+factorisation (on 96x32, wake, R_w - sigma I: benchmarks/solvers.py --adjoint) for a saving per
 solve that would take hundreds of solves to repay.  Never combine a fill-reducing order
 with scipy's default threshold 1.0 (measured 4 s to 73 s).  After each factorisation the
 relative residual of one random solve is checked; above RELRES_MAX it falls back to scipy's

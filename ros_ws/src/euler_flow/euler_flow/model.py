@@ -201,11 +201,10 @@ class EulerFlow(AeroModel):
         """Factorisations cost about 60 solves on 96x32 and a limit cycle revisits its states."""
         return FactorLibrary(capacity)
 
-    def shifted_solver(self, system, sigma: complex, adjoint: bool = False):
-        """b -> (A - sigma I)^-1 b (adjoint: (A - sigma I)^-H b): the bordered solve on one complex
-        factorisation of R_w - sigma I."""
-        si = ShiftInvert(system, ShiftedFlow(self, sigma))
-        return si.solve_h if adjoint else si.solve
+    def shifted_solver(self, system, sigma: complex) -> ShiftInvert:
+        """The bordered solves (A - sigma I)^-1 b (.solve) and (A - sigma I)^-H b (.solve_h) on one
+        complex factorisation of R_w - sigma I."""
+        return ShiftInvert(system, ShiftedFlow(self, sigma))
 
     def eigen_analysis(self) -> FlowEigenAnalysis:
         return FlowEigenAnalysis(self)

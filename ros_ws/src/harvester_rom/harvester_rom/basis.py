@@ -108,15 +108,17 @@ def make_basis(system: CoupledSystem, eig: Eigenpairs, retained: list[tuple[str,
 
 def with_forced_pair(system: CoupledSystem, basis: Basis) -> Basis:
     """basis (its first pair the flutter pair) with the forced pair at sigma = i omega_F (module doc):
-    two complex shifted solves of the full model, one of them adjoint (AeroModel.shifted_solver).
+    two complex shifted solves of the full model, one of them adjoint, on one factorisation
+    (AeroModel.shifted_solver).
     The new columns are scaled to the flutter columns' structural size, so that the four
     coordinates are of one size (unscaled, on 96x32 the reduced march's Newton failed at its first
     step)."""
     sigma = 1j * basis.modes[0][1].eigenvalue.imag
-    x = system.aero.shifted_solver(system, sigma)(system.b_nl)
+    shifted = system.aero.shifted_solver(system, sigma)
+    x = shifted.solve(system.b_nl)
     e_alpha = np.zeros(system.n)
     e_alpha[1] = 1.0
-    y = system.aero.shifted_solver(system, sigma, adjoint=True)(e_alpha)
+    y = shifted.solve_h(e_alpha)
     X = np.column_stack([x.real, x.imag])
     X -= basis.V @ (basis.W @ X)
     X *= np.linalg.norm(basis.V[:6, :2]) / np.linalg.norm(X[:6])

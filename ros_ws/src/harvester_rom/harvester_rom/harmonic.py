@@ -73,7 +73,7 @@ class Harmonic:
 def full_response(system: CoupledSystem):
     """omega -> X(omega) = (i omega I - A)^-1 b_nl of the full model."""
     b = system.b_nl.astype(complex)
-    return lambda omega: -system.aero.shifted_solver(system, 1j * omega)(b)
+    return lambda omega: -system.aero.shifted_solver(system, 1j * omega).solve(b)
 
 
 def reduced_response(system: CoupledSystem, basis: Basis, L: np.ndarray):
@@ -159,8 +159,8 @@ def cubic_terms(system: CoupledSystem, phi: np.ndarray, psi: np.ndarray, omega: 
     phib = phi.conj()
     c = third_differences(F, np.array([phi + phib, phi - phib, phib]), h3)
     C = (c[0] - c[1] - 2.0 * c[2]) / 6.0  # C(phi, phi, phi*)
-    h20 = -system.aero.shifted_solver(system, 2j * omega)(second_differences(F, np.array([phi]), h2)[0])
-    h11 = -system.aero.shifted_solver(system, 0.0)(B(phi, phib))
+    h20 = -system.aero.shifted_solver(system, 2j * omega).solve(second_differences(F, np.array([phi]), h2)[0])
+    h11 = -system.aero.shifted_solver(system, 0.0).solve(B(phi, phib))
     psih = psi.conj()
     spring = spring_tensor(system.b_nl, np.column_stack([phi, phib]), psih[None, :])[0, 0, 0, 1]
     return CubicTerms(direct=complex(psih @ C), spring=complex(spring),
