@@ -169,6 +169,32 @@ def test_faults_stop_the_run_cleanly(tmp_path, fault, node, words):
     np.testing.assert_array_equal(st.step, np.arange(40))
 
 
+#: The recorder, then a hang after its end is written, as rclpy's teardown once hung (SIGINT ignored).
+HANGING_RECORDER = """
+import signal, sys, time
+from analysis.nodes.recorder import main
+rc = main(sys.argv[1:])
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+signal.signal(signal.SIGTERM, signal.SIG_IGN)
+time.sleep(600)
+sys.exit(rc)
+"""
+
+
+def test_a_node_that_hangs_after_writing_its_end_is_killed_and_judged_by_that_end(tmp_path):
+    run_dir = tmp_path / "run"
+    record = launch(run_dir, *configs(t_end=20.0), domain_id=domain(19), quiet=True,
+                    commands={"recorder": [sys.executable, "-c", HANGING_RECORDER]})
+    rec = record["nodes"]["recorder"]
+    assert rec["exit_code"] == -signal.SIGKILL and rec["killed_after_end"] and rec["outcome"] == "ok", rec
+    assert record["status"] == "ok" and record["failure"] is None, record
+    assert not any(n["killed_after_end"] for name, n in record["nodes"].items() if name != "recorder")
+    assert record["end"]["recording"] == "closed by the recorder"
+    st = recording.committed_states(run_dir / "bag")  # the bag it closed before its end is whole
+    np.testing.assert_array_equal(st.step, np.arange(101))
+    assert _pids(run_dir) == []
+
+
 def test_the_launcher_refuses_a_command_for_an_unknown_node(tmp_path):
     with pytest.raises(InputError, match=r"^commands: unknown node 'flow'; known: recorder, rom_node, flow_node, "):
         launch(tmp_path / "run", *configs(t_end=1.0), commands={"flow": ["true"]})

@@ -7,7 +7,8 @@ stderr, written by the node), bag/ (the rosbag2 recording, MCAP storage), status
 own end), progress.json and run.json (aero_struct.nodes.runfolder: status, cause, last committed
 window, each process), checkpoints/ (structure_node's and flow_node's, for analysis.resume) and,
 once resumed, history/.  A node that fails stops the run: the others are interrupted (SIGINT, then
-SIGCONT for a stopped one; SIGKILL after GRACE_S) and the recorder closes its bag; a recording
+SIGCONT for a stopped one; SIGKILL after GRACE_S) and the recorder closes its bag; a node still
+alive TEARDOWN_S after writing its end is killed and judged by that end; a recording
 whose recorder was killed is finalised from its complete chunks; what killed processes left in
 /dev/shm is removed.  SIGINT, SIGTERM or SIGHUP of the launcher ends the run the same way.  When
 the launcher itself is killed, the nodes notice (their --owner) and stop, and the last of them
@@ -60,6 +61,9 @@ EXECUTABLES = {"recorder": "aeroharvest-recorder", "rom_node": "aeroharvest-rom"
 LAUNCH_JSON = "params/launch.json"
 #: How long the other nodes get to finish after structure_node ended, or to stop after a failure.
 GRACE_S = 20.0
+#: How long a node may take to exit after writing its end (rclpy's teardown) before it is killed; a
+#: node killed so is judged by the end it wrote (its bag closed, its checkpoint written before).
+TEARDOWN_S = 5.0
 
 
 class LaunchError(RuntimeError):
@@ -86,6 +90,7 @@ class NodeProcess:
         self.t_start = time.time()
         self.t_end = None
         self.signalled = False
+        self.end = None  # its own end record, when the launcher killed it after that end was written
         self.last_line = ""
         self.fault_line = ""  # the node's own one-line cause ('name: fault: ...' or 'name: error: ...')
         with open(log, "w") as err:
@@ -137,6 +142,27 @@ class NodeProcess:
             except ProcessLookupError:
                 pass
 
+    def own_end(self, ends: dict[str, dict]) -> dict | None:
+        """This process's end record among ends (status/NODE.json written by this pid), if written."""
+        end = ends.get(self.name)
+        return end if end and end.get("pid") == self.proc.pid else None
+
+    def kill(self, end: dict | None) -> None:
+        """SIGKILL; a node that had written its end (end) is then judged by that end, not by the kill."""
+        if self.poll() is None:
+            self.end = end
+            self.signal(signal.SIGKILL)
+
+    @property
+    def code(self) -> int | None:
+        """The exit code the run is judged by: the process's, or for a node killed by the launcher
+        after writing its end (hung in its teardown), the exit code that end gives."""
+        code = self.poll()
+        return self.end["exit_code"] if code == -signal.SIGKILL and self.end is not None else code
+
+    def killed_after_end(self) -> bool:
+        return self.end is not None and self.proc.returncode == -signal.SIGKILL
+
     def finish(self) -> None:
         self._thread.join(timeout=5)
 
@@ -146,7 +172,7 @@ class NodeProcess:
     def cause(self) -> str:
         if self.fault_line:
             return self.fault_line.split(": ", 2)[2]
-        code = self.proc.returncode
+        code = self.code
         if code is not None and code < 0:
             return f"killed by signal {signal.Signals(-code).name}"
         if code == EXIT_SIGNAL:
@@ -156,7 +182,8 @@ class NodeProcess:
     def record(self) -> dict:
         return {**self.id.as_dict(), "exit_code": self.proc.returncode, "command": self.cmd, "log": str(self.log),
                 "started": self.t_start, "ended": self.t_end,
-                "wall_s": None if self.t_end is None else self.t_end - self.t_start, "signalled": self.signalled}
+                "wall_s": None if self.t_end is None else self.t_end - self.t_start, "signalled": self.signalled,
+                "killed_after_end": self.killed_after_end()}
 
 
 def primary_failure(nodes: list[NodeProcess]) -> NodeProcess | None:
@@ -164,8 +191,8 @@ def primary_failure(nodes: list[NodeProcess]) -> NodeProcess | None:
     error of their own (a line 'name: fault: ...') or died by (or were stopped by) a signal the
     launcher did not send; failing that, the earliest that failed unasked (e.g. stopped by a peer it
     could not name)."""
-    failed = [n for n in nodes if n.proc.returncode not in (0, None)]
-    unasked = [n for n in failed if not n.signalled and (n.proc.returncode < 0 or n.proc.returncode == EXIT_SIGNAL)]
+    failed = [n for n in nodes if n.code not in (0, None)]
+    unasked = [n for n in failed if not n.signalled and (n.code < 0 or n.code == EXIT_SIGNAL)]
     own = [n for n in failed if n.own_fault() or n in unasked]
     pool = own or [n for n in failed if not n.signalled]
     return min(pool, key=lambda n: n.t_end or float("inf")) if pool else None
@@ -323,7 +350,12 @@ def supervise(run_dir: Path) -> dict:
             structure_proc = nodes[-1]
             deadline = None
             while any(n.poll() is None for n in nodes):
-                failed = [n for n in nodes if n.poll() not in (0, None)]
+                ends = node_ends(run_dir)
+                for n in nodes:
+                    own = n.own_end(ends)
+                    if own is not None and time.time() > own["ended"] + TEARDOWN_S:
+                        n.kill(own)
+                failed = [n for n in nodes if n.code not in (0, None)]
                 if failed:
                     for n in nodes:
                         n.signal()
@@ -332,7 +364,7 @@ def supervise(run_dir: Path) -> dict:
                     deadline = time.time() + GRACE_S
                 if deadline is not None and time.time() > deadline:
                     for n in nodes:
-                        n.signal(signal.SIGKILL)
+                        n.kill(n.own_end(ends))
                 time.sleep(0.05)
         except KeyboardInterrupt:
             for n in nodes:
@@ -352,7 +384,7 @@ def supervise(run_dir: Path) -> dict:
         removed = clean_shared_memory(shm_before)
     signals = interrupts.names
     culprit = primary_failure(nodes)
-    ok = culprit is None and not signals and all(n.proc.returncode == 0 for n in nodes)
+    ok = culprit is None and not signals and all(n.code == 0 for n in nodes)
     if ok:
         cause = "completed"
     elif signals:
