@@ -71,6 +71,22 @@ def test_fast_path_equals_contract_assembly():
     np.testing.assert_allclose(s.F(x), s.F_blocks(x), rtol=1e-13, atol=1e-16)
 
 
+def test_the_polynomial_form_is_the_right_hand_side_and_a_gust_has_none():
+    """G [x; z^2; z^3], z = Q x (what harvester_rom.compiled marches) is F; with a gust F depends
+    on tau and there is no such form."""
+    from aero_struct.gust import parse_gust
+
+    s = CoupledSystem(SEC, Transducer("pitch", 0.5, 3.0), StripTheory(SEC), 6.8)
+    G, Q = s.polynomial()
+    for seed in (1, 2):
+        x = _state(seed)
+        z = Q @ x
+        np.testing.assert_allclose(G @ np.concatenate((x, z**2, z**3)), s.F(x), rtol=1e-13, atol=1e-16)
+    gust = parse_gust("1-cos:amp=0.01,length=20")
+    gusty = CoupledSystem(SEC, Transducer("pitch", 0.5, 3.0), StripTheory(SEC, gust=gust), 6.8)
+    assert gusty.polynomial() is None
+
+
 def test_initial_state_reproduces_lee_initial_condition_forcing():
     # Lee's f_IC = -sum_k e^{-eps_k tau} D s psi_k eps_k R (rq1 . q0): the Wagner loads of the homogeneous
     # solution w0^(k) e^{-eps_k tau} must equal it for every tau, i.e. coefficient by coefficient.

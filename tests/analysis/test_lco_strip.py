@@ -79,3 +79,20 @@ def test_transducer_work_equals_the_power_in_the_load(runs):
     assert mech == pytest.approx(elec, rel=1e-3)
     np.testing.assert_allclose(run.power, 0.2 * run.v**2 / 1.0, rtol=1e-15)
     assert m.power_common == pytest.approx(0.04 * m.power, rel=1e-15)
+
+
+@pytest.mark.parametrize("scheme, dt", [("bdf2", 0.2), ("heun", 0.05)])
+def test_the_compiled_march_takes_the_steps_of_aero_struct_integrate(scheme, dt):
+    """run_lco marches strip theory through harvester_rom.compiled: the same algorithm, so the same
+    states to the rounding of the inverse and the matrix products (measured 2.4e-14 of the largest
+    state over 3000 tau, BDF2 with the same 30 000 Newton iterations) and the same cycle."""
+    from aero_struct.integrate import march_bdf2, march_heun
+
+    system = system_factory("strip", SEC, TR)(7.0)
+    run = run_lco(system, scheme, dt)
+    x0, n = system.initial_state(), run.t.size - 1
+    ref = march_bdf2(system.F, system.jacobian, x0, dt, n) if scheme == "bdf2" else march_heun(system.F, x0, dt, n)
+    cols = system.structure_indices()
+    np.testing.assert_allclose(run.march.y, ref.y[:, cols], rtol=0, atol=1e-12 * np.abs(ref.y).max())
+    if scheme == "bdf2":
+        assert run.march.stats["newton_iterations"] == ref.stats["newton_iterations"]

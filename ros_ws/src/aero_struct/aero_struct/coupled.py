@@ -68,6 +68,19 @@ class CoupledSystem:
             return self.A @ x + self.b_nl * x[1] ** 3
         return self.F_blocks(x, tau)
 
+    def polynomial(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """F as x' = G [x; z^2; z^3] with z = Q x, the form harvester_rom.compiled marches, where F is
+        A x + b_nl alpha^3 (linear aerodynamics without a gust, A dense): G = [A | 0 | b_nl],
+        Q = e_alpha^T.  None for any other model."""
+        if not self._fast or sp.issparse(self.A):
+            return None
+        G = np.zeros((self.n, self.n + 2))
+        G[:, : self.n] = self.A
+        G[:, self.n + 1] = self.b_nl
+        Q = np.zeros((1, self.n))
+        Q[0, 1] = 1.0
+        return G, Q
+
     def F_blocks(self, x: np.ndarray, tau: float = 0.0) -> np.ndarray:
         """x' = F(x) assembled from the aerodynamic-model contract."""
         q, qd, w, v = self.split(x)

@@ -3,7 +3,7 @@ march it onto its limit cycle and measure it.  No printing and no ROS here."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -95,7 +95,10 @@ def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end:
             window: float = 1000.0, alpha0: float = ALPHA0, progress=None, progress_every: int = 0,
             checkpoint: str | None = None, extra: Callable[[np.ndarray], np.ndarray] | None = None) -> LcoRun:
     """March from rest with alpha(0) = alpha0 and measure the cycle in the last `window`.
-    The flow model marches through euler_flow.march (tuned LU, progress, checkpoint/restart).
+    The flow model marches through euler_flow.march (tuned LU, progress, checkpoint/restart);
+    strip theory (CoupledSystem.polynomial) through harvester_rom.compiled, the marches of
+    aero_struct.integrate step for step in compiled loops (about 30 times faster; progress, if
+    asked, once at the end); a model with a gust through aero_struct.integrate itself.
     extra: x -> array, recorded at every level beside the structural states (LcoRun.extra), so
     that nothing of the flow's n states need be kept."""
     n = march_steps(dt, t_end, window)
@@ -118,6 +121,13 @@ def run_lco(system: CoupledSystem, scheme: str = "bdf2", dt: float = 0.2, t_end:
                 progress(p.step, p.tau, {"newton_iterations": p.newton_iterations, "factorisations": p.factorisations,
                                          "residual": p.residual, "wall_s": p.wall_s})
         res = march(system, dt, n, x0=x0, progress=report, checkpoint=checkpoint, record=record)
+    elif (poly := system.polynomial()) is not None:  # strip theory: the same steps, compiled
+        from harvester_rom import compiled
+
+        res = (compiled.march_bdf2 if scheme == "bdf2" else compiled.march_heun)(*poly, x0, dt, n)
+        res = replace(res, y=res.y[:, cols] if extra is None else np.array([record(x) for x in res.y]))
+        if progress is not None and scheme == "bdf2":
+            progress(n, res.t[-1], res.stats)
     elif scheme == "bdf2":
         res = march_bdf2(system.F, system.jacobian, x0, dt, n, record=record,
                          progress=progress, progress_every=progress_every)

@@ -45,7 +45,7 @@ def cmd_lco(args) -> int:
     if args.history and not args.history.endswith(".npz"):
         raise InputError(f"--history must name a .npz file, got {args.history!r}")
     if args.checkpoint and not long_march:
-        raise InputError("--checkpoint is for the flow model (a strip-theory march takes about a second)")
+        raise InputError("--checkpoint is for the flow model (a strip-theory march takes a fraction of a second)")
     wall = time.perf_counter()
     extra = {}
     if args.model == "rom":
