@@ -2,7 +2,8 @@
 
 Each timing is the median of several repeats, printed with its ratio to a baseline run in the
 same process: the flutter search against the same scan refined by scipy's brentq, the marches
-against scipy's solve_ivp (BDF, rtol 1e-8, analytic Jacobian) over the same 3000 tau.
+against scipy's solve_ivp (BDF, rtol 1e-8, analytic Jacobian) over the same 3000 tau, and the same
+marches compiled (harvester_rom.compiled, what analysis.runs.run_lco uses) against them.
 Budgets (docs/benchmarks.md): flutter boundary < 50 ms, 3000-tau BDF2 march < 2 s.
 
     .venv/bin/python benchmarks/strip.py [--repeats N]
@@ -17,6 +18,7 @@ from timing import strip_case, timed
 
 from aero_struct.integrate import march_bdf2, march_heun
 from aero_struct.stability import flutter_boundary, leading_oscillatory
+from harvester_rom import compiled
 
 
 def main():
@@ -49,6 +51,17 @@ def main():
           f"{r.stats['factorisations']} factorisations) | Heun dt 0.05 {t_heun:.3f} s | "
           f"solve_ivp BDF {t_ivp:.3f} s | ratios BDF2/ivp {t_bdf / t_ivp:.2f}, Heun/ivp {t_heun / t_ivp:.2f} | "
           f"budget 2 s")
+
+    # what analysis.runs.run_lco marches strip theory with: the same steps, compiled (harvester_rom.compiled)
+    G, Q = s.polynomial()
+    compiled.march_bdf2(G, Q, x0, 0.2, 10)  # compiled, or loaded from numba's cache, before the timing
+    t_cb, rc = timed(lambda: compiled.march_bdf2(G, Q, x0, 0.2, 15000), n)
+    t_ch, rh = timed(lambda: compiled.march_heun(G, Q, x0, 0.05, 60000), n)
+    h = march_heun(s.F, x0, 0.05, 60000)
+    print(f"the same marches compiled (run_lco's): BDF2 {1e3 * t_cb:.1f} ms ({rc.stats['newton_iterations']} Newton "
+          f"iterations; states within {np.abs(rc.y - r.y).max():.1e} of the march above) | Heun {1e3 * t_ch:.1f} ms "
+          f"(within {np.abs(rh.y - h.y).max():.1e}) | ratios to the marches above {t_cb / t_bdf:.3f}, "
+          f"{t_ch / t_heun:.3f}")
 
 
 if __name__ == "__main__":

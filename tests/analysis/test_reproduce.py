@@ -32,7 +32,7 @@ def num(x: str) -> float | None:
 
 @pytest.fixture(scope="module")
 def strip_run(tmp_path_factory):
-    """The whole strip-theory part, once, on two workers (about 45 s on 2 cores)."""
+    """The whole strip-theory part, once, on two workers (about 15 s on 2 cores)."""
     out = tmp_path_factory.mktemp("reproduce")
     p = aeroharvest("reproduce", "--aero", "strip", "--jobs", "2", "--out", str(out), "--json")
     assert p.returncode == 0, p.stderr[-2000:]
