@@ -3,14 +3,16 @@ against the full march, the limit cycle at U* = 7.0 on the paper basis taken at 
 the flutter boundary, and the projection of the full cycle onto the basis (paper 4.7).
 
 Marches use BDF2 at dt 0.2 for both models (the Heun dt 0.05 march is checked against it once):
-halving dt changes the full cycle by < 1e-4 (tests/analysis/test_lco_strip.py)."""
+halving dt changes the full cycle by < 1e-4 (tests/analysis/test_lco_strip.py).  The full marches
+here are aero_struct.integrate's, keeping every state; analysis.run_lco's compiled march takes
+the same steps (test_lco_strip.py: within 1e-12 of the largest state)."""
 import numpy as np
 import pytest
 
 from aero_struct import SectionParams, Transducer
 from aero_struct.cycles import measure_cycle
 from aero_struct.integrate import march_bdf2
-from analysis.runs import run_lco, system_factory
+from analysis.runs import system_factory
 from harvester_rom import build_rom, orbit_shape, project_history
 
 SEC, TR = SectionParams(), Transducer("plunge", 0.2, 1.0)
@@ -54,12 +56,6 @@ def cycle7():
     x = full.y
     f = measure_cycle(full.t, x[:, 1], x[:, 0], x[:, 2], x[:, s.iv], s.power(x[:, s.iv]), 1000.0, CF)
     return full, f, rom, rom.march(3000.0, 0.2, "bdf2")
-
-
-def test_the_full_march_here_is_analysis_run_lco():
-    s = AT(7.0)
-    full = march_bdf2(s.F, s.jacobian, s.initial_state(), 0.2, 200)
-    assert np.array_equal(run_lco(s, "bdf2", 0.2, t_end=40.0, window=20.0).q, full.y[:, 0:3])
 
 
 def test_strip_rom_at_7_reproduces_pitch_and_plunge_and_loses_a_fifth_of_the_voltage(cycle7):
