@@ -3,12 +3,13 @@ Jacobian with the transducer, and the tuned sparse LU."""
 import numpy as np
 import pytest
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from aero_struct import CoupledSystem, SectionParams, Transducer
 from euler_flow import EulerFlow
 from euler_flow.geometry import MeshMotion
 from euler_flow.jacobian import H_CS, ColouredJacobian, loads_w
-from euler_flow.linsolve import TunedLU, flow_permutation
+from euler_flow.linsolve import SplitLU, TunedLU, flow_permutation
 from euler_flow.params import FlowParams, MeshParams, MotionParams
 from euler_flow.residual import residual, virtual_work_loads
 
@@ -167,6 +168,30 @@ def test_tuned_lu_solves_and_transposes():
     rt = np.linalg.norm(Ac.T @ luc.solve(bc, trans="T") - bc) / np.linalg.norm(bc)
     assert rt <= 1e-6
 
+
+
+def test_the_wake_flow_block_split_at_its_inflow_solves_as_the_whole_with_less_fill():
+    """With the wake far field the tuned LU splits off the wake's inflow rows (their entries in the
+    cells' columns, e dGamma_B/dw) and puts the wake first (linsolve.SplitLU): every solve, N, T and
+    H, real and complex, is the whole matrix's, and the factor holds less than the whole's with the
+    wake last (the order of before)."""
+    flow = EulerFlow(SEC, mesh="32x10", flow=FlowParams(mach=0.10, far_field="wake"), use_cache=False)
+    rows, cols = flow.inflow_split()
+    Rw = flow.jacobian_blocks(flow.w_s, Q, QD)["R_w"].tocsr()
+    assert np.array_equal(rows, flow.nc + np.array([0, 1]))
+    assert Rw[flow.nc + 2:, : flow.nc].nnz == 0 and Rw[rows][:, cols].nnz > 100  # only they see the cells
+    rng = np.random.default_rng(11)
+    whole = np.concatenate([flow_permutation(flow.ni, flow.ncj), np.arange(flow.nc, flow.n)])
+    for A in ((sp.identity(flow.n) * (1.5 / 0.2) - Rw).tocsc(), (Rw - 0.08j * sp.identity(flow.n)).tocsc()):
+        lu = flow.flow_factor(A)
+        assert isinstance(lu, SplitLU) and not lu.fallback
+        assert lu.nnz < 0.7 * TunedLU(A, whole).nnz  # measured 0.64 (96x32: 0.87)
+        b = rng.standard_normal(flow.n) + (1j * rng.standard_normal(flow.n) if np.iscomplexobj(A.data) else 0)
+        for trans, M in (("N", A), ("T", A.T), ("H", A.conj().T)):
+            x = lu.solve(b, trans)
+            exact = spla.spsolve(M.tocsc(), b)
+            # the complex J - sigma I is ill-conditioned (test above): 1e-8 of the solution
+            assert np.linalg.norm(x - exact) <= 1e-8 * np.linalg.norm(exact)
 
 
 def test_wake_far_field_flow_block_and_motion_columns_exact():

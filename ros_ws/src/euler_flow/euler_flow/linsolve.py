@@ -30,11 +30,20 @@ radius 2) at i = 0, 1 and i = NI/2, NI/2 + 1 open the ring into two blocks; each
 bisected recursively across its longer index direction by a two-cell-thick separator,
 separators last, down to leaves of 16 cells.  METIS's order is deterministic (its default seed):
 the same graph gives the same order.
+
+A few rows coupled to many columns through a low-rank block are split off and restored by
+Woodbury's identity (SplitLU): the wake far field's inflow, the wake's first two rows driven by the
+contour circulation Gamma_B(w) over some 200 cells, while the wake drives the 768 unknowns of the
+outer ring through the reference.  Factorised whole with the wake last, every wake column of U
+filled on the path of the outer cells to the root (96x32: nnz(L+U) 5.79 M against 4.86 M without
+the wake); with the inflow split off and the wake first, the wake's block is triangular with the
+cells and its coupling to the outer ring fills L by one dense 768 x 259 block (5.06 M).
 """
 from __future__ import annotations
 
 import numpy as np
 import pymetis
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -154,12 +163,81 @@ class TunedLU:
         return out
 
 
+class SplitLU:
+    """LU of A with the entries of a few rows ``rows`` in the columns ``cols`` split off:
+
+      A = A0 + E W,  W = A[rows, cols] (|R| x n, zero elsewhere),  E = I[:, rows],
+
+    A0 factorised by TunedLU under ``perm``, A's solves by Woodbury's identity:
+
+      A x = b:    x = x0 - Z K^-1 W x0,      x0 = A0^-1 b,    Z = A0^-1 E,       K = I + W Z;
+      A^T y = b:  y = y0 - Z_T K_T^-1 E^T y0, y0 = A0^-T b,   Z_T = A0^-T W^T,   K_T = I + E^T Z_T;
+      A^H y = b:  the same with A0^-H and W^H.
+
+    Z costs |R| solves at the factorisation, Z_T (or Z_H) |R| more at the first transposed (or
+    adjoint) solve; a solve then costs one of A0 and O(|R| n).  The relative residual of one random
+    solve of A is checked as in TunedLU; above RELRES_MAX the whole of A falls back to scipy's
+    default LU.
+    """
+
+    def __init__(self, A, perm: np.ndarray, rows: np.ndarray, cols: np.ndarray, check: bool = True,
+                 transposed: bool | None = None):
+        A = sp.csr_matrix(A)
+        self.shape = A.shape
+        self.rows = np.asarray(rows)
+        keep = np.zeros(A.shape[1])
+        keep[np.asarray(cols)] = 1.0
+        self.W = sp.csr_matrix(A[self.rows] @ sp.diags(keep))
+        self.W.eliminate_zeros()
+        E = sp.csr_matrix((np.ones(self.rows.size), (self.rows, np.arange(self.rows.size))),
+                          shape=(A.shape[0], self.rows.size))
+        A0 = (A - E @ self.W).tocsc()
+        A0.eliminate_zeros()
+        self.lu0 = TunedLU(A0, perm, check=False, transposed=transposed)
+        self.transposed, self.fallback = self.lu0.transposed, False
+        self._fallback = None
+        unit = np.zeros((A.shape[0], self.rows.size), dtype=A.dtype)
+        unit[self.rows, np.arange(self.rows.size)] = 1.0
+        self.Z = np.column_stack([self.lu0.solve(u) for u in unit.T])
+        self._K = sla.lu_factor(np.eye(self.rows.size) + self.W @ self.Z)
+        self._adjoint = {}  # "T", "H" -> (Z_T or Z_H, its K's LU), made at the first such solve
+        self.relres = None
+        if check:
+            b = np.random.default_rng(0).standard_normal(A.shape[0]).astype(A.dtype)
+            self.relres = float(np.linalg.norm(A @ self.solve(b) - b) / np.linalg.norm(b))
+            if not np.isfinite(self.relres) or self.relres > RELRES_MAX:
+                self.fallback = True
+                self._fallback = spla.splu(A.tocsc())
+                self.relres = float(np.linalg.norm(A @ self._fallback.solve(b) - b) / np.linalg.norm(b))
+
+    @property
+    def nnz(self) -> int:
+        return self.lu0.nnz
+
+    def solve(self, b: np.ndarray, trans: str = "N") -> np.ndarray:
+        if trans not in ("N", "T", "H"):
+            raise ValueError(f"trans must be N, T or H, got {trans!r}")
+        if self._fallback is not None:
+            return self._fallback.solve(b, trans=trans)
+        y0 = self.lu0.solve(b, trans)
+        if trans == "N":
+            return y0 - self.Z @ sla.lu_solve(self._K, self.W @ y0)
+        if trans not in self._adjoint:
+            Wt = (self.W.T if trans == "T" else self.W.T.conj()).toarray()
+            Zt = np.column_stack([self.lu0.solve(w, trans) for w in Wt.T])
+            self._adjoint[trans] = Zt, sla.lu_factor(np.eye(self.rows.size) + Zt[self.rows])
+        Zt, Kt = self._adjoint[trans]
+        return y0 - Zt @ sla.lu_solve(Kt, y0[self.rows])
+
+
 class TunedFactory:
-    """Callable A -> TunedLU(A, perm[, transposed]): pass as ``factor=`` to
-    aero_struct.integrate.march_bdf2."""
+    """Callable A -> TunedLU(A, perm[, transposed]), or SplitLU(A, perm, *split) where ``split`` =
+    (rows, cols) is given: pass as ``factor=`` to aero_struct.integrate.march_bdf2."""
 
-    def __init__(self, perm: np.ndarray, transposed: bool | None = None):
-        self.perm, self.transposed = perm, transposed
+    def __init__(self, perm: np.ndarray, transposed: bool | None = None, split=None):
+        self.perm, self.transposed, self.split = perm, transposed, split
 
-    def __call__(self, A) -> TunedLU:
-        return TunedLU(A, self.perm, transposed=self.transposed)
+    def __call__(self, A) -> TunedLU | SplitLU:
+        if self.split is None:
+            return TunedLU(A, self.perm, transposed=self.transposed)
+        return SplitLU(A, self.perm, *self.split, transposed=self.transposed)

@@ -87,8 +87,10 @@ class EulerFlow(AeroModel):
         self.n = self.nc + (self.wake.n if self.wake else 0)
         self.cj = ColouredJacobian(self.ni, self.ncj)
         self.flow_perm = self.flow_permutation()
-        self.coupled_factor = TunedFactory(coupled_permutation(self.flow_perm))
-        self.flow_factor = TunedFactory(self.flow_perm)
+        split = self.inflow_split()  # in w; the coupled x = (q, q', w, v) has six unknowns before w
+        self.coupled_factor = TunedFactory(coupled_permutation(self.flow_perm, n_before=6),
+                                           split=None if split is None else tuple(6 + k for k in split))
+        self.flow_factor = TunedFactory(self.flow_perm, split=split)
         self._scale = np.diag(normalisation(section)) / (math.pi * section.mu)
         self._geom_key = None
         self._geom = None
@@ -99,7 +101,8 @@ class EulerFlow(AeroModel):
         data = cache.load(key) if use_cache else None
         self.from_cache = data is not None
         if data is None:
-            res = steady_state(self.g0, self.flow, self.cj, self.flow_perm[: self.nc], opts=steady, progress=progress)
+            res = steady_state(self.g0, self.flow, self.cj, flow_permutation(self.ni, self.ncj), opts=steady,
+                               progress=progress)
             w_s = res.w
             if self.wake:  # every wake value and the mean at the steady circulation
                 w_s = np.concatenate([w_s, np.full(self.wake.n, float(bound_circulation(w_s, self.g0, self.contour)))])
@@ -114,9 +117,18 @@ class EulerFlow(AeroModel):
         self._blocks0 = self._blocks(self.w_s, Rw0, data["R_q"], data["R_qd"], data["f_q"], self.g0)
 
     def flow_permutation(self, ordering: str = "metis") -> np.ndarray:
-        """The order of the flow unknowns for the tuned LU: the cells by `ordering`
-        (linsolve.ORDERINGS), the wake far field's states after them."""
-        return np.concatenate([flow_permutation(self.ni, self.ncj, ordering), np.arange(self.nc, self.n)])
+        """The order of the flow unknowns for the tuned LU: the wake far field's states first (their
+        rows split off where they couple to the cells: inflow_split), then the cells by `ordering`
+        (linsolve.ORDERINGS)."""
+        return np.concatenate([np.arange(self.nc, self.n), flow_permutation(self.ni, self.ncj, ordering)])
+
+    def inflow_split(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(rows, cols) of the flow block that the tuned LU splits off (linsolve.SplitLU): the wake
+        states driven by the contour circulation Gamma_B(w) and the cells' unknowns; None without a
+        wake.  Their block is e dGamma_B/dw, of rank one."""
+        if self.wake is None:
+            return None
+        return self.nc + np.flatnonzero(self.wake.e), np.arange(self.nc)
 
     # -- geometry -----------------------------------------------------------------------------
     def geometry(self, q, qd, tau: float | None = None) -> Geometry:
