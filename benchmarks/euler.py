@@ -15,14 +15,15 @@ r), the scan against the same search with the coupled matrix J(U*) - sigma I ref
 U* (the unexploited full rebuild); with --march, the 3000-tau limit-cycle march (U* = 7, plunge,
 chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle (and with --march-baseline the same march
 keeping only the factor in use, with --march-before the same march with the geometric ordering of
-before, with plain and with transposed solves, each in the same process, with the ratio and the
-cycle's difference).  With --map-stability: the power map's stability stage at power-map cells,
-the cell's flutter boundary (today's path, the Hopf solver keeping its centres across the cells)
-against the Arnoldi mode table at U* 7 (the path before), in the same process, with whether they
-agree on the cell's stability.
+before, with plain and with transposed solves, with --march-whole the same march factorising the
+whole matrix with the wake last (the factor before the wake's inflow was split off), each in the
+same process, with the ratio and the cycle's difference).  With --map-stability: the power map's
+stability stage at power-map cells, the cell's flutter boundary (today's path, the Hopf solver
+keeping its centres across the cells) against the Arnoldi mode table at U* 7 (the path before), in
+the same process, with whether they agree on the cell's stability.
 
   .venv/bin/python benchmarks/euler.py [--mesh 96x32] [--mach 0.1] [--far-field F] [--repeat 5]
-                                      [--march [--march-baseline] [--march-before]]
+                                      [--march [--march-baseline] [--march-before] [--march-whole]]
                                       [--no-eigen] [--no-kernels] [--map-stability]
 """
 from __future__ import annotations
@@ -39,7 +40,7 @@ import scipy.sparse.linalg as spla
 from aero_struct import CoupledSystem, SectionParams, Transducer
 from aero_struct.integrate import SparseFactor, march_bdf2
 from euler_flow import EulerFlow
-from euler_flow.linsolve import TunedFactory, TunedLU, coupled_permutation
+from euler_flow.linsolve import TunedFactory, TunedLU, coupled_permutation, flow_permutation
 from euler_flow.params import FAR_FIELDS, FlowParams
 
 
@@ -71,6 +72,9 @@ def main():
     ap.add_argument("--march-before", action="store_true",
                     help="with --march: the same march with the geometric ordering, plainly and with the transposed "
                          "solves of before (6 more minutes)")
+    ap.add_argument("--march-whole", action="store_true",
+                    help="with --march and the wake far field: the same march factorising the whole matrix with the "
+                         "wake last (the factor before the inflow split; 2 to 3 more minutes)")
     ap.add_argument("--no-eigen", action="store_true", help="skip the spectrum and flutter benchmarks")
     ap.add_argument("--no-kernels", action="store_true", help="skip the kernel, LU and step benchmarks")
     ap.add_argument("--map-stability", action="store_true",
@@ -88,7 +92,7 @@ def main():
     if not a.no_eigen:
         eigen_benchmarks(fl, sec)
     if a.march:
-        march_benchmark(fl, sec, a.march_baseline, a.march_before)
+        march_benchmark(fl, sec, a.march_baseline, a.march_before, a.march_whole)
     if a.map_stability:
         map_stability_benchmark(fl, sec)
 
@@ -146,15 +150,22 @@ def kernels(fl, sec, a, rep):
     b = np.random.default_rng(1).standard_normal(S.n)
     st = timeit(lambda: tt[3].solve(b), 10 * rep)
     sd = timeit(lambda: td[3].solve(b), 10 * rep)
-    perm = fl.coupled_factor.perm
-    transposed = TunedLU(A, perm, transposed=True)  # the factor of the transpose, trans T
+    perm, split = fl.coupled_factor.perm, fl.coupled_factor.split
+    transposed = TunedFactory(perm, True, split)(A)  # the factor of the transpose, trans T
     sp_ = timeit(lambda: transposed.solve(b), 10 * rep)
-    tg = timeit(lambda: TunedLU(A, geometric_permutation(fl)), rep)  # the geometric nested dissection of before
+    tg = timeit(lambda: TunedFactory(geometric_permutation(fl), None, split)(A), rep)  # the geometric order of before
     sg = timeit(lambda: tg[3].solve(b), 10 * rep)
     show("solve, tuned (METIS order, plain solve of P A P^T's factor)", st)
     show("solve, tuned order, transposed factor (trans T)", sp_)
     show("factor, geometric nested dissection", tg)
     show("solve, geometric nested dissection", sg)
+    if split is not None:  # the wake far field's matrix factorised whole, the wake last (before SplitLU)
+        tw = timeit(lambda: TunedLU(A, whole_permutation(fl)), rep)
+        sw = timeit(lambda: tw[3].solve(b), 10 * rep)
+        show("factor, the whole matrix with the wake last (before)", tw)
+        show("solve, the whole matrix with the wake last (before)", sw)
+        print(f"ratio today (the wake's inflow split off)/before: factor {tt[0] / tw[0]:.2f}x, solve "
+              f"{st[0] / sw[0]:.2f}x, nnz(L+U) {tt[3].nnz / 1e6:.2f} M against {tw[3].nnz / 1e6:.2f} M")
     show("solve, scipy default", sd)
     print(f"ratio transposed/plain solve: {sp_[0] / st[0]:.2f}x; geometric/METIS order: factor {tg[0] / tt[0]:.2f}x, "
           f"solve {sg[0] / st[0]:.2f}x, nnz(L+U) {tg[3].nnz / 1e6:.2f} M against {tt[3].nnz / 1e6:.2f} M")
@@ -282,7 +293,13 @@ def geometric_permutation(fl):
     return coupled_permutation(fl.flow_permutation("geometric"))
 
 
-def march_benchmark(fl, sec, baseline: bool, before: bool):
+def whole_permutation(fl):
+    """The coupled unknowns' order of the whole matrix, METIS's cells then the wake's states (the
+    tuned LU's before the wake's inflow was split off: linsolve.SplitLU)."""
+    return coupled_permutation(np.concatenate([flow_permutation(fl.ni, fl.ncj), np.arange(fl.nc, fl.n)]))
+
+
+def march_benchmark(fl, sec, baseline: bool, before: bool, whole: bool):
     from aero_struct.cycles import measure_cycle
     from euler_flow.march import march
 
@@ -293,9 +310,12 @@ def march_benchmark(fl, sec, baseline: bool, before: bool):
         runs.append(("baseline: only the factor in use", 1, None))
     if before:
         runs.append(("baseline: the geometric nested dissection, plain solves", 16,
-                     TunedFactory(geometric_permutation(fl))))
+                     TunedFactory(geometric_permutation(fl), None, fl.coupled_factor.split)))
         runs.append(("baseline: the geometric nested dissection, transposed solves (the solver of before)", 16,
-                     TunedFactory(geometric_permutation(fl), True)))
+                     TunedFactory(geometric_permutation(fl), True, fl.coupled_factor.split)))
+    if whole and fl.coupled_factor.split is not None:
+        runs.append(("baseline: the whole matrix, the wake last (before the inflow split)", 16,
+                     TunedFactory(whole_permutation(fl))))
     walls, cycles = [], []
     for name, keep, factor in runs:
         print(f"march 3000 tau, {name}:")

@@ -6,16 +6,17 @@ The matrix is the march's Newton matrix I - (2/3) dt J of the coupled system at 
 40, so that the machine's drift falls on all alike), the relative residual |A x - b| / |b| and
 the solution's relative difference from today's solve, and the solve's ratio against today's:
 
-- SuperLU with today's options (euler_flow/linsolve.py): METIS order, plain solve (today's);
-  the transposed solve; the geometric nested dissection, plain and transposed (the orders of
-  before); scipy's default splu; today's order in single precision (docs/benchmarks.md: what it
-  does to the march);
+- SuperLU with today's options (euler_flow/linsolve.py): METIS order, plain solve, with the wake
+  far field's inflow rows split off and the wake first (today's); with the wake far field, the
+  whole matrix with the wake last (before); the transposed solve; the geometric nested
+  dissection, plain and transposed (the orders of before); scipy's default splu; the METIS order
+  of the whole matrix in single precision (docs/benchmarks.md: what it does to the march);
 - the matrix's own structure: block tridiagonal in the radial direction (RadialThomas);
 - MKL PARDISO through pypardiso and MUMPS through python-mumps, where they are importable (neither
   is among the pinned requirements: pypardiso with its MKL runtime is 1.2 GB in a venv, and
   python-mumps has no wheel: it builds against a system MUMPS, e.g. Debian's libmumps-seq-dev).
 
-    .venv/bin/python benchmarks/solvers.py [--mesh 96x32] [--rounds 3]
+    .venv/bin/python benchmarks/solvers.py [--mesh 96x32] [--rounds 3] [--far-field F]
 
 With --adjoint: the adjoint solve Z^H y = b of the complex flow block Z = R_w - sigma I of the
 shift-invert solves (the default far field, sigma = i omega_F of the baseline), both ways in one
@@ -23,7 +24,7 @@ process: today's plain solve of the factor the forward solves use, conjugated (e
 against the factor of P Z P^T made for the adjoint solves as before (its factorisation and its
 H solve); and the number of adjoint solves that the second factor would need to repay itself.
 
-    .venv/bin/python benchmarks/solvers.py --adjoint [--mesh 96x32] [--rounds 3]
+    .venv/bin/python benchmarks/solvers.py --adjoint [--mesh 96x32] [--rounds 3] [--far-field F]
 """
 from __future__ import annotations
 
@@ -38,7 +39,8 @@ import scipy.sparse.linalg as spla
 
 from aero_struct import CoupledSystem, SectionParams, Transducer
 from euler_flow import EulerFlow
-from euler_flow.linsolve import TUNED_OPTIONS, TunedLU, coupled_permutation
+from euler_flow.linsolve import TUNED_OPTIONS, TunedFactory, TunedLU, coupled_permutation, flow_permutation
+from euler_flow.params import FAR_FIELDS, FlowParams
 
 
 def median_time(fn, n: int) -> float:
@@ -165,22 +167,18 @@ class Mumps:
         return self.ctx.solve(b)
 
 
-def adjoint(mesh: str, rounds: int) -> None:
-    fl = EulerFlow(SectionParams(), mach=0.10, mesh=mesh)
+def adjoint(mesh: str, rounds: int, far_field: str) -> None:
+    fl = EulerFlow(SectionParams(), mach=0.10, mesh=mesh, far_field=far_field)
     sigma = 1j * 0.0866
     Z = (sp.csc_matrix(fl.jacobian_blocks(fl.w_s, np.zeros(3), np.zeros(3))["R_w"], dtype=complex)
          - sigma * sp.identity(fl.n, dtype=complex, format="csc")).tocsc()
     lu = fl.flow_factor(Z)
-    perm = lu.perm
-    Zp = Z[perm][:, perm].tocsc()
-    t_second = median_time(lambda: spla.splu(Zp, **TUNED_OPTIONS), 3)
-    second = spla.splu(Zp, **TUNED_OPTIONS)
+    other = TunedFactory(fl.flow_factor.perm, not lu.transposed, fl.flow_factor.split)  # a factor of P Z P^T
+    t_second = median_time(lambda: other(Z), 3)
+    second = other(Z)
 
     def before(b):
-        y = second.solve(np.ascontiguousarray(b[perm]), trans="H")
-        out = np.empty_like(y)
-        out[perm] = y
-        return out
+        return second.solve(b, trans="H")
 
     rng = np.random.default_rng(1)
     b = rng.standard_normal(fl.n) + 1j * rng.standard_normal(fl.n)
@@ -208,26 +206,35 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--mesh", default="96x32")
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--far-field", choices=FAR_FIELDS, default=FlowParams().far_field)
     ap.add_argument("--adjoint", action="store_true", help="the adjoint solves of the shift-invert flow block")
     a = ap.parse_args()
     if a.adjoint:
-        return adjoint(a.mesh, a.rounds)
+        return adjoint(a.mesh, a.rounds, a.far_field)
     sec = SectionParams()
-    fl = EulerFlow(sec, mach=0.10, mesh=a.mesh)
+    fl = EulerFlow(sec, mach=0.10, mesh=a.mesh, far_field=a.far_field)
     S = CoupledSystem(sec, Transducer("plunge", 0.2, 1.0), fl, 7.0)
     A = (sp.identity(S.n, format="csc") - (2.0 * 0.2 / 3.0) * S.jacobian(S.equilibrium())).tocsc()
-    metis = fl.coupled_factor.perm
+    metis, split = fl.coupled_factor.perm, fl.coupled_factor.split
     geometric = coupled_permutation(fl.flow_permutation("geometric"))
-    makers = {
-        "SuperLU, METIS order, plain solve (today's)": lambda: TunedLU(A, metis),
-        "SuperLU, METIS order, transposed solve": lambda: TunedLU(A, metis, transposed=True),
-        "SuperLU, geometric order, plain solve": lambda: TunedLU(A, geometric),
-        "SuperLU, geometric order, transposed solve (the solver of before)": lambda: TunedLU(A, geometric,
-                                                                                             transposed=True),
+    whole = coupled_permutation(np.concatenate([flow_permutation(fl.ni, fl.ncj), np.arange(fl.nc, fl.n)]))
+    makers = {"SuperLU, METIS order, plain solve (today's)": lambda: fl.coupled_factor(A)}
+    if split is not None:
+        makers["SuperLU, METIS order, plain solve, the whole matrix, wake last (before)"] = lambda: TunedLU(A, whole)
+    makers |= {
+        "SuperLU, METIS order, transposed solve": lambda: TunedFactory(metis, True, split)(A),
+        "SuperLU, geometric order, plain solve": lambda: TunedFactory(geometric, None, split)(A),
+        "SuperLU, geometric order, transposed solve (the solver of before)": lambda: TunedFactory(geometric, True,
+                                                                                                 split)(A),
         "SuperLU, scipy's defaults": lambda: Default(A),
-        "SuperLU, METIS order, single precision": lambda: Single(A, metis),
-        "block Thomas in the radial direction, dense blocks of two rings": lambda: RadialThomas(A, fl.ni, fl.ncj),
+        "SuperLU, METIS order of the whole matrix, single precision": lambda: Single(A, whole),
     }
+    if fl.wake is None:
+        makers["block Thomas in the radial direction, dense blocks of two rings"] = lambda: RadialThomas(A, fl.ni,
+                                                                                                        fl.ncj)
+    else:
+        print("block Thomas in the radial direction: not measured with the wake far field's states "
+              "(--far-field freestream measures it)")
     try:
         import pypardiso  # noqa: F401
 
