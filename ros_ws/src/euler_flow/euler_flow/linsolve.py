@@ -34,10 +34,11 @@ the same graph gives the same order.
 A few rows coupled to many columns through a low-rank block are split off and restored by
 Woodbury's identity (SplitLU): the wake far field's inflow, the wake's first two rows driven by the
 contour circulation Gamma_B(w) of the 192 cells either side of the contour (96x32), while the wake
-drives the 768 unknowns of the two outer rings through the reference.  Factorised whole with the wake last, every wake column of U
-filled on the path of the outer cells to the root (96x32: nnz(L+U) 5.79 M against 4.86 M without
-the wake); with the inflow split off and the wake first, the wake's block is triangular with the
-cells and its coupling to the outer ring fills L by one dense 768 x 259 block (5.06 M).
+drives the 768 unknowns of the two outer rings through the reference.  Factorised whole with the
+wake last, every wake column of U filled on the path of the outer cells to the root (96x32:
+nnz(L+U) 5.79 M against 4.86 M without the wake); with the inflow split off and the wake first,
+the wake's block is triangular with the cells and its coupling to the outer rings fills L by one
+dense 768 x 259 block (5.06 M).
 """
 from __future__ import annotations
 
