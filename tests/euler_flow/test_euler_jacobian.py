@@ -170,28 +170,42 @@ def test_tuned_lu_solves_and_transposes():
 
 
 
-def test_the_wake_flow_block_split_at_its_inflow_solves_as_the_whole_with_less_fill():
-    """With the wake far field the tuned LU splits off the wake's inflow rows (their entries in the
-    cells' columns, e dGamma_B/dw) and puts the wake first (linsolve.SplitLU): every solve, N, T and
-    H, real and complex, is the whole matrix's, and the factor holds less than the whole's with the
-    wake last (the order of before)."""
-    flow = EulerFlow(SEC, mesh="32x10", flow=FlowParams(mach=0.10, far_field="wake"), use_cache=False)
-    rows, cols = flow.inflow_split()
+@pytest.mark.parametrize("far_field, fill", [("wake", 0.7), ("vortex", 0.65)])
+def test_the_flow_blocks_part_of_rank_one_split_off_solves_as_the_whole_with_less_fill(far_field, fill):
+    """The tuned LU splits off the flow block's part of rank one (linsolve.SplitLU): the wake's
+    inflow e dGamma_B/dw, with the wake first, or the point vortex's circulation term b c^T.  Every
+    solve, N, T and H, real and complex, is the whole matrix's, and the factor holds less than the
+    whole's (the wake last, as before; measured 0.64 for the wake, 0.58 for the vortex on 32x10)."""
+    flow = EulerFlow(SEC, mesh="32x10", flow=FlowParams(mach=0.10, far_field=far_field), use_cache=False)
+    rows, cols = flow.lu_split()
     Rw = flow.jacobian_blocks(flow.w_s, Q, QD)["R_w"].tocsr()
-    assert np.array_equal(rows, flow.nc + np.array([0, 1]))
-    assert Rw[flow.nc + 2:, : flow.nc].nnz == 0 and Rw[rows][:, cols].nnz > 100  # only they see the cells
+    sv = np.linalg.svd(Rw[rows][:, cols].toarray(), compute_uv=False)
+    assert sv[0] > 0 and sv[1] <= 1e-12 * sv[0]  # of rank one
+    if far_field == "wake":  # only the inflow rows see the cells
+        assert np.array_equal(rows, flow.nc + np.array([0, 1])) and Rw[flow.nc + 2:, : flow.nc].nnz == 0
     rng = np.random.default_rng(11)
     whole = np.concatenate([flow_permutation(flow.ni, flow.ncj), np.arange(flow.nc, flow.n)])
     for A in ((sp.identity(flow.n) * (1.5 / 0.2) - Rw).tocsc(), (Rw - 0.08j * sp.identity(flow.n)).tocsc()):
         lu = flow.flow_factor(A)
         assert isinstance(lu, SplitLU) and not lu.fallback
-        assert lu.nnz < 0.7 * TunedLU(A, whole).nnz  # measured 0.64 (96x32: 0.87)
+        assert lu.nnz < fill * TunedLU(A, whole).nnz
         b = rng.standard_normal(flow.n) + (1j * rng.standard_normal(flow.n) if np.iscomplexobj(A.data) else 0)
         for trans, M in (("N", A), ("T", A.T), ("H", A.conj().T)):
             x = lu.solve(b, trans)
             exact = spla.spsolve(M.tocsc(), b)
             # the complex J - sigma I is ill-conditioned (test above): 1e-8 of the solution
             assert np.linalg.norm(x - exact) <= 1e-8 * np.linalg.norm(exact)
+            several = np.column_stack([b, 2.0 * b])  # several right-hand sides at once, column by column
+            assert np.allclose(lu.solve(several, trans), np.column_stack([x, 2.0 * x]), rtol=1e-12, atol=0)
+
+
+def test_a_split_block_of_rank_two_is_refused_and_a_zero_block_splits_nothing():
+    rows, cols, b = np.array([0, 1]), np.array([4, 5]), np.arange(1.0, 7.0)
+    A = sp.lil_matrix(2.0 * np.eye(6))
+    assert np.array_equal(SplitLU(A.tocsc(), np.arange(6), rows, cols).solve(b), b / 2.0)
+    A[0, 4], A[1, 5] = 1.0, 1.0  # rows 0, 1 against columns 4, 5: the identity, of rank two
+    with pytest.raises(ValueError, match="not of rank one"):
+        SplitLU(A.tocsc(), np.arange(6), rows, cols)
 
 
 def test_wake_far_field_flow_block_and_motion_columns_exact():

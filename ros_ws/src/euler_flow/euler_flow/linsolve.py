@@ -31,8 +31,8 @@ bisected recursively across its longer index direction by a two-cell-thick separ
 separators last, down to leaves of 16 cells.  METIS's order is deterministic (its default seed):
 the same graph gives the same order.
 
-A few rows coupled to many columns through a low-rank block are split off and restored by
-Woodbury's identity (SplitLU): the wake far field's inflow, the wake's first two rows driven by the
+A block of rank one that couples a few rows to many columns is split off and restored by the
+Sherman-Morrison identity (SplitLU): the wake far field's inflow, the wake's first two rows driven by the
 contour circulation Gamma_B(w) of the 192 cells either side of the contour (96x32), while the wake
 drives the 768 unknowns of the two outer rings through the reference.  Factorised whole with the
 wake last, every wake column of U filled on the path of the outer cells to the root (96x32:
@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import numpy as np
 import pymetis
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -165,18 +164,20 @@ class TunedLU:
 
 
 class SplitLU:
-    """LU of A with the entries of a few rows ``rows`` in the columns ``cols`` split off:
+    """LU of A with its block B = A[rows, cols], of rank one, split off:
 
-      A = A0 + E W,  W = A[rows, cols] (|R| x n, zero elsewhere),  E = I[:, rows],
+      A = A0 + u v^T,  B = u_R v_C^T  (u zero outside rows, v outside cols),  A0 = A less B,
 
-    A0 factorised by TunedLU under ``perm``, A's solves by Woodbury's identity:
+    u and v from B's column and row through its largest entry (B = u v^T checked to 1e-12 of B's
+    largest entry; a B of higher rank is refused).  A0 is factorised by TunedLU under ``perm``, and
+    A solved by the Sherman-Morrison identity:
 
-      A x = b:    x = x0 - Z K^-1 W x0,      x0 = A0^-1 b,    Z = A0^-1 E,       K = I + W Z;
-      A^T y = b:  y = y0 - Z_T K_T^-1 E^T y0, y0 = A0^-T b,   Z_T = A0^-T W^T,   K_T = I + E^T Z_T;
-      A^H y = b:  the same with A0^-H and W^H.
+      A x = b:    x = x0 - z (v . x0) / (1 + v . z),            x0 = A0^-1 b,  z = A0^-1 u;
+      A^T y = b:  y = y0 - z_T (u . y0) / (1 + u . z_T),        y0 = A0^-T b,  z_T = A0^-T v;
+      A^H y = b:  y = y0 - z_H (u* . y0) / (1 + u* . z_H),      y0 = A0^-H b,  z_H = A0^-H v*.
 
-    Z costs |R| solves at the factorisation, Z_T (or Z_H) |R| more at the first transposed (or
-    adjoint) solve; a solve then costs one of A0 and O(|R| n).  The relative residual of one random
+    z costs one solve at the factorisation, z_T (or z_H) one more at the first transposed (or
+    adjoint) solve; a solve then costs one of A0 and O(n).  The relative residual of one random
     solve of A is checked as in TunedLU; above RELRES_MAX the whole of A falls back to scipy's
     default LU.
     """
@@ -185,23 +186,22 @@ class SplitLU:
                  transposed: bool | None = None):
         A = sp.csr_matrix(A)
         self.shape = A.shape
-        self.rows = np.asarray(rows)
-        keep = np.zeros(A.shape[1])
-        keep[np.asarray(cols)] = 1.0
-        self.W = sp.csr_matrix(A[self.rows] @ sp.diags(keep))
-        self.W.eliminate_zeros()
-        E = sp.csr_matrix((np.ones(self.rows.size), (self.rows, np.arange(self.rows.size))),
-                          shape=(A.shape[0], self.rows.size))
-        A0 = (A - E @ self.W).tocsc()
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        B = A[rows][:, cols].toarray()
+        i, j = np.unravel_index(np.argmax(np.abs(B)), B.shape)
+        u_r, v_c = B[:, j], (B[i, :] / B[i, j] if B[i, j] != 0 else np.zeros(cols.size))  # a zero block: u = 0
+        if np.abs(B - np.outer(u_r, v_c)).max() > 1e-12 * np.abs(B[i, j]):
+            raise ValueError("SplitLU: the split block is not of rank one")
+        self.u = np.zeros(A.shape[0], dtype=A.dtype)
+        self.v = np.zeros(A.shape[1], dtype=A.dtype)
+        self.u[rows], self.v[cols] = u_r, v_c
+        A0 = (A - sp.csr_matrix((B.ravel(), (np.repeat(rows, cols.size), np.tile(cols, rows.size))),
+                                shape=A.shape)).tocsc()
         A0.eliminate_zeros()
         self.lu0 = TunedLU(A0, perm, check=False, transposed=transposed)
         self.transposed, self.fallback = self.lu0.transposed, False
         self._fallback = None
-        unit = np.zeros((A.shape[0], self.rows.size), dtype=A.dtype)
-        unit[self.rows, np.arange(self.rows.size)] = 1.0
-        self.Z = np.column_stack([self.lu0.solve(u) for u in unit.T])
-        self._K = sla.lu_factor(np.eye(self.rows.size) + self.W @ self.Z)
-        self._adjoint = {}  # "T", "H" -> (Z_T or Z_H, its K's LU), made at the first such solve
+        self._z = {}  # "N", "T", "H" -> (z, the vector it is dotted with, 1 + that . z), made at the first such solve
         self.relres = None
         if check:
             b = np.random.default_rng(0).standard_normal(A.shape[0]).astype(A.dtype)
@@ -221,14 +221,12 @@ class SplitLU:
         if self._fallback is not None:
             return self._fallback.solve(b, trans=trans)
         y0 = self.lu0.solve(b, trans)
-        if trans == "N":
-            return y0 - self.Z @ sla.lu_solve(self._K, self.W @ y0)
-        if trans not in self._adjoint:
-            Wt = (self.W.T if trans == "T" else self.W.T.conj()).toarray()
-            Zt = np.column_stack([self.lu0.solve(w, trans) for w in Wt.T])
-            self._adjoint[trans] = Zt, sla.lu_factor(np.eye(self.rows.size) + Zt[self.rows])
-        Zt, Kt = self._adjoint[trans]
-        return y0 - Zt @ sla.lu_solve(Kt, y0[self.rows])
+        if trans not in self._z:
+            col, dot = {"N": (self.u, self.v), "T": (self.v, self.u), "H": (self.v.conj(), self.u.conj())}[trans]
+            z = self.lu0.solve(col, trans)
+            self._z[trans] = z, dot, 1.0 + dot @ z
+        z, dot, k = self._z[trans]
+        return y0 - np.multiply.outer(z, (dot @ y0) / k)  # b of one or several columns
 
 
 class TunedFactory:

@@ -87,7 +87,7 @@ class EulerFlow(AeroModel):
         self.n = self.nc + (self.wake.n if self.wake else 0)
         self.cj = ColouredJacobian(self.ni, self.ncj)
         self.flow_perm = self.flow_permutation()
-        split = self.inflow_split()  # in w; the coupled x = (q, q', w, v) has six unknowns before w
+        split = self.lu_split()  # in w; the coupled x = (q, q', w, v) has six unknowns before w
         self.coupled_factor = TunedFactory(coupled_permutation(self.flow_perm, n_before=6),
                                            split=None if split is None else tuple(6 + k for k in split))
         self.flow_factor = TunedFactory(self.flow_perm, split=split)
@@ -118,17 +118,22 @@ class EulerFlow(AeroModel):
 
     def flow_permutation(self, ordering: str = "metis") -> np.ndarray:
         """The order of the flow unknowns for the tuned LU: the wake far field's states first (their
-        rows split off where they couple to the cells: inflow_split), then the cells by `ordering`
-        (linsolve.ORDERINGS)."""
+        inflow split off: lu_split), then the cells by `ordering` (linsolve.ORDERINGS)."""
         return np.concatenate([np.arange(self.nc, self.n), flow_permutation(self.ni, self.ncj, ordering)])
 
-    def inflow_split(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """(rows, cols) of the flow block that the tuned LU splits off (linsolve.SplitLU): the wake
-        states driven by the contour circulation Gamma_B(w) and the cells' unknowns; None without a
-        wake.  Their block is e dGamma_B/dw, of rank one."""
-        if self.wake is None:
-            return None
-        return self.nc + np.flatnonzero(self.wake.e), np.arange(self.nc)
+    def lu_split(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(rows, cols) of the flow block's part of rank one that the tuned LU splits off
+        (linsolve.SplitLU; docs/euler_model.md, Sparse LU), or None: with the wake far field the
+        wake's inflow, e dGamma_B/dw (the wake states driven by the contour's circulation, the
+        cells); with the point vortex its circulation term b c^T (the two outer rings, the wall
+        ring), where the local stencil does not reach from one to the other (NJc >= 5)."""
+        if self.wake is not None:
+            return self.nc + np.flatnonzero(self.wake.e), np.arange(self.nc)
+        if self.flow.far_field == "vortex" and self.ncj >= 5:
+            ids = np.arange(self.mesh.n_cells).reshape(self.ni, self.ncj)
+            outer, wall = ids[:, self.ncj - 2:].ravel(), ids[:, 0]
+            return (4 * outer[:, None] + np.arange(4)).ravel(), (4 * wall[:, None] + np.arange(4)).ravel()
+        return None
 
     # -- geometry -----------------------------------------------------------------------------
     def geometry(self, q, qd, tau: float | None = None) -> Geometry:
