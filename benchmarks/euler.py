@@ -16,7 +16,7 @@ U* (the unexploited full rebuild); with --march, the 3000-tau limit-cycle march 
 chi 0.2, r 1, beta 100, dt 0.2) with its measured cycle (and with --march-baseline the same march
 keeping only the factor in use, with --march-before the same march with the geometric ordering of
 before, with plain and with transposed solves, with --march-whole the same march factorising the
-whole matrix with the wake last (the factor before the wake's inflow was split off), each in the
+whole matrix (the wake last; the factor before the part of rank one was split off), each in the
 same process, with the ratio and the cycle's difference).  With --map-stability: the power map's
 stability stage at power-map cells, the cell's flutter boundary (today's path, the Hopf solver
 keeping its centres across the cells) against the Arnoldi mode table at U* 7 (the path before), in
@@ -73,8 +73,8 @@ def main():
                     help="with --march: the same march with the geometric ordering, plainly and with the transposed "
                          "solves of before (6 more minutes)")
     ap.add_argument("--march-whole", action="store_true",
-                    help="with --march and the wake far field: the same march factorising the whole matrix with the "
-                         "wake last (the factor before the inflow split; 2 to 3 more minutes)")
+                    help="with --march and the wake or vortex far field: the same march factorising the whole matrix "
+                         "(the wake last; the factor before the split of its part of rank one; 2 to 3 more minutes)")
     ap.add_argument("--no-eigen", action="store_true", help="skip the spectrum and flutter benchmarks")
     ap.add_argument("--no-kernels", action="store_true", help="skip the kernel, LU and step benchmarks")
     ap.add_argument("--map-stability", action="store_true",
@@ -159,12 +159,12 @@ def kernels(fl, sec, a, rep):
     show("solve, tuned order, transposed factor (trans T)", sp_)
     show("factor, geometric nested dissection", tg)
     show("solve, geometric nested dissection", sg)
-    if split is not None:  # the wake far field's matrix factorised whole, the wake last (before SplitLU)
+    if split is not None:  # the matrix factorised whole, the wake last (before SplitLU)
         tw = timeit(lambda: TunedLU(A, whole_permutation(fl)), rep)
         sw = timeit(lambda: tw[3].solve(b), 10 * rep)
-        show("factor, the whole matrix with the wake last (before)", tw)
-        show("solve, the whole matrix with the wake last (before)", sw)
-        print(f"ratio today (the wake's inflow split off)/before: factor {tt[0] / tw[0]:.2f}x, solve "
+        show("factor, the whole matrix (before the split)", tw)
+        show("solve, the whole matrix (before the split)", sw)
+        print(f"ratio today (the part of rank one split off)/before: factor {tt[0] / tw[0]:.2f}x, solve "
               f"{st[0] / sw[0]:.2f}x, nnz(L+U) {tt[3].nnz / 1e6:.2f} M against {tw[3].nnz / 1e6:.2f} M")
     show("solve, scipy default", sd)
     print(f"ratio transposed/plain solve: {sp_[0] / st[0]:.2f}x; geometric/METIS order: factor {tg[0] / tt[0]:.2f}x, "
@@ -295,7 +295,7 @@ def geometric_permutation(fl):
 
 def whole_permutation(fl):
     """The coupled unknowns' order of the whole matrix, METIS's cells then the wake's states (the
-    tuned LU's before the wake's inflow was split off: linsolve.SplitLU)."""
+    tuned LU's before the part of rank one was split off: linsolve.SplitLU)."""
     return coupled_permutation(np.concatenate([flow_permutation(fl.ni, fl.ncj), np.arange(fl.nc, fl.n)]))
 
 
@@ -314,7 +314,7 @@ def march_benchmark(fl, sec, baseline: bool, before: bool, whole: bool):
         runs.append(("baseline: the geometric nested dissection, transposed solves (the solver of before)", 16,
                      TunedFactory(geometric_permutation(fl), True, fl.coupled_factor.split)))
     if whole and fl.coupled_factor.split is not None:
-        runs.append(("baseline: the whole matrix, the wake last (before the inflow split)", 16,
+        runs.append(("baseline: the whole matrix (before the split)", 16,
                      TunedFactory(whole_permutation(fl))))
     walls, cycles = [], []
     for name, keep, factor in runs:

@@ -7,8 +7,8 @@ The matrix is the march's Newton matrix I - (2/3) dt J of the coupled system at 
 the solution's relative difference from today's solve, and the solve's ratio against today's:
 
 - SuperLU with today's options (euler_flow/linsolve.py): METIS order, plain solve, with the wake
-  far field's inflow rows split off and the wake first (today's); with the wake far field, the
-  whole matrix with the wake last (before); the transposed solve; the geometric nested
+  far field's inflow or the point vortex's circulation term split off (today's; the wake first);
+  for those far fields, the whole matrix (the wake last: before); the transposed solve; the geometric nested
   dissection, plain and transposed (the orders of before); scipy's default splu; the METIS order
   of the whole matrix in single precision (docs/benchmarks.md: what it does to the march);
 - the matrix's own structure: block tridiagonal in the radial direction (RadialThomas);
@@ -220,7 +220,7 @@ def main():
     whole = coupled_permutation(np.concatenate([flow_permutation(fl.ni, fl.ncj), np.arange(fl.nc, fl.n)]))
     makers = {"SuperLU, METIS order, plain solve (today's)": lambda: fl.coupled_factor(A)}
     if split is not None:
-        makers["SuperLU, METIS order, plain solve, the whole matrix, wake last (before)"] = lambda: TunedLU(A, whole)
+        makers["SuperLU, METIS order, plain solve, the whole matrix (before the split)"] = lambda: TunedLU(A, whole)
     makers |= {
         "SuperLU, METIS order, transposed solve": lambda: TunedFactory(metis, True, split)(A),
         "SuperLU, geometric order, plain solve": lambda: TunedFactory(geometric, None, split)(A),
