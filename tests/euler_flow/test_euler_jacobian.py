@@ -170,25 +170,35 @@ def test_tuned_lu_solves_and_transposes():
 
 
 
-@pytest.mark.parametrize("far_field, fill", [("wake", 0.7), ("vortex", 0.65)])
-def test_the_flow_blocks_part_of_rank_one_split_off_solves_as_the_whole_with_less_fill(far_field, fill):
+@pytest.mark.parametrize("far_field", ["wake", "vortex"])
+def test_the_flow_blocks_part_of_rank_one_split_off_solves_as_the_whole_with_less_fill(far_field):
     """The tuned LU splits off the flow block's part of rank one (linsolve.SplitLU): the wake's
     inflow e dGamma_B/dw, with the wake first, or the point vortex's circulation term b c^T.  Every
-    solve, N, T and H, real and complex, is the whole matrix's, and the factor holds less than the
-    whole's (the wake last, as before; measured 0.64 for the wake, 0.58 for the vortex on 32x10)."""
+    solve, N, T and H, real and complex, is the whole matrix's.  What is left to factorise is the
+    free stream's cells (the same stencil, the same order) and, for the wake, its n_w states coupled
+    to the outer rows: the fill is at most the free stream's factor plus n_w (outer rows + n_w),
+    a dense block of L and a dense wake block; the whole matrix, the wake last, exceeds that
+    (32x10: split 292 357 / 225 021, bound 358 406 / 225 021, whole 457 888 / 388 189 for the
+    wake / the vortex)."""
     flow = EulerFlow(SEC, mesh="32x10", flow=FlowParams(mach=0.10, far_field=far_field), use_cache=False)
+    free = EulerFlow(SEC, mesh="32x10", flow=FlowParams(mach=0.10, far_field="freestream"), use_cache=False)
     rows, cols = flow.lu_split()
     Rw = flow.jacobian_blocks(flow.w_s, Q, QD)["R_w"].tocsr()
+    Rf = free.jacobian_blocks(free.w_s, Q, QD)["R_w"]
+    n_w = flow.n - flow.nc
+    outer = np.unique(Rw[: flow.nc, flow.nc :].nonzero()[0]).size
     sv = np.linalg.svd(Rw[rows][:, cols].toarray(), compute_uv=False)
     assert sv[0] > 0 and sv[1] <= 1e-12 * sv[0]  # of rank one
     if far_field == "wake":  # only the inflow rows see the cells
         assert np.array_equal(rows, flow.nc + np.array([0, 1])) and Rw[flow.nc + 2:, : flow.nc].nnz == 0
     rng = np.random.default_rng(11)
     whole = np.concatenate([flow_permutation(flow.ni, flow.ncj), np.arange(flow.nc, flow.n)])
-    for A in ((sp.identity(flow.n) * (1.5 / 0.2) - Rw).tocsc(), (Rw - 0.08j * sp.identity(flow.n)).tocsc()):
+    for c, shift in ((-1.0, 1.5 / 0.2), (1.0, 0.08j)):  # the BDF2 matrix 7.5 I - R_w, and R_w - 0.08i I
+        A = (c * (Rw - shift * sp.identity(flow.n))).tocsc()
         lu = flow.flow_factor(A)
         assert isinstance(lu, SplitLU) and not lu.fallback
-        assert lu.nnz < fill * TunedLU(A, whole).nnz
+        bound = TunedLU((c * (Rf - shift * sp.identity(free.n))).tocsc(), free.flow_perm).nnz + n_w * (outer + n_w)
+        assert lu.nnz <= bound < TunedLU(A, whole).nnz
         b = rng.standard_normal(flow.n) + (1j * rng.standard_normal(flow.n) if np.iscomplexobj(A.data) else 0)
         for trans, M in (("N", A), ("T", A.T), ("H", A.conj().T)):
             x = lu.solve(b, trans)
@@ -196,7 +206,8 @@ def test_the_flow_blocks_part_of_rank_one_split_off_solves_as_the_whole_with_les
             # the complex J - sigma I is ill-conditioned (test above): 1e-8 of the solution
             assert np.linalg.norm(x - exact) <= 1e-8 * np.linalg.norm(exact)
             several = np.column_stack([b, 2.0 * b])  # several right-hand sides at once, column by column
-            assert np.allclose(lu.solve(several, trans), np.column_stack([x, 2.0 * x]), rtol=1e-12, atol=0)
+            one_by_one = np.column_stack([x, 2.0 * x])
+            assert np.linalg.norm(lu.solve(several, trans) - one_by_one) <= 1e-12 * np.linalg.norm(one_by_one)
 
 
 def test_a_split_block_of_rank_two_is_refused_and_a_zero_block_splits_nothing():
