@@ -27,6 +27,7 @@ leading batch axes are allowed (w of shape (..., 4 NI (NJ-1))).
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from . import farfield
@@ -48,47 +49,66 @@ def pressure(W: np.ndarray, gamma: float) -> np.ndarray:
     return (gamma - 1.0) * (W[3] - 0.5 * (W[1] * W[1] + W[2] * W[2]) / W[0])
 
 
+@numba.njit(cache=True)
 def _sensor(pm, p0, pp):
     r = (pp - 2.0 * p0 + pm) / (pp + 2.0 * p0 + pm)
     return r * r
 
 
-def _sl(a, start, stop, axis):
-    idx = [slice(None)] * a.ndim
-    idx[axis] = slice(start, stop)
-    return a[tuple(idx)]
+@numba.njit(cache=True)
+def _face_kernel(P, along_i, Sx, Sy, vS, k2, k4, lam_delta2, smax_delta2, out):
+    """out[:, b, a, c] = Phi of face (a, c) of batch b (the module docstring's Phi and d): the
+    stencil LL, L, R, RR is P[:, b, a + k, c] (along_i) or P[:, b, a, c + k], k = 0..3."""
+    si = 1 if along_i else 0
+    sj = 1 - si
+    for b in range(out.shape[1]):
+        for a in range(out.shape[2]):
+            for c in range(out.shape[3]):
+                a1, c1 = a + si, c + sj
+                a2, c2 = a + 2 * si, c + 2 * sj
+                a3, c3 = a + 3 * si, c + 3 * sj
+                pL, pR = P[6, b, a1, c1], P[6, b, a2, c2]
+                nuL = _sensor(P[6, b, a, c], pL, pR)
+                nuR = _sensor(pL, pR, P[6, b, a3, c3])
+                sx, sy, vs = Sx[a, c], Sy[a, c], vS[a, c]
+                UL = P[4, b, a1, c1] * sx + P[5, b, a1, c1] * sy
+                UR = P[4, b, a2, c2] * sx + P[5, b, a2, c2] * sy
+                # central flux of the moving face
+                wL, wR = UL - vs, UR - vs
+                f0 = 0.5 * (P[0, b, a1, c1] * wL + P[0, b, a2, c2] * wR)
+                f1 = 0.5 * (P[1, b, a1, c1] * wL + P[1, b, a2, c2] * wR + (pL + pR) * sx)
+                f2 = 0.5 * (P[2, b, a1, c1] * wL + P[2, b, a2, c2] * wR + (pL + pR) * sy)
+                f3 = 0.5 * (P[3, b, a1, c1] * wL + P[3, b, a2, c2] * wR + pL * UL + pR * UR)
+                # smooth JST dissipation
+                S2 = sx * sx + sy * sy
+                Un = 0.5 * (UL + UR) - vs
+                lam = np.sqrt(Un * Un + lam_delta2 * S2) + 0.5 * (P[7, b, a1, c1] + P[7, b, a2, c2]) * np.sqrt(S2)
+                dn = nuL - nuR
+                eps2 = 0.5 * k2 * (nuL + nuR + np.sqrt(dn * dn + smax_delta2))
+                eps4 = k4 * k4 / (k4 + eps2)
+                d2, d4 = lam * eps2, lam * eps4
+                for m, f in ((0, f0), (1, f1), (2, f2), (3, f3)):
+                    wll, wl, wr, wrr = P[m, b, a, c], P[m, b, a1, c1], P[m, b, a2, c2], P[m, b, a3, c3]
+                    out[m, b, a, c] = f - (d2 * (wr - wl) - d4 * (wrr - 3.0 * wr + 3.0 * wl - wll))
 
 
 def _faces(P, nF, axis, Sx, Sy, vS, fp: FlowParams):
-    """Fluxes through nF consecutive faces of the padded stack P (8, ...) along axis.
+    """Fluxes through nF consecutive faces of the padded stack P (8, ..., NI', NJ') along axis
+    (-2: i, -1: j), shape (4, ..., nF, NJ') or (4, ..., NI', nF); the face vectors and grid fluxes
+    (Sx, Sy, vS) have the shape of one batch entry of the result.
 
     Face f = 0..nF-1 has L = P[f+1], R = P[f+2], LL = P[f], RR = P[f+3]; P holds nF + 3 entries.
+    Compiled (numba, once per machine, for real and complex input): the numpy form spent 0.5 ms a
+    call on its temporaries.
     """
-    p = P[6]
-    nu = _sensor(_sl(p, 0, nF + 1, axis), _sl(p, 1, nF + 2, axis), _sl(p, 2, nF + 3, axis))  # at P[1..nF+1]
-    nuL, nuR = _sl(nu, 0, nF, axis), _sl(nu, 1, nF + 1, axis)
-    L, R = _sl(P, 1, nF + 1, axis), _sl(P, 2, nF + 2, axis)
-    LL, RR = _sl(P, 0, nF, axis), _sl(P, 3, nF + 3, axis)
-    UL = L[4] * Sx + L[5] * Sy
-    UR = R[4] * Sx + R[5] * Sy
-    # central flux of the moving face
-    f0 = 0.5 * (L[0] * (UL - vS) + R[0] * (UR - vS))
-    f1 = 0.5 * (L[1] * (UL - vS) + R[1] * (UR - vS) + (L[6] + R[6]) * Sx)
-    f2 = 0.5 * (L[2] * (UL - vS) + R[2] * (UR - vS) + (L[6] + R[6]) * Sy)
-    f3 = 0.5 * (L[3] * (UL - vS) + R[3] * (UR - vS) + L[6] * UL + R[6] * UR)
-    # smooth JST dissipation
-    S2 = Sx * Sx + Sy * Sy
-    Un = 0.5 * (UL + UR) - vS
-    lam = np.sqrt(Un * Un + fp.lam_delta**2 * S2) + 0.5 * (L[7] + R[7]) * np.sqrt(S2)
-    dn = nuL - nuR
-    eps2 = 0.5 * fp.k2 * (nuL + nuR + np.sqrt(dn * dn + fp.smax_delta**2))
-    eps4 = fp.k4 * fp.k4 / (fp.k4 + eps2)
-    a2, a4 = lam * eps2, lam * eps4
-    out = []
-    for m, f in enumerate((f0, f1, f2, f3)):
-        d = a2 * (R[m] - L[m]) - a4 * (RR[m] - 3.0 * R[m] + 3.0 * L[m] - LL[m])
-        out.append(f - d)
-    return np.stack(out)
+    dtype = np.result_type(P, Sx, Sy, vS)
+    batch, (n0, n1) = P.shape[1:-2], P.shape[-2:]
+    P4 = np.ascontiguousarray(P, dtype).reshape(8, -1, n0, n1)
+    Sx, Sy, vS = (np.ascontiguousarray(s, dtype) for s in (Sx, Sy, vS))
+    shape = (nF, n1) if axis == -2 else (n0, nF)
+    out = np.empty((4, P4.shape[1]) + shape, dtype)
+    _face_kernel(P4, axis == -2, Sx, Sy, vS, fp.k2, fp.k4, fp.lam_delta**2, fp.smax_delta**2, out)
+    return out.reshape((4,) + batch + shape)
 
 
 def _mirror(Qc, g: Geometry, gamma):
