@@ -74,11 +74,11 @@ def _face_kernel(P, along_i, Sx, Sy, vS, k2, k4, lam_delta2, smax_delta2, out):
                 UL = P[4, b, a1, c1] * sx + P[5, b, a1, c1] * sy
                 UR = P[4, b, a2, c2] * sx + P[5, b, a2, c2] * sy
                 # central flux of the moving face
-                wL, wR = UL - vs, UR - vs
-                f0 = 0.5 * (P[0, b, a1, c1] * wL + P[0, b, a2, c2] * wR)
-                f1 = 0.5 * (P[1, b, a1, c1] * wL + P[1, b, a2, c2] * wR + (pL + pR) * sx)
-                f2 = 0.5 * (P[2, b, a1, c1] * wL + P[2, b, a2, c2] * wR + (pL + pR) * sy)
-                f3 = 0.5 * (P[3, b, a1, c1] * wL + P[3, b, a2, c2] * wR + pL * UL + pR * UR)
+                VL, VR = UL - vs, UR - vs  # normal velocities relative to the moving face
+                f0 = 0.5 * (P[0, b, a1, c1] * VL + P[0, b, a2, c2] * VR)
+                f1 = 0.5 * (P[1, b, a1, c1] * VL + P[1, b, a2, c2] * VR + (pL + pR) * sx)
+                f2 = 0.5 * (P[2, b, a1, c1] * VL + P[2, b, a2, c2] * VR + (pL + pR) * sy)
+                f3 = 0.5 * (P[3, b, a1, c1] * VL + P[3, b, a2, c2] * VR + pL * UL + pR * UR)
                 # smooth JST dissipation
                 S2 = sx * sx + sy * sy
                 Un = 0.5 * (UL + UR) - vs
@@ -98,7 +98,7 @@ def _faces(P, nF, axis, Sx, Sy, vS, fp: FlowParams):
     (Sx, Sy, vS) have the shape of one batch entry of the result.
 
     Face f = 0..nF-1 has L = P[f+1], R = P[f+2], LL = P[f], RR = P[f+3]; P holds nF + 3 entries.
-    Compiled (numba, once per machine, for real and complex input): the numpy form spent 0.5 ms a
+    Compiled (numba, once per checkout, for real and complex input): the numpy form spent 0.5 ms a
     call on its temporaries.
     """
     dtype = np.result_type(P, Sx, Sy, vS)
