@@ -44,14 +44,21 @@ from euler_flow.linsolve import TunedFactory, TunedLU, coupled_permutation, flow
 from euler_flow.params import FAR_FIELDS, FlowParams
 
 
-def timeit(fn, repeat):
-    ts = []
-    out = None
+def interleaved(fns, repeat):
+    """(median, min, max, last result) of each of fns, called in turn repeat times: compared tasks
+    measured one after the other are not (the first factorisations of a process, on memory fresh
+    from the system, read 1.3 times slower than the same ones later)."""
+    ts, outs = [[] for _ in fns], [None] * len(fns)
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), min(ts), max(ts), out
+        for k, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            outs[k] = fn()
+            ts[k].append(time.perf_counter() - t0)
+    return [(statistics.median(t), min(t), max(t), out) for t, out in zip(ts, outs)]
+
+
+def timeit(fn, repeat):
+    return interleaved([fn], repeat)[0]
 
 
 def show(name, t):
@@ -143,25 +150,26 @@ def kernels(fl, sec, a, rep):
     dt = 0.2
     A = (sp.identity(S.n, format="csc") - (2.0 * dt / 3.0) * J).tocsc()
     show("coupled Jacobian assembly (cached blocks)", timeit(lambda: S.jacobian(x0), rep))
-    tt = timeit(lambda: fl.coupled_factor(A), rep)
+    perm, split = fl.coupled_factor.perm, fl.coupled_factor.split
+    # today's, the geometric order of before and (split far fields) the whole matrix, interleaved
+    factors = [lambda: fl.coupled_factor(A), lambda: TunedFactory(geometric_permutation(fl), None, split)(A)]
+    if split is not None:  # the matrix factorised whole, the wake last (before SplitLU)
+        factors.append(lambda: TunedLU(A, whole_permutation(fl)))
+    tt, tg, *tw = interleaved(factors, rep)
     show("factor BDF2 matrix, tuned (ND + NATURAL, 0.001)", tt)
     td = timeit(lambda: SparseFactor(A), max(2, rep // 2))
     show("factor BDF2 matrix, scipy default splu", td)
     b = np.random.default_rng(1).standard_normal(S.n)
-    st = timeit(lambda: tt[3].solve(b), 10 * rep)
-    sd = timeit(lambda: td[3].solve(b), 10 * rep)
-    perm, split = fl.coupled_factor.perm, fl.coupled_factor.split
     transposed = TunedFactory(perm, True, split)(A)  # the factor of the transpose, trans T
-    sp_ = timeit(lambda: transposed.solve(b), 10 * rep)
-    tg = timeit(lambda: TunedFactory(geometric_permutation(fl), None, split)(A), rep)  # the geometric order of before
-    sg = timeit(lambda: tg[3].solve(b), 10 * rep)
+    solvers = [tt[3], transposed, tg[3]] + [t[3] for t in tw]
+    st, sp_, sg, *sw = interleaved([lambda lu=lu: lu.solve(b) for lu in solvers], 10 * rep)
+    sd = timeit(lambda: td[3].solve(b), 10 * rep)
     show("solve, tuned (METIS order, plain solve of P A P^T's factor)", st)
     show("solve, tuned order, transposed factor (trans T)", sp_)
     show("factor, geometric nested dissection", tg)
     show("solve, geometric nested dissection", sg)
-    if split is not None:  # the matrix factorised whole, the wake last (before SplitLU)
-        tw = timeit(lambda: TunedLU(A, whole_permutation(fl)), rep)
-        sw = timeit(lambda: tw[3].solve(b), 10 * rep)
+    if split is not None:
+        tw, sw = tw[0], sw[0]
         show("factor, the whole matrix (before the split)", tw)
         show("solve, the whole matrix (before the split)", sw)
         print(f"ratio today (the part of rank one split off)/before: factor {tt[0] / tw[0]:.2f}x, solve "
