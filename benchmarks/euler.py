@@ -3,9 +3,10 @@
 Prints medians (min-max) over repeats of: the right-hand side (real, complex), the geometry of a
 moving mesh, the coloured complex-step flow Jacobian with its far-field terms, the motion columns,
 the factorisation and one solve of the BDF2 matrix I - (2/3) dt J of the coupled system with the
-tuned sparse LU and with scipy's
-default splu (ratio printed), the complex shifted factorisation, and one BDF2 step of the coupled
-model at dt = 0.2 (march_bdf2 with factor=flow.coupled_factor, continuing from rest).
+tuned sparse LU (against the geometric order of before and, for a far field with a part of rank one,
+the whole matrix, interleaved) and with scipy's default splu (ratios printed), the complex shifted
+factorisation, and one BDF2 step of the coupled model at dt = 0.2 (march_bdf2 with
+factor=flow.coupled_factor, continuing from rest).
 
 Then the eigen-analysis (euler_flow.spectrum, flutter): one spectrum at U* = 7 (plunge, chi 0.2, r 1) about the
 three uncoupled structural frequencies, bordered on the U*-independent flow factorisation, against
