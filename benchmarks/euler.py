@@ -46,9 +46,9 @@ from euler_flow.params import FAR_FIELDS, FlowParams
 
 
 def interleaved(fns, repeat):
-    """(median, min, max, last result) of each of fns, called in turn repeat times: compared tasks
-    measured one after the other are not (the first factorisations of a process, on memory fresh
-    from the system, read 1.3 times slower than the same ones later)."""
+    """(median, min, max, last result) of each of fns, called in turn repeat times, so that compared
+    tasks see the same machine (measured one after the other, the factorisation measured first read
+    1.2 to 1.3 times slower on 96x32 than interleaved)."""
     ts, outs = [[] for _ in fns], [None] * len(fns)
     for _ in range(repeat):
         for k, fn in enumerate(fns):
