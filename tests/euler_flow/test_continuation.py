@@ -1,18 +1,13 @@
 """Rung 4: the coupled flow model's eigenpairs continued from the baseline's (euler_flow.continuation)
-against the dense spectrum on a tiny mesh, the adjoint series against direct solves, a cell's result
-independent of the cells before it, and the reduced model on continued modes against the one on
-the Arnoldi path (or falling back to it)."""
+against the dense spectrum on a tiny mesh, a cell's result independent of the cells before it, and
+the reduced model on continued modes against the one on the Arnoldi path (or falling back to it)."""
 import numpy as np
 import pytest
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from aero_struct import CoupledSystem, SectionParams, Transducer
 from euler_flow import EulerFlow
 from euler_flow import continuation as cont
-from euler_flow.hopf import FlowTransfer
 from euler_flow.modes import TABLE_EIGEN
-from euler_flow.shift_invert import ShiftedFlow
 from euler_flow.spectrum import FlowEigen
 from harvester_rom import build_rom
 
@@ -27,24 +22,10 @@ def flow32():
     return EulerFlow(SEC, mach=0.10, mesh="32x10", far_field="freestream")
 
 
-def test_the_adjoint_series_is_the_flow_resolvent_s_adjoint(flow16):
-    """p_w = -(R_w - lambda I)^-H f_w^H z from the series about sigma equals the direct solve."""
-    sigma = 0.08j
-    tf = FlowTransfer(ShiftedFlow(flow16, sigma), 64, 1e-14)
-    b = flow16.jacobian_blocks(flow16.w_s, np.zeros(3), np.zeros(3))
-    lam = sigma - 0.004 + 0.003j
-    z = np.array([0.3 - 0.1j, 1.0, 0.2j])
-    Z = (b["R_w"].astype(complex) - lam * sp.identity(flow16.n, format="csc")).tocsc()
-    direct = -spla.spsolve(Z.conj().T.tocsc(), b["f_w"].conj().T @ z)
-    got = tf.left_flow_vector(lam, z)
-    assert np.linalg.norm(got - direct) <= 1e-10 * np.linalg.norm(direct)
-
-
-def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16, monkeypatch):
+def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16):
     """Each continued mode, all of them and the pole, is an eigenvalue of the dense coupled Jacobian
     with its right and left eigenvectors (J x = lambda x, p^H J = lambda p^H) to round-off of the
-    series (the cell's budget of centres raised: on 16x6 the deep modes need more than 2)."""
-    monkeypatch.setattr(cont, "CELL_CENTRES", 8)
+    Krylov forms."""
     ref = cont.reference(flow16, SEC, 7.0, PAIRS, TABLE_EIGEN)
     system = CoupledSystem(SEC, Transducer("plunge", 0.5, 3.0), flow16, 7.0)
     lam, phi, psi = cont.continued_eigenpairs(ref, system, pairs=None, pole=True)
@@ -68,13 +49,13 @@ def test_continued_modes_are_eigenpairs_of_the_coupled_jacobian(flow16, monkeypa
 
 def test_a_cell_does_not_depend_on_the_cells_before_it(flow16):
     """The reference depends on the flow, the section and U* only and a cell's own centres are not
-    kept: a cell (pitch, chi 0.2, r 1: one centre of its own on 16x6) after other cells, whose paths
-    made centres and summed the reference's series further, gives the same bits as the cell alone."""
-    b = CoupledSystem(SEC, Transducer("pitch", 0.2, 1.0), flow16, 7.0)
+    kept: a cell (pitch, chi 0.5, r 1: one centre of its own on 16x6) after other cells, whose paths
+    made centres of their own, gives the same bits as the cell alone."""
+    b = CoupledSystem(SEC, Transducer("pitch", 0.5, 1.0), flow16, 7.0)
     alone = cont.Reference(flow16, SEC, 7.0, lambda e, s: e.default_shifts(s)[:2], TABLE_EIGEN)
     after = cont.Reference(flow16, SEC, 7.0, lambda e, s: e.default_shifts(s)[:2], TABLE_EIGEN)
     first = cont.continued_eigenpairs(after, b)
-    for mount, chi, r in (("plunge", 1.0, 1.0), ("pitch", 0.5, 3.0), ("pitch", 0.25, 1.2), ("flap", 0.5, 1.0)):
+    for mount, chi, r in (("plunge", 1.0, 1.0), ("pitch", 1.0, 0.562), ("pitch", 0.25, 1.2), ("flap", 0.5, 1.0)):
         try:
             cont.continued_eigenpairs(after, CoupledSystem(SEC, Transducer(mount, chi, r), flow16, 7.0))
         except cont.ContinuationError:
@@ -102,13 +83,37 @@ def test_the_reduced_model_on_continued_modes_is_the_arnoldi_one(flow32):
     assert np.abs(a).max() == pytest.approx(np.abs(b).max(), rel=1e-5)
 
 
-def test_a_mode_out_of_reach_falls_back_to_the_arnoldi_path(flow32):
-    """pitch, chi 1, r 1 on 32x10 moves a mode beyond the reach of the centres its path may make:
-    the eigensolver says so and gives the Arnoldi basis."""
-    system = CoupledSystem(SEC, Transducer("pitch", 1.0, 1.0), flow32, 7.0)
+def test_the_step_control_keeps_each_mode_on_its_own_path(monkeypatch):
+    """pitch, chi 1, r 5.62 on 32x10 with the wake far field, whose loop modes crowd the pairs: each
+    of the 11 reference modes continues to an eigenvalue of its own, the four least damped those of
+    the Arnoldi path (to 1e-12); with every step taken whatever Newton lands on (no prediction
+    test), two paths end on the same eigenvalue."""
+    flow = EulerFlow(SEC, mach=0.10, mesh="32x10", far_field="wake")
+    ref = cont.reference(flow, SEC, 7.0, PAIRS, TABLE_EIGEN)
+    system = CoupledSystem(SEC, Transducer("pitch", 1.0, 10 ** 0.75), flow, 7.0)
+    lam, _, _ = cont.continued_eigenpairs(ref, system, pairs=None)
+    assert lam.size == len(ref.lam) == 11
+    arnoldi = FlowEigen(flow, **TABLE_EIGEN).eigensolver(freedoms=PAIRS)(system)[0]
+    for z in sorted(lam, key=lambda z: -z.real)[:4]:
+        assert np.min(np.abs(arnoldi - z)) <= 1e-12
+    monkeypatch.setattr(cont, "PREDICTED", np.inf)
+    with pytest.raises(cont.ContinuationError, match="two modes met"):
+        cont.continued_eigenpairs(ref, system, pairs=None)
+
+
+def test_a_mode_out_of_reach_falls_back_to_the_arnoldi_path(flow32, monkeypatch):
+    """pitch, chi 1, r 5.62 on 32x10 moves its modes beyond the reference's centres, and its paths
+    make two centres of their own: with a budget of one the eigensolver says so and gives the
+    Arnoldi basis."""
+    system = CoupledSystem(SEC, Transducer("pitch", 1.0, 10 ** 0.75), flow32, 7.0)
     solve = flow32.eigen_analysis().eigensolver(freedoms=PAIRS)
+    ref = cont.reference(flow32, SEC, 7.0, PAIRS, TABLE_EIGEN)
+    made = ref.cell_centres
+    solve(system)
+    assert solve.method == "continuation" and ref.cell_centres == made + 2
+    monkeypatch.setattr(cont, "CELL_CENTRES", 1)
     lam, _, _ = solve(system)
-    assert solve.method.startswith("arnoldi (continuation: ")
+    assert solve.method.startswith("arnoldi (continuation: ") and "more than the cell's 1 centres" in solve.method
     expect = FlowEigen(flow32, **TABLE_EIGEN).eigensolver(freedoms=PAIRS)(system)[0]
     assert np.array_equal(lam, expect)
 

@@ -14,22 +14,29 @@ and its eigenvectors follow from s and the left null vector y of T:
     right  x = (s, w),     w     = -(R_w - lambda I)^-1 C s_(q, q'),
     left   p = (y, p_w),   p_w   = -(R_w - lambda I)^-H f_w^H Minv^H y_(q''),
 
-both summed as power series about a centre sigma on one factorisation of R_w - sigma I
-(hopf.FlowTransfer: Z^-(k+1) C and Z^-H(k+1) f_w^H, six and three solves a term).
+H, w and p_w from the block Krylov forms of a centre sigma (krylov.KrylovTransfer: the resolvent's
+moments about sigma on one factorisation of R_w - sigma I, combined so that they hold on the whole
+disc |lambda - sigma| <= REACH, past the flow's own eigenvalues near sigma where a power series
+stops converging).
 
 The reference is the baseline (no transducer) at the same U*: its spectrum by shift-invert Arnoldi
 about the uncoupled frequencies of the freedoms (spectrum.FlowEigen with the mode table's settings,
 as the reduced model's own eigensolver), and of it the structural modes (scale-free structural
-participation >= modes.STRUCTURAL_MIN), one per pair.  Each reference mode gets a centre: the first
-earlier one whose series reaches it within SHARE_Q of the estimated radius, else a new one at its
-eigenvalue.  The reference and the centres are made once per flow model, U* and freedoms and
-depend on nothing else, so every cell's result is the same whatever was computed before it.
+participation >= modes.STRUCTURAL_MIN), one per pair.  Each reference mode gets a centre at its
+eigenvalue, or shares an earlier one within SHARE * REACH of it; a centre's Krylov forms are made
+when a path first needs them (about 3 s each on 96x32) and kept.  The reference and its centres
+are made once per flow model, U* and freedoms and depend on nothing else, so every cell's result is
+the same whatever was computed before it.
 
-At a cell (mounting j, chi, r) chi is raised from 0 in CHI_STEPS equal steps; each step is Newton
-in (s, lambda) from the previous one (the v entry started at q_j' / (lambda + 1/(U* r)), the
-transducer's own response at chi = 0).  A mode that leaves its own centre's reach makes a centre
-where it left, for this cell only (at most CELL_CENTRES a cell), so a cell's result never depends
-on the cells computed before it.  Checks: Newton converges, |(J - lambda I) x| / |x| <= RESIDUAL_MAX, and
+At a cell (mounting j, chi, r) chi is raised from 0, each step a Newton solve in (s, lambda) from
+the first-order prediction lambda + dchi dlambda/dchi, dlambda/dchi = -y^H A_chi s / y^H T_lambda s
+(A_ss is affine in chi: the column -Minv e_j kappa of v).  A step is taken where Newton lands near
+the prediction (within PREDICTED of the move), else halved: so a path is not left for a
+neighbouring mode's where two modes pass close (the v entry is started at q_j' / (lambda + 1/(U*
+r)), the transducer's own response at chi = 0).  Each iterate takes the first centre that serves
+it: its own, one its path made at this cell, one of the reference's within REACH; where none does, it makes one
+there, for this cell only (at most CELL_CENTRES a cell), so a cell's result never depends on the
+cells computed before it.  Checks: Newton converges, |(J - lambda I) x| / |x| <= RESIDUAL_MAX, and
 no two modes meet; a mode that cannot be continued is left out only where it cannot matter to the
 basis (DROP_MARGIN); otherwise ContinuationError, and the caller uses the Arnoldi path.  The
 transducer pole, asked for, is continued the same way from its value at chi = 0, -1/(U* r) with the
@@ -38,6 +45,7 @@ eigenvector e_v, about a centre there (one per r).
 from __future__ import annotations
 
 import weakref
+from itertools import chain
 
 import numpy as np
 
@@ -45,36 +53,39 @@ from aero_struct import Transducer
 from aero_struct.coupled import CoupledSystem
 from aero_struct.stability import REAL_IMAG, modes_from_eigenvectors
 
-from .hopf import FlowTransfer, HopfError, eigen_residual, flutter_matrix
+from .hopf import eigen_residual, flutter_matrix
+from .krylov import KrylovError, KrylovTransfer
 from .modes import STRUCTURAL_MIN
 from .shift_invert import ShiftedFlow, structural_block
 from .spectrum import SAME_MODE, FlowEigen
 
-#: chi is raised to the cell's in this many equal steps, each a Newton solve from the last
+#: chi is raised to the cell's in steps of at most chi / CHI_STEPS, each a Newton solve from the last
 CHI_STEPS = 4
+#: a step is taken where Newton lands within PREDICTED of the predicted move,
+#: |lambda - lambda_pred| <= PREDICTED max(|lambda_pred - lambda_0|, |lambda - lambda_0|), else it is
+#: halved, down to chi / CHI_MIN
+PREDICTED, CHI_MIN = 0.3, 1024
 #: Newton in (s, lambda): at most NEWTON_MAX iterations, converged when |d lambda| <= NEWTON_TOL max(1, |lambda|)
 NEWTON_MAX, NEWTON_TOL = 30, 1e-13
 #: the largest residual |(J - lambda I) x| / |x| accepted (the Arnoldi path's tolerance is 1e-10)
 RESIDUAL_MAX = 1e-9
-#: a reference mode shares an earlier centre whose series reaches it within this fraction of the radius
-SHARE_Q = 0.1
-#: the centres' series: at most SERIES_TERMS terms, summed to SERIES_TOL of the first (a mode may
-#: move up to about 0.4 of the centre's radius from it; beyond, a new centre, a factorisation and 8
-#: terms, costs about as much as 20 more terms)
-SERIES_TERMS, SERIES_TOL = 32, 1e-13
-#: the radius of a centre estimated from its first RADIUS_TERMS terms, so that whether a centre
-#: reaches a mode does not depend on how far its series was summed for earlier cells
-RADIUS_TERMS = 8
-#: where a mode leaves its own centre's reach, its path makes a centre of its own there, at most
-#: CELL_CENTRES for all the modes of a cell (a factorisation and its first terms each, about 2 s on
-#: 96x32: a cell whose modes wander further takes the Arnoldi path, which costs about 10 s)
+#: a centre's Krylov forms reach |lambda - sigma| = REACH to KRYLOV_TOL of |C| (the transducer moves
+#: the reference modes by up to 0.044 over the power map's grid on 96x32: the flutter pair at pitch
+#: chi 1, r 5.62), with at most KRYLOV_BLOCKS blocks; on 96x32 23 or 24 blocks, 138 to 144 solves
+#: and 72 transposed ones, about 3 s a centre
+REACH, KRYLOV_TOL, KRYLOV_BLOCKS = 0.04, 1e-13, 40
+#: a reference mode shares an earlier centre within SHARE * REACH of it
+SHARE = 0.5
+#: where a mode leaves the reach of every centre, its path makes a centre of its own there, at most
+#: CELL_CENTRES for all the modes of a cell (a cell whose modes wander further takes the Arnoldi
+#: path, which costs about 10 s on 96x32)
 CELL_CENTRES = 2
-#: the references a flow model keeps (each holds its centres' factorisations and series, about
-#: 0.5 GB on 96x32), the least recently used dropped first
+#: the references a flow model keeps (each holds its centres' Krylov forms, about 45 MB a centre on
+#: 96x32), the least recently used dropped first
 KEEP_REFERENCES = 2
 #: a mode that cannot be continued is left out when its reference eigenvalue is at least this much
-#: more damped than the last eligible pair the basis needs (the transducer moves the modes by up to
-#: 0.01 over the power map's grid, measured on 96x32)
+#: more damped than the last eligible pair the basis needs (the transducer moves the modes below the
+#: flutter pair by up to 0.01 over the power map's grid, measured on 96x32)
 DROP_MARGIN = 0.03
 
 
@@ -82,9 +93,15 @@ class ContinuationError(RuntimeError):
     """A mode could not be continued to the cell (the caller falls back to the Arnoldi path)."""
 
 
+class CentresError(ContinuationError):
+    """A mode's path needs more centres than the cell may make."""
+
+
 class Reference:
     """The baseline's structural modes at one U* (eigenvalue, structural part s, centre) and the
-    transducer poles' centres: all functions of the flow, the section and U* alone."""
+    transducer poles' centres: all functions of the flow, the section and U* alone.  Where the
+    centres lie is fixed when the reference is made; each centre's Krylov forms are made when a
+    path first needs them (a basis of one pair continues the flutter pair alone) and kept."""
 
     def __init__(self, flow, section, ustar: float, shifts_of, settings: dict, real_modes: bool = False):
         base = CoupledSystem(section, Transducer("none"), flow, ustar)
@@ -92,42 +109,44 @@ class Reference:
         sp = eigen.spectrum(base, shifts_of(eigen, base), vectors=True, left=True)
         modes = modes_from_eigenvectors(base, sp.eigenvalues, sp.left, sp.right, real_imag=REAL_IMAG)
         self.flow, self.ustar, self.section = flow, ustar, section
-        self.lam, self.s, self.transfers = [], [], []
-        self.poles, self.cell_centres = {}, 0
+        self.lam, self.s, self.centres = [], [], []  # centres: sigma of each mode's centre
+        self._made: dict[complex, KrylovTransfer] = {}
+        self.cell_centres = 0
         for m in modes:  # least stable first, one per pair
             if m.participation["structural"] < STRUCTURAL_MIN or (m.type == "real" and not real_modes):
                 continue
             k = int(np.argmin(np.abs(sp.eigenvalues - m.eigenvalue)))
             s = sp.right[base.structure_indices(), k]
-            self.lam.append(complex(m.eigenvalue))
+            lam = complex(m.eigenvalue)
+            self.lam.append(lam)
             self.s.append(s / np.linalg.norm(s))
-            self.transfers.append(self._centre(complex(m.eigenvalue)))
+            self.centres.append(next((z for z in self.centres if abs(lam - z) <= SHARE * REACH), lam))
 
-    def _new(self, sigma: complex) -> FlowTransfer:
-        return FlowTransfer(ShiftedFlow(self.flow, sigma), SERIES_TERMS, SERIES_TOL, RADIUS_TERMS)
+    def _new(self, sigma: complex) -> KrylovTransfer:
+        try:
+            return KrylovTransfer(self.flow, ShiftedFlow(self.flow, sigma), REACH, KRYLOV_TOL, KRYLOV_BLOCKS)
+        except KrylovError as err:
+            raise ContinuationError(f"the centre at {sigma:.6g}: {err}") from None
 
-    def _centre(self, lam: complex) -> FlowTransfer:
-        for t in self.transfers:
-            if abs(lam - t.sigma) * t.inverse_radius() <= SHARE_Q and t.serves(lam):
-                return t
-        return self._new(lam)
+    def centre(self, sigma: complex) -> KrylovTransfer:
+        """The kept centre at sigma (a mode's, or a transducer pole's at -1/(U* r)), made on first use."""
+        if sigma not in self._made:
+            self._made[sigma] = self._new(sigma)
+        return self._made[sigma]
 
-    def pole_centre(self, decay: float) -> FlowTransfer:
-        """The centre of the transducer pole of decay rate 1/(U* r): at -decay (made once per r)."""
-        if decay not in self.poles:
-            self.poles[decay] = self._new(complex(-decay))
-        return self.poles[decay]
-
-    def transfer(self, own: FlowTransfer, extra: list, budget: list, lam: complex) -> FlowTransfer:
-        """The centre that serves lam for a mode whose own centre is `own`: that one, else one of
-        the centres this mode's path made at this cell (`extra`), else a new one at lam, at most
-        CELL_CENTRES for the cell (budget[0] of them left).  They are not kept: a cell's result
-        depends on the cell alone, never on the cells computed before it."""
-        for t in (own, *extra):
+    def transfer(self, own: complex, extra: list, budget: list, lam: complex) -> KrylovTransfer:
+        """The centre that serves lam for a mode whose own centre is at `own`: that one, else one of
+        the centres this mode's path made at this cell (`extra`), else the reference's within REACH of
+        lam, nearest first, else a new one at lam, at most CELL_CENTRES for the cell (budget[0] of them
+        left).  A cell's own centres are not kept: its result depends on the cell alone, never on
+        the cells computed before it."""
+        near = sorted((z for z in dict.fromkeys(self.centres) if z != own and abs(lam - z) <= REACH),
+                      key=lambda z: abs(lam - z))
+        for t in chain((self.centre(own),), extra, map(self.centre, near)):  # each made only if reached
             if t.serves(lam):
                 return t
         if budget[0] <= 0:
-            raise ContinuationError(f"the mode at {lam:.6g} needs more than the cell's {CELL_CENTRES} centres")
+            raise CentresError(f"the mode at {lam:.6g} needs more than the cell's {CELL_CENTRES} centres")
         budget[0] -= 1
         extra.append(self._new(lam))
         self.cell_centres += 1
@@ -141,10 +160,7 @@ def _newton(system: CoupledSystem, lam: complex, s: np.ndarray, transfer) -> tup
     c = s / np.linalg.norm(s)
     s = c.copy()
     for _ in range(NEWTON_MAX):
-        try:
-            T, T_l = flutter_matrix(A, Minv, lam, transfer(lam))
-        except HopfError as err:
-            raise ContinuationError(str(err)) from None
+        T, T_l = flutter_matrix(A, Minv, lam, transfer(lam))
         D = np.zeros((8, 8), dtype=complex)
         D[:7, :7], D[:7, 7], D[7, :7] = T, T_l @ s, c.conj()
         try:
@@ -169,11 +185,11 @@ def continued_eigenpairs(reference: Reference, system: CoupledSystem, pairs: int
     is left out, not continued or where it cannot be; pairs None: every mode is continued."""
     if system.ustar != reference.ustar or system.section != reference.section:
         raise ValueError("the system must have the reference's section and U*")
-    starts = [(z, s, t, False) for z, s, t in zip(reference.lam, reference.s, reference.transfers)]
+    starts = [(z, s, c, False) for z, s, c in zip(reference.lam, reference.s, reference.centres)]
     if pole and system.j is not None:
         e_v = np.zeros(7, dtype=complex)
         e_v[6] = 1.0
-        starts.append((complex(-system.decay_rate), e_v, reference.pole_centre(system.decay_rate), True))
+        starts.append((complex(-system.decay_rate), e_v, complex(-system.decay_rate), True))
     lams, Phi, Psi, dropped = [], [], [], []
     budget = [CELL_CENTRES]
     floor = -np.inf  # Re of the pairs-th eligible pair continued so far (the modes come least damped first)
@@ -217,13 +233,12 @@ def _eligible_floor(lam: np.ndarray, phi: np.ndarray, pairs: int) -> float:
     return eligible[pairs - 1].real if len(eligible) >= pairs else -np.inf
 
 
-def _continue(reference: Reference, system: CoupledSystem, lam: complex, s: np.ndarray, own: FlowTransfer,
+def _continue(reference: Reference, system: CoupledSystem, lam: complex, s: np.ndarray, own: complex,
               is_pole: bool, budget: list) -> tuple[complex, np.ndarray, np.ndarray]:
     """(lambda, right, left eigenvector) of the mode (lam, s) of the baseline (or of the transducer
     pole at chi = 0) continued to the system; budget: [the new centres the cell may still make]."""
     tr = system.transducer
     s = s.copy()
-
     extra = []
 
     def transfer(z):
@@ -231,12 +246,8 @@ def _continue(reference: Reference, system: CoupledSystem, lam: complex, s: np.n
 
     if tr.j is None:
         lam, s = _newton(system, lam, s, transfer)
-    for k in range(CHI_STEPS if tr.j is not None else 0):
-        step = CoupledSystem(system.section, Transducer(tr.mount, tr.chi * (k + 1) / CHI_STEPS, tr.r), system.aero,
-                             system.ustar)
-        if k == 0 and not is_pole:  # the transducer's response at chi = 0: v' = q_j' - v / (U* r)
-            s[6] = s[3 + tr.j] / (lam + step.decay_rate)
-        lam, s = _newton(step, lam, s, transfer)
+    else:
+        lam, s = _chi_path(system, lam, s, is_pole, transfer)
     centre = transfer(lam)
     T, _ = flutter_matrix(structural_block(system), system.dyn.Minv, lam, centre)
     y = np.linalg.svd(T)[0][:, -1]
@@ -249,6 +260,44 @@ def _continue(reference: Reference, system: CoupledSystem, lam: complex, s: np.n
     if res > RESIDUAL_MAX:
         raise ContinuationError(f"the residual of the mode at {lam:.6g} is {res:.2e}")
     return lam, x, p
+
+
+def _chi_path(system: CoupledSystem, lam: complex, s: np.ndarray, is_pole: bool, transfer
+              ) -> tuple[complex, np.ndarray]:
+    """(lambda, s) of the mode (lam, s) at chi = 0 followed to the system's chi (module docstring)."""
+    tr = system.transducer
+    chi_end, Minv = tr.chi, system.dyn.Minv
+
+    def at(chi: float) -> CoupledSystem:
+        return system if chi == chi_end else CoupledSystem(system.section, Transducer(tr.mount, chi, tr.r),
+                                                           system.aero, system.ustar)
+
+    A0 = structural_block(at(0.0))
+    A_chi = (structural_block(system) - A0) / chi_end
+    if not is_pole:  # the transducer's response at chi = 0: v' = q_j' - v / (U* r)
+        s[6] = s[3 + tr.j] / (lam + system.decay_rate)
+    chi, h = 0.0, chi_end / CHI_STEPS
+    while chi < chi_end:
+        nxt = chi_end if chi + h >= chi_end * (1.0 - 1e-12) else chi + h
+        T, T_l = flutter_matrix(A0 + chi * A_chi, Minv, lam, transfer(lam))
+        U, _, Vh = np.linalg.svd(T)
+        y, v = U[:, -1], Vh[-1].conj()
+        move = -(nxt - chi) * np.vdot(y, A_chi @ v) / np.vdot(y, T_l @ v)
+        try:
+            lam1, s1 = _newton(at(nxt), lam + move, s, transfer)
+            taken = abs(lam1 - lam - move) <= PREDICTED * max(abs(move), abs(lam1 - lam)) + NEWTON_TOL
+        except CentresError:
+            raise
+        except ContinuationError:  # Newton failed from the prediction: a shorter step
+            taken = False
+        if taken:
+            chi, lam, s = nxt, lam1, s1
+            h = min(2.0 * h, chi_end / CHI_STEPS)
+        else:
+            h /= 2.0
+            if h < chi_end / CHI_MIN:
+                raise ContinuationError(f"the path of the mode at {lam:.6g} turns too sharply at chi {chi:.4g}")
+    return lam, s
 
 
 _REFERENCES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # flow -> {(section, U*, freedoms): Reference}

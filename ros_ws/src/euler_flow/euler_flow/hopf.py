@@ -91,17 +91,13 @@ class FlowTransfer:
     """H(lambda) = f_w (R_w - lambda I)^-1 C and dH/dlambda near a centre sigma, by the power
     series of the resolvent on one ShiftedFlow (module docstring)."""
 
-    def __init__(self, shifted: ShiftedFlow, max_terms: int = SERIES_MAX, tol: float = SERIES_TOL,
-                 radius_terms: int | None = None):
-        """max_terms, tol: the series holds at most max_terms terms and is summed to tol of its first;
-        radius_terms: estimate the radius from that many first terms only (so that it does not depend
-        on how far the series was summed before), else from the last terms summed."""
+    def __init__(self, shifted: ShiftedFlow, max_terms: int = SERIES_MAX, tol: float = SERIES_TOL):
+        """max_terms, tol: the series holds at most max_terms terms and is summed to tol of its first."""
         self.sf = shifted
         self.sigma = shifted.sigma
-        self.max_terms, self.tol, self.radius_terms = max_terms, tol, radius_terms
+        self.max_terms, self.tol = max_terms, tol
         self.X = [shifted.ZiC]  # Z^-(k+1) C, (n, 6)
         self.M = [shifted.G]  # f_w Z^-(k+1) C, (3, 6)
-        self.Y = []  # Z^-H(k+1) f_w^H, (n, 3): the adjoint series, for left eigenvectors (made on first use)
         self.norms = [float(np.abs(shifted.G).max())]
         self.solves = 0
 
@@ -113,11 +109,10 @@ class FlowTransfer:
         self.solves += X.shape[1]
 
     def inverse_radius(self) -> float:
-        """1 / (convergence radius): the larger of the last two ratios of successive terms (of the
-        first radius_terms terms, where set)."""
-        while len(self.norms) < max(4, self.radius_terms or 0):
+        """1 / (convergence radius): the larger of the last two ratios of successive terms."""
+        while len(self.norms) < 4:
             self._extend()
-        n = self.norms[: self.radius_terms] if self.radius_terms else self.norms
+        n = self.norms
         return max(n[-1] / n[-2], n[-2] / n[-3])
 
     def serves(self, lam: complex) -> bool:
@@ -169,29 +164,11 @@ class FlowTransfer:
             p *= d
         return w
 
-    def left_flow_vector(self, lam: complex, z3: np.ndarray) -> np.ndarray:
-        """p_w = -(R_w - lam I)^-H f_w^H z3 by the adjoint series
-        (R_w - lam I)^-H = sum_k conj(lam - sigma)^k Z^-H(k+1), with as many terms as the series of H
-        at lam (the same radius)."""
-        n = self.terms(lam)
-        while len(self.Y) < n:
-            if not self.Y:
-                self.Y.append(self.sf.ZiH_fwH)
-            else:
-                self.Y.append(self.sf.lu.solve(np.ascontiguousarray(self.Y[-1]), trans="H"))
-                self.solves += 3
-        d = np.conj(lam - self.sigma)
-        w = np.zeros(self.X[0].shape[0], dtype=complex)
-        p = 1.0 + 0j
-        for k in range(n):
-            w -= p * (self.Y[k] @ z3)
-            p *= d
-        return w
 
-
-def flutter_matrix(A: np.ndarray, Minv: np.ndarray, lam: complex, transfer: FlowTransfer
+def flutter_matrix(A: np.ndarray, Minv: np.ndarray, lam: complex, transfer
                    ) -> tuple[np.ndarray, np.ndarray]:
-    """(T, dT/dlambda) at lam: T = A_ss - lam I - E Minv H(lam) P (module docstring), A = A_ss."""
+    """(T, dT/dlambda) at lam: T = A_ss - lam I - E Minv H(lam) P (module docstring), A = A_ss;
+    transfer(lam) = (H, dH/dlambda) (FlowTransfer, or krylov.KrylovTransfer)."""
     H, dH = transfer(lam)
     T = A.astype(complex) - lam * np.eye(7)
     T[3:6, 0:6] -= Minv @ H
