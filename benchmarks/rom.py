@@ -52,28 +52,42 @@ CELLS = tuple(("plunge", c, r) for c in (1.0, 0.5, 0.05) for r in (10 ** -0.5, 1
 
 
 def cells(mesh: str):
-    """The reduced model (paper basis at U* 7) at each of CELLS on one flow model: today's path, a
-    fresh Arnoldi eigen-analysis per cell (FlowEigen about the plunge and pitch frequencies, two
-    factorisations), against the eigenpairs continued from the baseline's (euler_flow.continuation:
-    the reference and its centres made once, at the first cell), with the retained eigenvalues'
-    difference and the 3000-tau cycle of each."""
+    """The reduced model (the default basis at U* 7: 'forced' on the default far field, as the power
+    map's) at each of CELLS on one flow model: a fresh Arnoldi eigen-analysis per cell (FlowEigen
+    about the plunge and pitch frequencies, two factorisations), against the eigenpairs continued
+    from the baseline's (euler_flow.continuation: the reference and its centres made once, at the
+    first cell), with the retained eigenvalues' difference and the 3000-tau cycle of each.  A cell
+    whose basis is refused (harvester_rom.selection) is timed to the refusal and said so."""
     from aero_struct import CoupledSystem, SectionParams, Transducer
     from euler_flow import EulerFlow
     from euler_flow.modes import TABLE_EIGEN
     from euler_flow.spectrum import FlowEigen
+    from harvester_rom.selection import ModeSelectionError
 
     sec = SectionParams()
     flow = EulerFlow(sec, mach=0.10, mesh=mesh)
-    print(f"euler {mesh}: the reduced model at {len(CELLS)} power-map cells, U* 7, paper basis")
+    print(f"euler {mesh}: the reduced model at {len(CELLS)} power-map cells, U* 7, default basis")
     print(f"  {'cell':<22s} {'Arnoldi':>8s} {'continued':>9s}  method        |d lambda|  alpha (Arnoldi, rel. diff)")
     t_a, t_c = [], []
+
+    def build(at, **kw):
+        try:
+            return build_rom(at, 7.0, **kw)
+        except ModeSelectionError as err:
+            return err
+
     for mount, chi, r in CELLS:
         at = lambda u, tr=Transducer(mount, chi, r): CoupledSystem(sec, tr, flow, u)  # noqa: E731
         arnoldi = FlowEigen(flow, **TABLE_EIGEN).eigensolver(freedoms=("plunge", "pitch"))
-        ta, ra = timed(lambda: build_rom(at, 7.0, eigensolver=arnoldi), 1)
-        tc, rc = timed(lambda: build_rom(at, 7.0), 1)
+        ta, ra = timed(lambda: build(at, eigensolver=arnoldi), 1)
+        tc, rc = timed(lambda: build(at), 1)
         t_a.append(ta)
         t_c.append(tc)
+        if isinstance(ra, Exception) or isinstance(rc, Exception):
+            why = "; ".join(f"{k} refused: {str(e).split(';')[0][:80]}" for k, e in (("Arnoldi", ra), ("continued", rc))
+                            if isinstance(e, Exception))
+            print(f"  {mount} {chi:4.2f} {r:7.3f}      {ta:7.2f}s {tc:8.2f}s  {why}")
+            continue
         dl = max(abs(m.eigenvalue - n.eigenvalue) for (_, m), (_, n) in zip(ra.basis.modes, rc.basis.modes))
         alpha = [np.abs(rom.march(t_end=3000.0, dt=0.2, scheme="bdf2").q[-5000:, 1]).max() for rom in (ra, rc)]
         method = rc.build["eigen_method"].split(" ")[0]
