@@ -83,12 +83,17 @@ def test_the_reduced_model_on_continued_modes_is_the_arnoldi_one(flow32):
     assert np.abs(a).max() == pytest.approx(np.abs(b).max(), rel=1e-5)
 
 
-def test_the_step_control_keeps_each_mode_on_its_own_path(monkeypatch):
+@pytest.fixture(scope="module")
+def wake32():
+    return EulerFlow(SEC, mach=0.10, mesh="32x10", far_field="wake")
+
+
+def test_the_step_control_keeps_each_mode_on_its_own_path(wake32, monkeypatch):
     """pitch, chi 1, r 5.62 on 32x10 with the wake far field, whose loop modes crowd the pairs: each
     of the 11 reference modes continues to an eigenvalue of its own, the four least damped those of
     the Arnoldi path (to 1e-12); with every step taken whatever Newton lands on (no prediction
     test), two paths end on the same eigenvalue."""
-    flow = EulerFlow(SEC, mach=0.10, mesh="32x10", far_field="wake")
+    flow = wake32
     ref = cont.reference(flow, SEC, 7.0, PAIRS, TABLE_EIGEN)
     system = CoupledSystem(SEC, Transducer("pitch", 1.0, 10 ** 0.75), flow, 7.0)
     lam, _, _ = cont.continued_eigenpairs(ref, system, pairs=None)
@@ -99,6 +104,39 @@ def test_the_step_control_keeps_each_mode_on_its_own_path(monkeypatch):
     monkeypatch.setattr(cont, "PREDICTED", np.inf)
     with pytest.raises(cont.ContinuationError, match="two modes met"):
         cont.continued_eigenpairs(ref, system, pairs=None)
+
+
+def test_the_forced_pair_on_the_centres_is_the_factorised_one(wake32):
+    """The forced pair's two solves at i omega_F on the continuation's centres (StructuralSolves)
+    equal the bordered solves on a factorisation of R_w - i omega_F I (ShiftInvert) to 1e-10; a
+    right-hand side with flow entries is refused; the reduced model (32x10, wake, plunge chi 0.2,
+    r 1, the forced basis) built on them has the factorised one's basis and operator to 1e-10 and
+    its cycle to 1e-5."""
+    from euler_flow.shift_invert import ShiftedFlow, ShiftInvert
+
+    tr = Transducer("plunge", 0.2, 1.0)
+    at = lambda u: CoupledSystem(SEC, tr, wake32, u)  # noqa: E731
+    solve = wake32.eigen_analysis().eigensolver(freedoms=PAIRS, pairs=1)
+    rom = build_rom(at, 7.0, eigensolver=solve)
+    assert rom.build["basis"] == "forced" and solve.method == "continuation"
+    system = at(7.0)
+    sigma = rom.basis.forced_shift
+    fast = solve.structural_shifted(system, sigma)
+    assert isinstance(fast, cont.StructuralSolves)
+    plain = ShiftInvert(system, ShiftedFlow(wake32, sigma))
+    e_alpha = np.zeros(system.n)
+    e_alpha[1] = 1.0
+    pairs = ((fast.solve(system.b_nl), plain.solve(system.b_nl)), (fast.solve_h(e_alpha), plain.solve_h(e_alpha)))
+    for got, ref in pairs:
+        assert np.linalg.norm(got - ref) <= 1e-10 * np.linalg.norm(ref)
+    with pytest.raises(ValueError, match="vanish in the flow's states"):
+        fast.solve(np.ones(system.n))
+    factorised = build_rom(at, 7.0, eigensolver=lambda s: solve(s))  # the same modes, no structural_shifted
+    for a, b in ((rom.basis.V, factorised.basis.V), (rom.basis.W, factorised.basis.W), (rom.L, factorised.L)):
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(b).max()
+    a = rom.march(t_end=3000.0, dt=0.2, scheme="bdf2").q[-5000:, 1]
+    b = factorised.march(t_end=3000.0, dt=0.2, scheme="bdf2").q[-5000:, 1]
+    assert np.abs(a).max() == pytest.approx(np.abs(b).max(), rel=1e-5)
 
 
 def test_a_mode_out_of_reach_falls_back_to_the_arnoldi_path(flow32, monkeypatch):

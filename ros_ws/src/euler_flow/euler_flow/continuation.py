@@ -153,6 +153,51 @@ class Reference:
         return extra[-1]
 
 
+    def structural_solves(self, system: CoupledSystem, sigma: complex) -> "StructuralSolves | None":
+        """The solves at sigma of StructuralSolves on the reference's centre nearest sigma within REACH
+        that serves it, or None (then a fresh factorisation costs less than a new centre)."""
+        near = sorted((z for z in dict.fromkeys(self.centres) if abs(sigma - z) <= REACH), key=lambda z: abs(sigma - z))
+        for t in map(self.centre, near):
+            if t.serves(sigma):
+                return StructuralSolves(system, sigma, t)
+        return None
+
+
+class StructuralSolves:
+    """x = (J - sigma I)^-1 b and x = (J - sigma I)^-H b for a b that vanishes in the flow's states
+    (the cubic spring's b_nl, a structural unit vector: the forced pair of harvester_rom.basis), on a
+    centre's Krylov forms instead of a factorisation of R_w - sigma I: shift_invert.ShiftInvert with
+    b_w = 0, its Schur complement S the flutter matrix T(sigma),
+
+        x_s = T^-1 b_s,    x_w = -(R_w - sigma I)^-1 C x_s(q, q'),
+        x_s = T^-H b_s,    x_w = -(R_w - sigma I)^-H f_w^H Minv^H x_s(q'')     (adjoint)."""
+
+    def __init__(self, system: CoupledSystem, sigma: complex, centre: KrylovTransfer):
+        self.system, self.sigma, self.centre = system, complex(sigma), centre
+        self.T = flutter_matrix(structural_block(system), system.dyn.Minv, self.sigma, centre)[0]
+
+    def _parts(self, b: np.ndarray) -> np.ndarray:
+        b = np.asarray(b, dtype=complex)
+        if np.any(b[self.system.iw] != 0.0):
+            raise ValueError("StructuralSolves: the right-hand side must vanish in the flow's states")
+        return b[self.system.structure_indices()]
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        sys_ = self.system
+        x = np.empty(sys_.n, dtype=complex)
+        xs = np.linalg.solve(self.T, self._parts(b))
+        x[sys_.structure_indices()], x[sys_.iw] = xs, self.centre.flow_vector(self.sigma, xs[0:6])
+        return x
+
+    def solve_h(self, b: np.ndarray) -> np.ndarray:
+        sys_ = self.system
+        x = np.empty(sys_.n, dtype=complex)
+        xs = np.linalg.solve(self.T.conj().T, self._parts(b))
+        x[sys_.structure_indices()] = xs
+        x[sys_.iw] = self.centre.left_flow_vector(self.sigma, sys_.dyn.Minv.conj().T @ xs[3:6])
+        return x
+
+
 def _newton(system: CoupledSystem, lam: complex, s: np.ndarray, transfer) -> tuple[complex, np.ndarray]:
     """Newton on T(lambda) s = 0, c^H s = 1 (c the start s) in the 8 complex unknowns (s, lambda);
     transfer(lam) the centre that serves lam."""

@@ -59,7 +59,11 @@ class FlowEigenAnalysis:
         where that fails, FlowEigen's own solve about the same shifts (and the pole).  widen > 1:
         the Arnoldi solve alone with widen times the eigenvalues about each shift (a basis of more
         pairs than the reference holds: on 96x32 at U* 8, 10 about the plunge and pitch frequencies
-        hold 3 eligible pairs, 20 hold 4).  solve.method says which served the last call."""
+        hold 3 eligible pairs, 20 hold 4).  solve.method says which served the last call;
+        solve.structural_shifted(system, sigma) gives the bordered solves at sigma for right-hand
+        sides that vanish in the flow's states (the reduced model's forced pair) on the reference's
+        centres (continuation.StructuralSolves), or where none serves sigma on a factorisation
+        (EulerFlow.shifted_solver)."""
         if widen > 1:
             k = TABLE_EIGEN["k"] * widen
             wide = FlowEigen(self.flow, k=k, ncv=max(TABLE_EIGEN["ncv"], 2 * k + 1), tol=TABLE_EIGEN["tol"])
@@ -78,5 +82,14 @@ class FlowEigenAnalysis:
                 solve.method = f"arnoldi (continuation: {err})"
                 return arnoldi(system)
 
+        def structural_shifted(system, sigma):
+            try:
+                ref = reference(self.flow, system.section, system.ustar, tuple(freedoms), TABLE_EIGEN, real_modes)
+                solves = ref.structural_solves(system, sigma)
+            except ContinuationError:
+                solves = None
+            return solves if solves is not None else self.flow.shifted_solver(system, sigma)
+
         solve.method = None
+        solve.structural_shifted = structural_shifted
         return solve

@@ -106,15 +106,17 @@ def make_basis(system: CoupledSystem, eig: Eigenpairs, retained: list[tuple[str,
                  modes=tuple(retained), labels=tuple(labels), eig=eig)
 
 
-def with_forced_pair(system: CoupledSystem, basis: Basis) -> Basis:
+def with_forced_pair(system: CoupledSystem, basis: Basis, shifted_solver=None) -> Basis:
     """basis (its first pair the flutter pair) with the forced pair at sigma = i omega_F (module doc):
-    two complex shifted solves of the full model, one of them adjoint, on one factorisation
-    (AeroModel.shifted_solver).
+    two complex shifted solves of the full model, one of them adjoint, both of right-hand sides that
+    vanish in the aerodynamic states, by shifted_solver(system, sigma) (default
+    AeroModel.shifted_solver, one factorisation; the flow model's eigensolver offers its
+    structural_shifted, on the continuation's centres).
     The new columns are scaled to the flutter columns' structural size, so that the four
     coordinates are of one size (unscaled, on 96x32 the reduced march's Newton failed at its first
     step)."""
     sigma = 1j * basis.modes[0][1].eigenvalue.imag
-    shifted = system.aero.shifted_solver(system, sigma)
+    shifted = (shifted_solver or system.aero.shifted_solver)(system, sigma)
     x = shifted.solve(system.b_nl)
     e_alpha = np.zeros(system.n)
     e_alpha[1] = 1.0

@@ -210,7 +210,7 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
                 raise
     b = make_basis(construction, eig, retained)
     if "forced" in added:
-        b = with_forced_pair(construction, b)
+        b = with_forced_pair(construction, b, getattr(eigensolver, "structural_shifted", None))
     t_eig = time.perf_counter() - t_eig
     L = reduced_linear(system, b)
     if "forced" in added:  # its poles at the construction velocity: L itself where that is the march's
