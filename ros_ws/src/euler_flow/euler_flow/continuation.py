@@ -140,8 +140,7 @@ class Reference:
         lam, nearest first, else a new one at lam, at most CELL_CENTRES for the cell (budget[0] of them
         left).  A cell's own centres are not kept: its result depends on the cell alone, never on
         the cells computed before it."""
-        near = sorted((z for z in dict.fromkeys(self.centres) if z != own and abs(lam - z) <= REACH),
-                      key=lambda z: abs(lam - z))
+        near = (z for z in self._near(lam) if z != own)
         for t in chain((self.centre(own),), extra, map(self.centre, near)):  # each made only if reached
             if t.serves(lam):
                 return t
@@ -152,12 +151,14 @@ class Reference:
         self.cell_centres += 1
         return extra[-1]
 
+    def _near(self, lam: complex) -> list[complex]:
+        """The reference's centres within REACH of lam, nearest first."""
+        return sorted((z for z in dict.fromkeys(self.centres) if abs(lam - z) <= REACH), key=lambda z: abs(lam - z))
 
     def structural_solves(self, system: CoupledSystem, sigma: complex) -> "StructuralSolves | None":
         """The solves at sigma of StructuralSolves on the reference's centre nearest sigma within REACH
         that serves it, or None (then a fresh factorisation costs less than a new centre)."""
-        near = sorted((z for z in dict.fromkeys(self.centres) if abs(sigma - z) <= REACH), key=lambda z: abs(sigma - z))
-        for t in map(self.centre, near):
+        for t in map(self.centre, self._near(sigma)):
             if t.serves(sigma):
                 return StructuralSolves(system, sigma, t)
         return None
