@@ -58,11 +58,12 @@ MOUNTS = ("plunge", "pitch", "flap")
 MAP_MODEL = {"strip": "fom", "euler": "rom"}
 #: typical seconds per case on one core of a 2-core machine (strip theory; the flow model on
 #: 96x32, scaled with the cells to the power 1.2), for the estimate printed before a run: measured
-#: (docs/campaigns.md), the reduced model's the mean over power-map cells (continued or not)
+#: (docs/campaigns.md), the reduced model's the mean over a run's reduced cycles, the tables' 15 and
+#: the maps' 195 cells together (1.9 s on 2026-12-18)
 COST_S = {("strip", "flutter"): 0.1, ("strip", "modes"): 0.05, ("strip", "lco", "fom"): 0.06,
           ("strip", "lco", "rom"): 0.1, ("strip", "project"): 0.2, ("strip", "rom"): 0.05,
           ("euler", "flutter"): 5.0, ("euler", "modes"): 20.0, ("euler", "lco", "fom"): 170.0,
-          ("euler", "lco", "rom"): 5.0, ("euler", "project"): 190.0, ("euler", "rom"): 15.0}
+          ("euler", "lco", "rom"): 2.0, ("euler", "project"): 190.0, ("euler", "rom"): 15.0}
 
 
 @dataclass

@@ -24,7 +24,7 @@ about the uncoupled frequencies of the freedoms (spectrum.FlowEigen with the mod
 as the reduced model's own eigensolver), and of it the structural modes (scale-free structural
 participation >= modes.STRUCTURAL_MIN), one per pair.  Each reference mode gets a centre at its
 eigenvalue, or shares an earlier one within SHARE * REACH of it; a centre's Krylov forms are made
-when a path first needs them (about 3 s each on 96x32) and kept.  The reference and its centres
+when a path first needs them (about 4 s each on 96x32) and kept.  The reference and its centres
 are made once per flow model, U* and freedoms and depend on nothing else, so every cell's result is
 the same whatever was computed before it.
 
@@ -34,9 +34,9 @@ the first-order prediction lambda + dchi dlambda/dchi, dlambda/dchi = -y^H A_chi
 the prediction (within PREDICTED of the move), else halved: so a path is not left for a
 neighbouring mode's where two modes pass close (the v entry is started at q_j' / (lambda + 1/(U*
 r)), the transducer's own response at chi = 0).  Each iterate takes the first centre that serves
-it: its own, one its path made at this cell, one of the reference's within REACH; where none does, it makes one
-there, for this cell only (at most CELL_CENTRES a cell), so a cell's result never depends on the
-cells computed before it.  Checks: Newton converges, |(J - lambda I) x| / |x| <= RESIDUAL_MAX, and
+it: its own, one its path made at this cell, one of the reference's within REACH; where none
+does, it makes one there, for this cell only (at most CELL_CENTRES a cell), so a cell's result
+never depends on the cells computed before it.  Checks: Newton converges, |(J - lambda I) x| / |x| <= RESIDUAL_MAX, and
 no two modes meet; a mode that cannot be continued is left out only where it cannot matter to the
 basis (DROP_MARGIN); otherwise ContinuationError, and the caller uses the Arnoldi path.  The
 transducer pole, asked for, is continued the same way from its value at chi = 0, -1/(U* r) with the
@@ -71,8 +71,8 @@ NEWTON_MAX, NEWTON_TOL = 30, 1e-13
 RESIDUAL_MAX = 1e-9
 #: a centre's Krylov forms reach |lambda - sigma| = REACH to KRYLOV_TOL of |C| (the transducer moves
 #: the reference modes by up to 0.044 over the power map's grid on 96x32: the flutter pair at pitch
-#: chi 1, r 5.62), with at most KRYLOV_BLOCKS blocks; on 96x32 23 or 24 blocks, 138 to 144 solves
-#: and 72 transposed ones, about 3 s a centre
+#: chi 1, r 5.62), with at most KRYLOV_BLOCKS blocks; on 96x32 24 or 25 blocks (144 to 150 solves)
+#: and the adjoint's transposed solves, about 4 s a centre
 REACH, KRYLOV_TOL, KRYLOV_BLOCKS = 0.04, 1e-13, 40
 #: a reference mode shares an earlier centre within SHARE * REACH of it
 SHARE = 0.5
