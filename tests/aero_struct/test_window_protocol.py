@@ -278,3 +278,18 @@ def test_a_guard_ends_any_wait_before_the_next_spin():
         w.serve([], lambda m: None, lambda: False, lambda: math.inf, str)
     with pytest.raises(Stopped):
         w.spin_for(10.0)
+
+
+def test_a_stopping_node_settles_without_its_guard_and_for_no_longer_than_asked():
+    """Waiter.settle spins past a guard that would stop every wait (the launcher gone), until what
+    it waits for arrives (here at t 0.6: three spins) or its time is up (2 s, whatever the guard)."""
+    fake = FakeExecutor(due=[(0.6, "recorded")])
+
+    def guard():
+        raise Stopped("the launcher (pid 1) is gone")
+
+    w = Waiter(fake.spin_once, fake.clock, tick=0.25, guard=guard)
+    assert w.settle(lambda: "recorded" in fake.inbox, 2.0) is True
+    assert fake.now == 0.75 and fake.spins == [0.25] * 3
+    assert w.settle(lambda: False, 2.0) is False
+    assert fake.now == 2.75

@@ -50,6 +50,10 @@ NAME = "structure_node"
 #: How far (windows) the recorder may fall behind before the next window waits for it: a fifth of
 #: the publishers' history (keep last 5000), so at up to 5 exchanges a window nothing unread is dropped.
 RECORDER_LAG = 1000
+#: Stopped because its launcher is gone (the nodes then end on their own), structure_node stays up
+#: to this long for the recorder to report its last published window written: a process that ends
+#: right after a publish can take the message with it, and the recording would miss that window.
+ORPHAN_SETTLE_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -295,7 +299,12 @@ class StructureNode:
             return EXIT_OK
         except (Fault, CouplingError, MarchError) as err:
             raise self.rt.fault(str(err), part.step if part is not None else 0) from None
-        except (Stopped, KeyboardInterrupt, ExternalShutdownException):
+        except Stopped:
+            if self.session.owner_gone() and "recorder" in self.cfg.wait_ready and self.last_window is not None:
+                # every node ends on its own: the last window published reaches the recording first
+                self.rt.wait.settle(lambda: self.recorded >= self.last_window, ORPHAN_SETTLE_S)
+            raise
+        except (KeyboardInterrupt, ExternalShutdownException):
             raise
         except Exception as err:  # a defect: stop the peers, keep the traceback
             self.rt.fault(f"{type(err).__name__}: {err}", part.step if part is not None else 0)

@@ -130,6 +130,7 @@ class Waiter:
 
     def __init__(self, spin_once, clock=time.monotonic, tick: float = 0.05, guard=None):
         self.clock, self.tick = clock, tick
+        self._unguarded = spin_once
         if guard is None:
             self.spin_once = spin_once
         else:
@@ -147,6 +148,17 @@ class Waiter:
             if remaining <= 0.0:
                 raise PeerTimeout(f"{what} within {timeout:g} s")
             self.spin_once(min(remaining, self.tick))
+
+    def settle(self, predicate, seconds: float) -> bool:
+        """Spin without the guard until predicate() is true or seconds have passed, whether it came
+        true: a node that is stopping keeps its last messages alive until their reader has them."""
+        deadline = self.clock() + seconds
+        while not predicate():
+            remaining = deadline - self.clock()
+            if remaining <= 0.0:
+                return False
+            self._unguarded(min(remaining, self.tick))
+        return True
 
     def spin_for(self, seconds: float) -> None:
         deadline = self.clock() + seconds
