@@ -322,13 +322,17 @@ def _chi_path(system: CoupledSystem, lam: complex, s: np.ndarray, is_pole: bool,
     A_chi = (structural_block(system) - A0) / chi_end
     if not is_pole:  # the transducer's response at chi = 0: v' = q_j' - v / (U* r)
         s[6] = s[3 + tr.j] / (lam + system.decay_rate)
-    chi, h = 0.0, chi_end / CHI_STEPS
-    while chi < chi_end:
-        nxt = chi_end if chi + h >= chi_end * (1.0 - 1e-12) else chi + h
+    def rate(chi: float, lam: complex) -> complex:  # dlambda/dchi at (chi, lam)
         T, T_l = flutter_matrix(A0 + chi * A_chi, Minv, lam, transfer(lam))
         U, _, Vh = np.linalg.svd(T)
         y, v = U[:, -1], Vh[-1].conj()
-        move = -(nxt - chi) * np.vdot(y, A_chi @ v) / np.vdot(y, T_l @ v)
+        return -np.vdot(y, A_chi @ v) / np.vdot(y, T_l @ v)
+
+    chi, h = 0.0, chi_end / CHI_STEPS
+    slope = rate(chi, lam)
+    while chi < chi_end:
+        nxt = chi_end if chi + h >= chi_end * (1.0 - 1e-12) else chi + h
+        move = (nxt - chi) * slope
         try:
             lam1, s1 = _newton(at(nxt), lam + move, s, transfer)
             taken = abs(lam1 - lam - move) <= PREDICTED * max(abs(move), abs(lam1 - lam)) + NEWTON_TOL
@@ -339,6 +343,8 @@ def _chi_path(system: CoupledSystem, lam: complex, s: np.ndarray, is_pole: bool,
         if taken:
             chi, lam, s = nxt, lam1, s1
             h = min(2.0 * h, chi_end / CHI_STEPS)
+            if chi < chi_end:
+                slope = rate(chi, lam)
         else:
             h /= 2.0
             if h < chi_end / CHI_MIN:

@@ -140,25 +140,24 @@ class Waiter:
 
             self.spin_once = guarded
 
-    def until(self, predicate, timeout: float, what: str) -> None:
-        """Spin until predicate() is true; PeerTimeout('{what} within {timeout} s') after timeout seconds."""
-        deadline = self.clock() + timeout
-        while not predicate():
-            remaining = deadline - self.clock()
-            if remaining <= 0.0:
-                raise PeerTimeout(f"{what} within {timeout:g} s")
-            self.spin_once(min(remaining, self.tick))
-
-    def settle(self, predicate, seconds: float) -> bool:
-        """Spin without the guard until predicate() is true or seconds have passed, whether it came
-        true: a node that is stopping keeps its last messages alive until their reader has them."""
+    def _spin_until(self, predicate, seconds: float, spin_once) -> bool:
         deadline = self.clock() + seconds
         while not predicate():
             remaining = deadline - self.clock()
             if remaining <= 0.0:
                 return False
-            self._unguarded(min(remaining, self.tick))
+            spin_once(min(remaining, self.tick))
         return True
+
+    def until(self, predicate, timeout: float, what: str) -> None:
+        """Spin until predicate() is true; PeerTimeout('{what} within {timeout} s') after timeout seconds."""
+        if not self._spin_until(predicate, timeout, self.spin_once):
+            raise PeerTimeout(f"{what} within {timeout:g} s")
+
+    def settle(self, predicate, seconds: float) -> bool:
+        """Spin without the guard until predicate() is true or seconds have passed, whether it came
+        true: a node that is stopping keeps its last messages alive until their reader has them."""
+        return self._spin_until(predicate, seconds, self._unguarded)
 
     def spin_for(self, seconds: float) -> None:
         deadline = self.clock() + seconds
