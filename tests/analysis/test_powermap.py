@@ -58,16 +58,35 @@ def test_a_cell_not_settled_at_3000_tau_is_marched_to_12000(tmp_path):
         assert res["rows"][0]["power_common"] is None  # marked, not given a value
 
 
-def test_a_failed_cell_is_recorded_with_its_line_and_not_marched_again(tmp_path):
+def test_a_cell_whose_reduced_model_is_refused_is_marched_on_the_full_model(tmp_path):
     """At U* 10 the forced pair's pole of plunge chi 0.2, r 1 grows (+1.37): the reduced model is
-    refused, the cell is failed with the refusal's line, and a longer march, which would be refused
-    alike, is not tried."""
-    res = powermap.power_map("strip", "plunge", "rom", [0.2], [1.0], 10.0, tmp_path, jobs=1, refine=0,
+    refused (its line recorded), and the cell takes the full model's cycle, the same case as the
+    full-model map's to the bit, its row and the figure saying so."""
+    res = powermap.power_map("strip", "plunge", "rom", [0.2], [1.0], 10.0, tmp_path / "rom", jobs=1, refine=0,
                              progress=lambda line: None, march={"basis": "forced"})
+    first = json.loads(next((tmp_path / "rom" / "lco" / "cases").glob("*.json")).read_text())
+    assert first["status"] == "failed" and first["exit_code"] == 2 and "growing pole" in first["error"]
+    row = res["rows"][0]
+    assert row["status"] == "settled" and row["model"] == "fom" and res["full_model_cells"] == 1
+    fom = powermap.power_map("strip", "plunge", "fom", [0.2], [1.0], 10.0, tmp_path / "fom", jobs=1, refine=0,
+                             progress=lambda line: None)
+    assert fom["rows"][0]["model"] == "fom" and fom["full_model_cells"] == 0
+    assert {k: row[k] for k in powermap.FIGURES} == {k: fom["rows"][0][k] for k in powermap.FIGURES}
+    assert res["optimum"] == row
+    with open(tmp_path / "rom" / "powermap.csv") as f:
+        assert next(csv.DictReader(f))["model"] == "fom"
+    assert powermap.plot(res, tmp_path / "map.png").stat().st_size > 10_000
+
+
+def test_a_failed_cell_is_recorded_with_its_line_and_not_marched_again(tmp_path):
+    """A march both models refuse (dt < 0): the cell is failed with the full model's line, and a
+    longer march, which would be refused alike, is not tried."""
+    res = powermap.power_map("strip", "plunge", "rom", [0.2], [1.0], 7.0, tmp_path, jobs=1, refine=0,
+                             progress=lambda line: None, march={"dt": -0.2})
     assert res["rows"][0]["status"] == "failed" and res["rows"][0]["power_common"] is None
     assert res["counts"]["failed"] == 1 and res["optimum"] is None
-    first = json.loads(next((tmp_path / "lco" / "cases").glob("*.json")).read_text())
-    assert first["status"] == "failed" and "forced" in first["error"]
+    full = json.loads(next((tmp_path / "lco_fom" / "cases").glob("*.json")).read_text())
+    assert full["status"] == "failed" and full["params"]["model"] == "fom" and "dt" in full["error"]
     assert not (tmp_path / "lco_long").exists()
 
 
@@ -84,6 +103,7 @@ def test_the_refined_optimum_is_at_least_the_best_cell_and_inside_the_grid(tmp_p
     (["--r", "-1"], "--r values must be finite and > 0"),
     (["--refine", "-1"], "--refine must be >= 0 evaluations"),
     (["--basis", "paper"], "--basis is for the reduced model"),
+    (["--model", "rom", "--basis", "bogus"], "unknown basis 'bogus'"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args, words):
     out = subprocess.run([str(BIN / "aeroharvest"), "powermap", "--out", str(tmp_path / "o"), *args],
@@ -91,6 +111,14 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args, words):
     assert out.returncode == 2, out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], out.stderr
+
+
+def test_the_command_names_the_cells_marched_on_the_full_model(tmp_path):
+    ok = subprocess.run([str(BIN / "aeroharvest"), "powermap", "--model", "rom", "--basis", "forced", "--chi", "0.2",
+                         "--r", "1", "--ustar", "10", "--refine", "0", "--out", str(tmp_path / "o")],
+                        capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    assert "1 settled" in ok.stdout and "1 cells marched on the full model" in ok.stdout, ok.stdout
 
 
 @pytest.mark.parametrize("result, status", [

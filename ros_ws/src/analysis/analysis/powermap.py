@@ -13,8 +13,14 @@ Per cell (chi, r):
    marched and its cell marked decayed, never given a value;
 2. the limit cycle (`lco --model fom|rom`, 3000 tau measured over the last 1000; the reduced model
    rebuilt at the cell);
-3. a cell growing or decayed at 3000 tau marched again to 12 000; one still growing is marked, not
-   given a value.  A failed cell (its one line recorded) is not marched again.
+3. with `--model rom`, a cell whose reduced model is refused (its case's exit code 2: the basis
+   cannot be built there, e.g. the forced pair's growing pole on the flow model's wake far field,
+   docs/rom_method.md, section 2; the cell's other options were accepted by its flutter case) is
+   marched on the full model instead, and its row says so (column `model`): a value from the
+   reference model, not a hole in the map, at the cost of a full-model march;
+4. a cell growing or decayed at 3000 tau marched again to 12 000 (on the model of its first march);
+   one still growing is marked, not given a value.  A failed cell (its one line recorded) is not
+   marched again.
 
 The paper gives eight couplings and thirteen resistances for plunge and pitch and a coarser flap
 grid, not their values: the defaults below are assumed (r = 10^(k/4), k = -4..8, is the paper's
@@ -31,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from aero_struct import InputError
+from harvester_rom.selection import parse_basis
 
 from .campaign import Case, run_cases
 
@@ -38,9 +45,10 @@ DEFAULT_CHI = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.75, 1.0)
 DEFAULT_R = tuple(10.0 ** (k / 4) for k in range(-4, 9))
 FLAP_CHI = (0.1, 0.3, 0.5, 1.0)
 FLAP_R = tuple(10.0 ** (k / 2) for k in range(-2, 5))
-COLUMNS = ("chi", "r", "status", "alpha", "xi", "v", "power", "power_common", "ustar_f")
+COLUMNS = ("chi", "r", "status", "alpha", "xi", "v", "power", "power_common", "ustar_f", "model")
 FIGURES = ("alpha", "xi", "v", "power", "power_common")
 T_END, T_LONG, WINDOW = 3000.0, 12000.0, 1000.0
+ROM_OPTIONS = ("basis", "basis_at", "cubic")  # options of an lco case that only the reduced model takes
 
 
 def default_grid(mount: str) -> tuple[tuple, tuple]:
@@ -74,10 +82,13 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
         raise InputError(f"--model must be fom or rom, got {model!r}")
     if refine < 0:
         raise InputError(f"--refine must be >= 0 evaluations, got {refine}")
+    if (march or {}).get("basis") is not None:
+        parse_basis(march["basis"])  # a bad name before any case runs
     d_chi, d_r = default_grid(mount)
     chis, rs = _grid(chis or d_chi, "chi"), _grid(rs or d_r, "r")
     out = Path(out)
     common, lco = _common(aero, mount, model, ustar, options, march)
+    full = {**{k: v for k, v in lco.items() if k not in ROM_OPTIONS}, "model": "fom"}
     cells = [(c, r) for c in chis for r in rs]
 
     def campaign(cases: list[Case], where: str, note: str = "") -> dict[tuple, dict]:
@@ -91,16 +102,24 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
     stability = {cell: _stability(boundary[cell], ustar) for cell in cells}
     unstable = [cell for cell in cells if stability[cell] == "unstable"]
     first = campaign(lco_cases(common, lco, unstable, T_END), "lco") if unstable else {}
+    marched_on = {cell: model for cell in unstable}
+    refused = [cell for cell in unstable if model == "rom" and first[cell]["exit_code"] == 2]
+    if refused:
+        first.update(campaign(lco_cases(common, full, refused, T_END), "lco_fom",
+                              " (the cells whose reduced model was refused, on the full model)"))
+        marched_on.update(dict.fromkeys(refused, "fom"))
     # a failed case (a refused basis, a march that broke down) fails again over a longer march
     again = [cell for cell in unstable if _status(first[cell]) in ("growing", "decayed")]
-    long = campaign(lco_cases(common, lco, again, T_LONG), "lco_long") if again else {}
+    long = campaign([case for m, opts in (("rom", lco), ("fom", full)) for case in
+                     lco_cases(common, opts, [cell for cell in again if marched_on[cell] == m], T_LONG)],
+                    "lco_long") if again else {}
     rows = []
     for cell in cells:
         rec = long.get(cell) or first.get(cell)
         status = stability[cell] if rec is None else _status(rec)
         values = rec["result"] if status == "settled" else {}
         rows.append({"chi": cell[0], "r": cell[1], "status": status, **{k: values.get(k) for k in FIGURES},
-                     "ustar_f": (boundary[cell]["result"] or {}).get("ustar_f")})
+                     "ustar_f": (boundary[cell]["result"] or {}).get("ustar_f"), "model": marched_on.get(cell)})
     settled = [r for r in rows if r["status"] == "settled"]
     best = max(settled, key=lambda r: r["power_common"]) if settled else None
     refined = _refine(best, chis, rs, common, lco, out, jobs, refine, store) if best and refine else None
@@ -110,8 +129,9 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
         w.writeheader()
         w.writerows(rows)
     return {"aero": aero, "mount": mount, "model": model, "ustar": ustar, "chi": chis, "r": rs, "rows": rows,
-            "optimum": best, "refined": refined, "counts": {s: sum(r["status"] == s for r in rows) for s in
-                                                             ("stable", "settled", "growing", "decayed", "failed")}}
+            "optimum": best, "refined": refined, "full_model_cells": len(refused),
+            "counts": {s: sum(r["status"] == s for r in rows) for s in ("stable", "settled", "growing", "decayed",
+                                                                        "failed")}}
 
 
 def _common(aero: str, mount: str, model: str, ustar: float, options: dict | None, march: dict | None
@@ -163,7 +183,8 @@ def _status(rec: dict) -> str:
 def _refine(best: dict, chis, rs, common: dict, lco: dict, out: Path, jobs, evaluations: int,
             store) -> dict | None:
     """Nelder-Mead on -power_common over (chi, log10 r) from the best cell, inside the grid's box;
-    every evaluation is a cached lco case of 3000 tau (a cell that does not settle counts as no power)."""
+    every evaluation is a cached lco case of 3000 tau (a cell that does not settle, or whose reduced
+    model is refused, counts as no power: the full model's march is too dear for an evaluation)."""
     from scipy.optimize import minimize
 
     lo = np.array([min(chis), math.log10(min(rs))])
@@ -195,7 +216,8 @@ def _refine(best: dict, chis, rs, common: dict, lco: dict, out: Path, jobs, eval
 
 def plot(result: dict, path: str | Path, contours: dict | None = None) -> Path:
     """The map in the manner of the paper's Figure B: power_common in colour on log r against chi,
-    stable cells blank, unsettled cells crossed, the optimum cell and the refined optimum marked;
+    stable cells blank, unsettled cells crossed, cells of a reduced map marched on the full model
+    ringed, the optimum cell and the refined optimum marked;
     contours (another map's result on the same grid, e.g. strip theory's) as white lines."""
     from .plots import plt
 
@@ -211,6 +233,10 @@ def plot(result: dict, path: str | Path, contours: dict | None = None) -> Path:
     bad = [(r["r"], r["chi"]) for r in result["rows"] if r["status"] in ("growing", "decayed", "failed")]
     if bad:
         ax.plot(*zip(*bad), "x", color="red", ms=9, mew=2, ls="none", label="not settled")
+    full = [(r["r"], r["chi"]) for r in result["rows"] if r["model"] == "fom" and result["model"] == "rom"]
+    if full:
+        ax.plot(*zip(*full), "s", mfc="none", mec="white", ms=11, mew=1.5, ls="none",
+                label="full model (reduced model refused)")
     if result["optimum"]:
         o = result["optimum"]
         ax.plot(o["r"], o["chi"], "*", color="white", mec="black", ms=16, ls="none", label="optimum cell")
@@ -221,7 +247,7 @@ def plot(result: dict, path: str | Path, contours: dict | None = None) -> Path:
     ax.set_ylabel(r"coupling $\chi$")
     ax.set_title(f"power map: {result['aero']} {result['model']}, {result['mount']}, U* = {result['ustar']:g} "
                  "(blank: stable)", fontsize=10)
-    if bad or result["optimum"]:
+    if bad or full or result["optimum"]:
         ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     path = Path(path)

@@ -204,7 +204,9 @@ def map_cases(plan: Plan, aero: str, mount: str) -> tuple[list[Case], list[Case]
 
 def estimate(plan: Plan, names, aeros, jobs: int) -> tuple[float, int, int]:
     """(seconds, cases to run, cases done before) for the plan and the power maps, the maps' limit
-    cycles counted for every cell not done (an upper bound: a stable cell is not marched)."""
+    cycles counted for every cell not done (an upper bound on their number: a stable cell is not
+    marched; not counted: a reduced map's cell whose reduced model is refused, which is marched
+    again on the full model, analysis.powermap)."""
     store, code = plan.out / "cases", code_version()
     cases = list(plan.cases.values())
     if "power" in names:
@@ -235,7 +237,8 @@ def reproduce(aero: str = "all", only=None, out: str | Path = "results/reproduce
     seconds, n_todo, n_done = estimate(plan, names, aeros, n_jobs)
     say(f"reproduce: {', '.join(names)} on {' and '.join(aeros)}: {n_todo} cases to run, {n_done} done before; "
         f"about {duration(seconds)} on {n_jobs} worker{'s' * (n_jobs > 1)} (typical case costs on a 2-core machine"
-        + ("; every power-map cell not done counted as marched, an upper bound)" if "power" in names else ")"))
+        + ("; every power-map cell not done counted as marched, and none refused by the reduced model)"
+           if "power" in names else ")"))
     wall0 = time.perf_counter()
     res = run_cases(list(plan.cases.values()), [], out / "campaign", n_jobs, scheduler=scheduler,
                     store=out / "cases", name="reproduce")

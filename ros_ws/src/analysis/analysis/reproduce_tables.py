@@ -23,7 +23,6 @@ from . import reproduce_figures as figures
 from .campaign import code_version
 from .reproduce import (
     LCO_USTAR,
-    MAP_MODEL,
     MOUNTS,
     PAPER_MESH,
     SPAN_BASES,
@@ -202,7 +201,9 @@ def _power(res: Results, out: Path, aeros) -> list[Path]:
     cell_power = {}
     for (aero, mount), m in res.maps.items():
         for row in m["rows"]:
-            cell_power[(aero, MAP_MODEL[aero], mount, row["chi"], row["r"])] = row["power_common"]
+            # keyed by the model that gave the cell: a reduced map's cell marched on the full model
+            # (its reduced model refused, analysis.powermap) is no reduced value
+            cell_power[(aero, row["model"], mount, row["chi"], row["r"])] = row["power_common"]
     for (mount, chi, k), (p_rom, p_fom, p_diff) in pv.POWER.items():
         r = pm.DEFAULT_R[k + 4]
         anchor = res.lco("euler", "fom", USTAR, mount=mount, chi=chi, r=r) if "euler" in aeros else None
@@ -221,14 +222,16 @@ def _power(res: Results, out: Path, aeros) -> list[Path]:
         best = m["optimum"]
         rows_ = [r for r in m["rows"] if r["status"] != "stable"]
         if best:
-            rows.append({"aero": aero, "model": MAP_MODEL[aero], "mount": mount, "chi": best["chi"], "r": best["r"],
+            rows.append({"aero": aero, "model": best["model"], "mount": mount, "chi": best["chi"], "r": best["r"],
                          "power_common": best["power_common"]})
         paper = pv.OPTIMUM[mount]
-        optima.append((NAMES[aero], MAP_MODEL[aero], mount, f"{len(rows_)} of {len(m['rows'])}",
-                       ", ".join(f"{k} {v}" for k, v in m["counts"].items() if v),
-                       "--" if not best else
-                       f"chi {best['chi']:g}, r {best['r']:.3g}: {fmt(1e5 * best['power_common'])}",
-                       f"chi {paper[0]:g}, r {paper[1]:g}"))
+        statuses = [f"{k} {v}" for k, v in m["counts"].items() if v]
+        if m["full_model_cells"]:
+            statuses.append(f"{m['full_model_cells']} of them on the full model (reduced model refused)")
+        optimum = "--" if not best else f"chi {best['chi']:g}, r {best['r']:.3g}: {fmt(1e5 * best['power_common'])}" + (
+            f" ({best['model']})" if best["model"] != m["model"] else "")
+        optima.append((NAMES[aero], m["model"], mount, f"{len(rows_)} of {len(m['rows'])}", ", ".join(statuses),
+                       optimum, f"chi {paper[0]:g}, r {paper[1]:g}"))
         png = out / f"figure_B_{aero}_{mount}.png"
         contours = res.maps.get(("strip", mount)) if aero == "euler" else None
         files.append(pm.plot(m, png, contours))

@@ -175,8 +175,13 @@ def cmd_powermap(args) -> int:
     png = pm.plot(res, Path(args.out) / "powermap.png", contours)
     res.update(wall_s=time.perf_counter() - wall, csv=str(Path(args.out) / "powermap.csv"), plot=str(png))
     if args.json:
-        return output.emit_json(res)
-    output.powermap_lines(res)
+        output.emit_json(res)
+    else:
+        output.powermap_lines(res)
+    if res["counts"]["failed"]:
+        print(f"aeroharvest: powermap: {res['counts']['failed']} of {len(res['rows'])} cells failed (their error lines "
+              f"in the stages' results.csv under {args.out})", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 from aero_struct.cycles import COMPARED
 
@@ -138,6 +139,9 @@ def powermap_lines(res: dict) -> None:
     print(f"power map ({res['aero']} {res['model']}, {res['mount']}, U* = {res['ustar']:g}): "
           f"{len(res['chi'])} x {len(res['r'])} cells, {c['stable']} stable, {c['settled']} settled, "
           f"{c['growing']} growing, {c['decayed']} decayed, {c['failed']} failed; {res['wall_s']:.1f} s")
+    if res["full_model_cells"]:
+        print(f"  {res['full_model_cells']} cells marched on the full model: their reduced model was refused (the "
+              f"line in {Path(res['csv']).parent / 'lco' / 'results.csv'})")
     for name, o in (("optimum cell", res["optimum"]), ("refined optimum", res["refined"])):
         if o:
             print(f"  {name:<16s} chi {o['chi']:.4g}, r {o['r']:.4g}: power_common {o['power_common']:.6g}")
