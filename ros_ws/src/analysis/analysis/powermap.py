@@ -235,7 +235,7 @@ def plot(result: dict, path: str | Path, contours: dict | None = None) -> Path:
         ax.plot(*zip(*bad), "x", color="red", ms=9, mew=2, ls="none", label="not settled")
     full = [(r["r"], r["chi"]) for r in result["rows"] if r["model"] == "fom" and result["model"] == "rom"]
     if full:
-        ax.plot(*zip(*full), "s", mfc="none", mec="white", ms=11, mew=1.5, ls="none",
+        ax.plot(*zip(*full), "s", mfc="none", mec="magenta", ms=11, mew=2, ls="none",
                 label="full model (reduced model refused)")
     if result["optimum"]:
         o = result["optimum"]
