@@ -108,7 +108,7 @@ def power_map(aero: str, mount: str, model: str = "fom", chis=None, rs=None, ust
         first.update(campaign(lco_cases(common, full, refused, T_END), "lco_fom",
                               " (the cells whose reduced model was refused, on the full model)"))
         marched_on.update(dict.fromkeys(refused, "fom"))
-    # a failed case (a refused basis, a march that broke down) fails again over a longer march
+    # a failed case (a march that broke down, a cell neither model can march) fails again over a longer one
     again = [cell for cell in unstable if _status(first[cell]) in ("growing", "decayed")]
     long = campaign([case for m, opts in (("rom", lco), ("fom", full)) for case in
                      lco_cases(common, opts, [cell for cell in again if marched_on[cell] == m], T_LONG)],
