@@ -139,8 +139,9 @@ def check_forced_poles(L: np.ndarray) -> None:
         z = poles[np.argmax(poles.real)]
         raise ModeSelectionError(
             f"basis 'forced': the forced pair has the growing pole {z.real:+.4f}{z.imag:+.4f}i in the reduced model, a "
-            f"pole of the interpolation that no mode of the full model has; take --basis pairs:1 (the flutter pair "
-            f"alone), or paper where the far field truncates the wake (docs/rom_method.md, section 2)")
+            f"pole of the interpolation that no mode of the full model has; march the full model (--model fom; a "
+            f"reduced power map does so by itself), or take --basis pairs:1 (the flutter pair alone, which can be far "
+            f"off), or paper where the far field truncates the wake (docs/rom_method.md, section 2)")
 
 
 @dataclass(frozen=True)
