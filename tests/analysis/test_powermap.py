@@ -118,7 +118,8 @@ def test_the_command_names_the_cells_marched_on_the_full_model(tmp_path):
                          "--r", "1", "--ustar", "10", "--refine", "0", "--out", str(tmp_path / "o")],
                         capture_output=True, text=True, timeout=300)
     assert ok.returncode == 0, ok.stderr
-    assert "1 settled" in ok.stdout and "1 cells marched on the full model" in ok.stdout, ok.stdout
+    assert "1 settled" in ok.stdout, ok.stdout
+    assert "1 cell marched on the full model: its reduced model was refused" in ok.stdout, ok.stdout
 
 
 @pytest.mark.parametrize("result, status", [
