@@ -247,11 +247,11 @@ def plot(result: dict, path: str | Path, contours: dict | None = None) -> Path:
     ax.set_ylabel(r"coupling $\chi$")
     ax.set_title(f"power map: {result['aero']} {result['model']}, {result['mount']}, U* = {result['ustar']:g} "
                  "(blank: stable)", fontsize=10)
-    if bad or full or result["optimum"]:
-        ax.legend(loc="upper left", fontsize=8)
+    if bad or full or result["optimum"]:  # below the axes: inside, it hid the cells of high chi, where the optima lie
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=4, fontsize=8, frameon=False)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return path
 
