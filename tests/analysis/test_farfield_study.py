@@ -22,3 +22,9 @@ def test_a_radius_off_the_ladder_is_one_line_and_exit_code_2(capsys):
     assert main(["--radii", "40", "30"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error:") and "power of 2" in err[0]
+
+
+def test_a_dissipation_coefficient_not_above_zero_is_one_line_and_exit_code_2(capsys):
+    assert main(["--radii", "40", "--k4", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0] == "error: k4 must be > 0, got 0"

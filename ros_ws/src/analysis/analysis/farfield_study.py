@@ -1,13 +1,15 @@
 """The far-field radius study of the flow model (docs/euler_model.md, Far field).
 
   python -m analysis.farfield_study [--far-field wake|freestream|vortex] [--radii 20 40 80 160 320]
-                                   [--mach 0.1] [--json FILE]
+                                   [--mach 0.1] [--k4 0.015625] [--json FILE]
 
 For each radius R the paper's 96x32 mesh is extended outward with the wall spacing held: first
 cell height 0.0032 b, square outer cells, and four node rings added per doubling of R (96x28 at
 20 b, 96x32 at 40 b, ..., 96x44 at 320 b).  On each it measures the steady lift slope
 dC_L/dalpha at alpha = 0 and the flutter boundary (U*_F, omega_F) of the bare section (no
 transducer), and extrapolates each to R -> infinity by Richardson in 1/R from the two largest radii.
+`--k4` sets the JST fourth-difference coefficient (default 1/64), for the dissipation study at one
+radius (`--radii 40 --k4 K`: the paper's mesh).
 """
 from __future__ import annotations
 
@@ -43,13 +45,14 @@ def richardson(rows: list[dict], key: str) -> float:
     return (b[key] * ha - a[key] * hb) / (ha - hb)
 
 
-def study(radii: list[float], mach: float, far_field: str, progress=print) -> dict:
+def study(radii: list[float], mach: float, far_field: str, progress=print, k4: float = FlowParams.k4) -> dict:
     section = SectionParams()
     rows = []
     labels = [mesh_label(radius) for radius in radii]  # every radius checked before the first runs
+    flow = FlowParams(mach=mach, far_field=far_field, k4=k4)
     for radius, label in zip(radii, labels):
         t0 = time.perf_counter()
-        aero = EulerFlow(section, mesh=label, flow=FlowParams(mach=mach, far_field=far_field))
+        aero = EulerFlow(section, mesh=label, flow=flow)
         res = flutter(aero, section, Transducer("none", 0.0, 1.0))
         if res.ustar_f is None:
             raise InputError(f"no flutter boundary found on {label} in the scan {aero.eigen_analysis().scan[:2]}")
@@ -58,7 +61,7 @@ def study(radii: list[float], mach: float, far_field: str, progress=print) -> di
         rows.append(row)
         progress(f"  R = {radius:5g} b  {label:<28s} dC_L/dalpha {row['lift_slope']:.5f}  U*_F {row['ustar_f']:.5f}"
                  f"  omega_F {row['omega_f']:.5f}  ({row['wall_s']:.0f} s)")
-    out = {"mach": mach, "far_field": far_field, "rows": rows}
+    out = {"mach": mach, "far_field": far_field, "k4": k4, "rows": rows}
     if len(rows) >= 2:
         out["limit"] = {k: richardson(rows, k) for k in ("lift_slope", "ustar_f", "omega_f")}
         lim = out["limit"]
@@ -73,12 +76,14 @@ def main(argv=None) -> int:
                    help=f"reference state of the far-field condition (default {FlowParams().far_field})")
     p.add_argument("--radii", type=float, nargs="+", default=[20.0, 40.0, 80.0, 160.0, 320.0])
     p.add_argument("--mach", type=float, default=0.10)
+    p.add_argument("--k4", type=float, default=FlowParams.k4,
+                   help=f"JST fourth-difference coefficient (default {FlowParams.k4:g})")
     p.add_argument("--json", metavar="FILE", default=None, help="also write the rows and the limit to FILE")
     args = p.parse_args(argv)
     try:
         print(f"far-field radius study, {args.far_field} far field, M = {args.mach:g}, wall spacing "
-              f"{FIRST_HEIGHT:g} b held", flush=True)
-        out = study(args.radii, args.mach, args.far_field, progress=lambda line: print(line, flush=True))
+              f"{FIRST_HEIGHT:g} b held, k4 = {args.k4:g}", flush=True)
+        out = study(args.radii, args.mach, args.far_field, progress=lambda line: print(line, flush=True), k4=args.k4)
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
