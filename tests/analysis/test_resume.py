@@ -90,7 +90,10 @@ def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bi
     assert launcher.returncode == 1, err
     assert ("interrupted" if node == "launcher" else f"{node}: killed by signal SIGKILL") in err, err
     killed = json.loads((run_dir / "run.json").read_text())["end"]["last_window"]
-    assert at <= killed < WINDOWS
+    if node == "recorder":  # the recording ends with its last closed chunk (50 tau: 250 windows) before the kill,
+        assert at - 500 <= killed < WINDOWS, (at, killed)  # itself behind the structure by the recorder's lag
+    else:
+        assert at <= killed < WINDOWS, (at, killed)
 
     out = cosim("--resume", str(run_dir), "--domain-id", str(dom))
     assert out.returncode == 0, out.stderr
