@@ -16,6 +16,7 @@ import pytest
 from lifecycle import BASE_DOMAIN, BIN, node_pid, wait_for, window_reached
 
 from analysis import recording
+from analysis.recording.conventions import CHUNK_SIM_TIME
 
 pytestmark = pytest.mark.ros
 T_END = 600.0  # 3000 windows of strip theory: about 4 s, long enough to kill a node in the middle
@@ -90,10 +91,10 @@ def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bi
     assert launcher.returncode == 1, err
     assert ("interrupted" if node == "launcher" else f"{node}: killed by signal SIGKILL") in err, err
     killed = json.loads((run_dir / "run.json").read_text())["end"]["last_window"]
-    if node == "recorder":  # the recording ends with its last closed chunk (50 tau: 250 windows) before the kill,
-        assert at - 500 <= killed < WINDOWS, (at, killed)  # itself behind the structure by the recorder's lag
-    else:
-        assert at <= killed < WINDOWS, (at, killed)
+    # a killed recorder loses its open chunk (at most CHUNK_SIM_TIME, 250 windows); one chunk more allows
+    # for the recorder's lag behind the structure when the kill lands
+    lost = 2 * round(CHUNK_SIM_TIME / (T_END / WINDOWS)) if node == "recorder" else 0
+    assert at - lost <= killed < WINDOWS, (at, killed)
 
     out = cosim("--resume", str(run_dir), "--domain-id", str(dom))
     assert out.returncode == 0, out.stderr

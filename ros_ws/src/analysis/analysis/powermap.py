@@ -51,6 +51,11 @@ T_END, T_LONG, WINDOW = 3000.0, 12000.0, 1000.0
 ROM_OPTIONS = ("basis", "basis_at", "cubic")  # options of an lco case that only the reduced model takes
 
 
+def full_model_phrase(n: int) -> str:
+    """What a reduced map says of its n cells marched on the full model (the summary and the power table)."""
+    return f"{n} cell{'s' * (n > 1)} marched on the full model: {'their' if n > 1 else 'its'} reduced model was refused"
+
+
 def default_grid(mount: str) -> tuple[tuple, tuple]:
     return (FLAP_CHI, FLAP_R) if mount == "flap" else (DEFAULT_CHI, DEFAULT_R)
 

@@ -227,9 +227,7 @@ def _power(res: Results, out: Path, aeros) -> list[Path]:
         paper = pv.OPTIMUM[mount]
         statuses = [f"{k} {v}" for k, v in m["counts"].items() if v]
         if m["full_model_cells"]:
-            n = m["full_model_cells"]
-            statuses.append(f"{n} cell{'s' * (n > 1)} on the full model ({'their' if n > 1 else 'its'} reduced model "
-                            "refused)")
+            statuses.append(pm.full_model_phrase(m["full_model_cells"]))
         optimum = "--" if not best else f"chi {best['chi']:g}, r {best['r']:.3g}: {fmt(1e5 * best['power_common'])}" + (
             f" ({best['model']})" if best["model"] != m["model"] else "")
         optima.append((NAMES[aero], m["model"], mount, f"{len(rows_)} of {len(m['rows'])}", ", ".join(statuses),

@@ -140,9 +140,10 @@ def powermap_lines(res: dict) -> None:
           f"{len(res['chi'])} x {len(res['r'])} cells, {c['stable']} stable, {c['settled']} settled, "
           f"{c['growing']} growing, {c['decayed']} decayed, {c['failed']} failed; {res['wall_s']:.1f} s")
     if res["full_model_cells"]:
-        n = res["full_model_cells"]
-        print(f"  {n} cell{'s' * (n > 1)} marched on the full model: {'their' if n > 1 else 'its'} reduced model was "
-              f"refused (the line in {Path(res['csv']).parent / 'lco' / 'results.csv'})")
+        from ..powermap import full_model_phrase
+
+        print(f"  {full_model_phrase(res['full_model_cells'])} (the line in "
+              f"{Path(res['csv']).parent / 'lco' / 'results.csv'})")
     for name, o in (("optimum cell", res["optimum"]), ("refined optimum", res["refined"])):
         if o:
             print(f"  {name:<16s} chi {o['chi']:.4g}, r {o['r']:.4g}: power_common {o['power_common']:.6g}")
