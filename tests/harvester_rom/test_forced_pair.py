@@ -4,7 +4,9 @@ response at the pitch angle.  What it must be, exactly: W V = I, the flutter pai
 L, and the reduced transfer function from the spring's force to alpha equal to the full model's at
 sigma = i omega_F with its derivative (two-sided rational interpolation).  What it gives, measured:
 the strip-theory cycle at U* 7 to a few percent in every output, the voltage the paper's basis
-loses a fifth of included."""
+loses a fifth of included.  With the forced pair at the full model's first-harmonic cycle frequency
+instead (basis 'forced:harmonic'), the reduced model's first-harmonic cycle is the full model's,
+exactly, and the marched cycle follows it where the flutter pair's frequency has moved away."""
 import numpy as np
 import pytest
 
@@ -75,3 +77,38 @@ def test_a_growing_forced_pair_is_refused():
     with pytest.raises(InputError, match=r"^basis 'forced': the forced pair has the growing pole \+1\.37"):
         build_rom(AT, 10.0, "forced")
 
+
+
+def test_at_the_first_harmonic_frequency_the_reduced_first_harmonic_cycle_is_the_full_one():
+    """U* 8: the forced pair at the full model's first-harmonic frequency puts x_F = (sigma I - A)^-1
+    b_nl in the span of V, so the reduced response at sigma is the full one and both first-harmonic
+    balances find the same cycle, to brentq's 1e-9 in omega (measured 4e-12 relative at most).  At
+    the flutter pair's frequency (0.0570, against the cycle's 0.0830) they differ: xi by -15 %."""
+    harmonic = build_rom(AT, 8.0, "forced:harmonic")
+    full, reduced = harmonic.first_harmonic()
+    assert harmonic.basis.forced_shift == pytest.approx(1j * full.omega, rel=1e-12)
+    for key, value in full.as_dict().items():
+        assert getattr(reduced, key) == pytest.approx(value, rel=1e-8, abs=1e-8), key
+    full, reduced = build_rom(AT, 8.0, "forced").first_harmonic()
+    assert reduced.xi / full.xi - 1.0 < -0.1
+
+
+def test_the_forced_pair_at_the_first_harmonic_frequency_carries_the_cycle_at_u8():
+    """U* 8, BDF2 dt 0.2 on both models, cycle of the last 1000 tau.  Measured: alpha +0.40 %,
+    xi +1.06 %, v -3.39 %, <p> -1.53 %; the forced pair at the flutter pair's frequency: +1.00,
+    -12.00, +3.54, +17.76 %."""
+    f = run_lco(AT(8.0), "bdf2", 0.2).measure
+    errors = {}
+    for basis in ("forced:harmonic", "forced"):
+        r = rom_lco(build_rom(AT, 8.0, basis), "bdf2", 0.2).measure
+        assert r.status == f.status == "settled"
+        errors[basis] = {k: getattr(r, k) / getattr(f, k) - 1.0 for k in ("alpha", "xi", "v", "power")}
+    e = errors["forced:harmonic"]
+    assert abs(e["alpha"]) < 0.01 and abs(e["xi"]) < 0.02 and abs(e["v"]) < 0.05 and abs(e["power"]) < 0.03
+    assert errors["forced"]["xi"] < -0.1 and errors["forced"]["power"] > 0.15
+
+
+def test_no_first_harmonic_cycle_below_the_boundary_is_refused():
+    """U* 6 lies below strip theory's boundary 6.3246: no cycle, so no frequency for the forced pair."""
+    with pytest.raises(InputError, match="^no first-harmonic cycle"):
+        build_rom(AT, 6.0, "forced:harmonic")

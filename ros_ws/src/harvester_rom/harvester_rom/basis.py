@@ -16,8 +16,9 @@ the basis can represent of it, the best any reduced model on this basis could do
 The forced pair (``with_forced_pair``; the basis ``forced``, docs/rom_method.md, section 2) is not a
 mode: it is the coupled system's response to the cubic spring's force at the flutter frequency,
 tested by the adjoint's response at the pitch angle, the one state the spring depends on. With
-A the coupled Jacobian at the equilibrium, b_nl the spring's column and sigma = i omega_F
-(omega_F = Im lambda of the retained flutter pair),
+A the coupled Jacobian at the equilibrium, b_nl the spring's column and sigma = i omega, omega the
+retained flutter pair's frequency Im lambda (the basis ``forced``) or the full model's first-harmonic
+cycle frequency (``forced:harmonic``, harmonic.py),
 
     x_F = (A - sigma I)^-1 b_nl,      y_F = (A - sigma I)^-H e_alpha,
 
@@ -26,7 +27,10 @@ Im y_F join W, and W is made biorthonormal to V, W <- (W V)^-1 W, which leaves t
 as they are. The reduced transfer function from the spring's force to alpha then equals the full
 model's at sigma with its derivative (two-sided rational interpolation): the part of the cycle's
 shape that every other mode of the full model carries, in two states, where an eigenvector pair
-must be found among the modes (the flow model's wake far field has none to offer).
+must be found among the modes (the flow model's wake far field has none to offer). Since x_F lies
+in the span of V, the whole reduced response V (sigma I - L)^-1 W b_nl equals the full model's x_F
+at sigma, so at the first-harmonic frequency the reduced model's first-harmonic cycle is the full
+model's, in every output (harmonic.py; docs/rom_method.md, section 2).
 
 The forced pair's two poles in L are those of a Pade-type approximant of what the other modes
 contribute, and nothing makes them stable: where one grows (strip theory, plunge chi 0.2 r 1: at
@@ -106,8 +110,9 @@ def make_basis(system: CoupledSystem, eig: Eigenpairs, retained: list[tuple[str,
                  modes=tuple(retained), labels=tuple(labels), eig=eig)
 
 
-def with_forced_pair(system: CoupledSystem, basis: Basis, shifted_solver=None) -> Basis:
-    """basis (its first pair the flutter pair) with the forced pair at sigma = i omega_F (module doc):
+def with_forced_pair(system: CoupledSystem, basis: Basis, shifted_solver=None, omega: float | None = None) -> Basis:
+    """basis (its first pair the flutter pair) with the forced pair at sigma = i omega (module doc;
+    default omega: the flutter pair's Im lambda):
     two complex shifted solves of the full model, one of them adjoint, both of right-hand sides that
     vanish in the aerodynamic states, by shifted_solver(system, sigma) (default
     AeroModel.shifted_solver, one factorisation; the flow model's eigensolver offers its
@@ -115,7 +120,7 @@ def with_forced_pair(system: CoupledSystem, basis: Basis, shifted_solver=None) -
     The new columns are scaled to the flutter columns' structural size, so that the four
     coordinates are of one size (unscaled, on 96x32 the reduced march's Newton failed at its first
     step)."""
-    sigma = 1j * basis.modes[0][1].eigenvalue.imag
+    sigma = 1j * (basis.modes[0][1].eigenvalue.imag if omega is None else omega)
     shifted = (shifted_solver or system.aero.shifted_solver)(system, sigma)
     x = shifted.solve(system.b_nl)
     e_alpha = np.zeros(system.n)

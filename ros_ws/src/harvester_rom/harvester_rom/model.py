@@ -210,7 +210,12 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
                 raise
     b = make_basis(construction, eig, retained)
     if "forced" in added:
-        b = with_forced_pair(construction, b, getattr(eigensolver, "structural_shifted", None))
+        shifted = getattr(eigensolver, "structural_shifted", None)
+        omega = None  # the flutter pair's frequency
+        if "harmonic" in added:  # the full model's first-harmonic cycle at the construction velocity
+            omega = first_harmonic(construction, full_response(construction, shifted),
+                                   b.modes[0][1].eigenvalue.imag).omega
+        b = with_forced_pair(construction, b, shifted, omega)
     t_eig = time.perf_counter() - t_eig
     L = reduced_linear(system, b)
     if "forced" in added:  # its poles at the construction velocity: L itself where that is the march's

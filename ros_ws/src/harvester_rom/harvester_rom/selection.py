@@ -37,6 +37,9 @@ the *eligible* pairs are the structural, not flap-dominated pairs with Im lambda
     forced       the flutter pair and the forced pair, the system's response to the cubic spring at
                  the flutter frequency (not a mode: basis.with_forced_pair); it needs no second
                  eligible pair, so it is defined where the paper's is not
+    forced:harmonic  the same with the forced pair at the full model's first-harmonic cycle
+                 frequency (harmonic.py) instead of the flutter pair's: the reduced model's first-
+                 harmonic cycle is then the full model's; about twenty more shifted solves
 
 A retained mode whose far-field participation exceeds far_field_max is refused (ModeSelectionError):
 it is a mode of the boundary, not of the section.  The flow model's wake far field has a family of
@@ -57,7 +60,7 @@ from aero_struct.section import FREEDOMS
 from .eigen import Eigenpairs
 from .shape import eigenvector_shape
 
-BASES = ("auto", "paper", "+flap", "+electrical", "+lag", "+all", "pairs:N", "forced")
+BASES = ("auto", "paper", "+flap", "+electrical", "+lag", "+all", "pairs:N", "forced", "forced:harmonic")
 
 
 class ModeSelectionError(InputError):
@@ -213,9 +216,9 @@ def default_basis(aero) -> str:
 def parse_basis(name: str) -> tuple[int, tuple[str, ...]]:
     """(number of eligible pairs, added roles) of a basis name (module doc)."""
     added = {"paper": (), "+flap": ("flap",), "+electrical": ("electrical",), "+lag": ("lag",),
-             "+all": ("flap", "electrical", "lag"), "forced": ("forced",)}
+             "+all": ("flap", "electrical", "lag"), "forced": ("forced",), "forced:harmonic": ("forced", "harmonic")}
     if name in added:
-        return (1 if name == "forced" else 2), added[name]
+        return (1 if "forced" in added[name] else 2), added[name]
     if name.startswith("pairs:"):
         try:
             n = int(name[6:])

@@ -67,7 +67,8 @@ def rom_table(out: dict, model: str, basis: str, ustar: float) -> None:
         print(f"  {mode['role']:<12s} {eigenvalue(z):<26s} {mode['type']:<5s} {sh['plunge']:.3f}   {sh['pitch']:.3f}"
               f"   {sh['flap']:.3f}")
     if out.get("forced_shift") is not None:
-        print(f"  {'forced':<12s} the response to the cubic spring at i {out['forced_shift']:.6f} (not a mode)")
+        at = " (the full model's first-harmonic cycle frequency)" if out.get("basis") == "forced:harmonic" else ""
+        print(f"  {'forced':<12s} the response to the cubic spring at i {out['forced_shift']:.6f}{at} (not a mode)")
     if "first_harmonic" in out:
         h = out["first_harmonic"]
         print("  first-harmonic cycle of the cubic spring (no march); the basis's difference in percent")

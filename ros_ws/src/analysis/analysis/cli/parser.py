@@ -72,7 +72,8 @@ def _common(p: argparse.ArgumentParser, ustar: bool, lco: bool = False) -> None:
 
 def _basis_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--basis", default="auto", help="reduced basis: auto (default: paper, or forced on the flow model's "
-                   "wake far field), paper, +flap, +electrical, +lag, +all, pairs:N, forced (docs/rom_method.md)")
+                   "wake far field), paper, +flap, +electrical, +lag, +all, pairs:N, forced, forced:harmonic "
+                   "(docs/rom_method.md)")
     p.add_argument("--basis-at", type=finite, default=None, metavar="U0",
                    help="U* of the eigenvectors (default: the march velocity); operators at the march U*")
 

@@ -61,7 +61,7 @@ class RomConfig(CaseConfig):
         "aero": ("aerodynamic model of the reduced model's construction: strip or euler", None),
         **FLOW_MODEL,
         "basis": ("reduced basis: auto (paper, or forced on the wake far field), paper, +flap, +electrical, +lag, "
-                  "+all, pairs:N or forced", None),
+                  "+all, pairs:N, forced or forced:harmonic", None),
         "basis_at": ("U* of the basis's eigenvectors (default the run's)", REAL),
         "mode": ("twin mode: free or assimilate", None),
         "every": ("assimilate: windows between re-projections of the measured state", COUNT),
