@@ -82,11 +82,13 @@ def test_a_growing_forced_pair_is_refused():
 def test_at_the_first_harmonic_frequency_the_reduced_first_harmonic_cycle_is_the_full_one():
     """U* 8: the forced pair at the full model's first-harmonic frequency puts x_F = (sigma I - A)^-1
     b_nl in the span of V, so the reduced response at sigma is the full one and both first-harmonic
-    balances find the same cycle, to brentq's 1e-9 in omega (measured 4e-12 relative at most).  At
-    the flutter pair's frequency (0.0570, against the cycle's 0.0830) they differ: xi by -15 %."""
+    balances find the same cycle.  The frequency comes from the fixed point on the reduced model
+    (model.forced_at_harmonic, 4 steps here), the full model's from the scan of its own response:
+    they agree to the fixed point's and brentq's 1e-9 (measured 1.3e-12), the cycles to 4e-12
+    relative.  At the flutter pair's frequency (0.0570, against the cycle's 0.0830) xi differs by -15 %."""
     harmonic = build_rom(AT, 8.0, "forced:harmonic")
     full, reduced = harmonic.first_harmonic()
-    assert harmonic.basis.forced_shift == pytest.approx(1j * full.omega, rel=1e-12)
+    assert harmonic.basis.forced_shift.imag == pytest.approx(full.omega, rel=2e-9)
     for key, value in full.as_dict().items():
         assert getattr(reduced, key) == pytest.approx(value, rel=1e-8, abs=1e-8), key
     full, reduced = build_rom(AT, 8.0, "forced").first_harmonic()

@@ -321,15 +321,17 @@ def test_the_forced_basis_on_the_wake_far_field(wake32):
 
 def test_the_forced_pair_at_the_first_harmonic_frequency_on_the_wake_far_field(wake32):
     """basis 'forced:harmonic': the forced pair at the full model's first-harmonic cycle frequency,
-    found on the continuation's centres (the eigensolver's structural_shifted).  That frequency
-    equals the one the factorised solves give (rom.first_harmonic, AeroModel.shifted_solver), and at
-    it the reduced model's first-harmonic cycle is the full one: measured on 32x10, U* 7, 1.2e-11
-    relative or less in every output, against xi -0.26 %, <p> +0.64 % on the basis 'forced' (whose
-    shift, the flutter pair's 0.0780, lies 3 % below the cycle's 0.0805 on this coarse mesh)."""
+    by the fixed point on the reduced model (3 steps here), its solves on the continuation's centres
+    (the eigensolver's structural_shifted).  That frequency equals the one the scan of the full
+    model's response on factorised solves gives (rom.first_harmonic, AeroModel.shifted_solver;
+    measured 4.5e-12 relative), and at it the reduced model's first-harmonic cycle is the full one:
+    measured on 32x10, U* 7, 1.1e-11 relative or less in every output, against xi -0.26 %, <p>
+    +0.64 % on the basis 'forced' (whose shift, the flutter pair's 0.0780, lies 3 % below the
+    cycle's 0.0805 on this coarse mesh)."""
     at = lambda u: CoupledSystem(SEC, TR, wake32, u)  # noqa: E731
     rom = build_rom(at, 7.0, "forced:harmonic")
     full, reduced = rom.first_harmonic()
-    assert rom.basis.forced_shift.imag == pytest.approx(full.omega, rel=1e-8)
+    assert rom.basis.forced_shift.imag == pytest.approx(full.omega, rel=2e-9)
     for key, value in full.as_dict().items():
         assert getattr(reduced, key) == pytest.approx(value, rel=1e-7, abs=1e-7), key
     full, reduced = build_rom(at, 7.0, "forced").first_harmonic()

@@ -107,10 +107,10 @@ def first_harmonic(system: CoupledSystem, response, omega_flutter: float) -> Har
             if X[1].real > 0.0:
                 roots.append((abs(w - omega_flutter), w, X))
     if not roots:
-        raise HarmonicBalanceError(f"no first-harmonic cycle for omega in [{grid[0]:.4g}, {grid[-1]:.4g}], {lo:g} to "
-                                   f"{hi:g} times the flutter pair's frequency (below the flutter boundary, a softening "
-                                   f"spring, or far above the boundary, where that frequency has fallen away from the "
-                                   f"cycle's)")
+        raise HarmonicBalanceError(f"no first-harmonic cycle for omega in [{grid[0]:.4g}, {grid[-1]:.4g}], {lo:g} "
+                                   f"to {hi:g} times the flutter pair's frequency (below the flutter boundary, a "
+                                   f"softening spring, or far above the boundary, where that frequency has fallen "
+                                   f"away from the cycle's)")
     _, w, X = min(roots, key=lambda r: r[0])
     gr = float(X[1].real)
     a = math.sqrt(4.0 / (3.0 * gr))

@@ -32,7 +32,7 @@ from . import compiled
 from .basis import Basis, Outputs, check_forced_poles, make_basis, outputs, with_forced_pair
 from .eigen import Eigensolver, eigenpairs
 from .harmonic import CubicTerms, Harmonic, cubic_terms, first_harmonic, full_response, reduced_response
-from .selection import FewPairsError, SelectionParams, classify, default_basis, parse_basis, select
+from .selection import FewPairsError, ModeSelectionError, SelectionParams, classify, default_basis, parse_basis, select
 from .tensors import DifferenceParams, power_sums, reduced_tensors, spring_tensor
 
 #: What the reduced cubic holds: "residual", the directional differences of F (the paper's method),
@@ -169,6 +169,30 @@ class ReducedModel:
         }
 
 
+#: forced_at_harmonic: the fixed point's relative tolerance in omega and its most iterations
+HARMONIC_TOL, HARMONIC_ITERATIONS = 1e-9, 12
+
+
+def forced_at_harmonic(system: CoupledSystem, basis: Basis, shifted_solver=None) -> Basis:
+    """basis with the forced pair at the full model's first-harmonic cycle frequency omega_h (the basis
+    'forced:harmonic'; docs/rom_method.md, section 2), by a fixed point on the reduced model alone:
+    the forced pair at omega_k makes the reduced response equal the full one at omega_k with its slope,
+    so the reduced model's first-harmonic frequency omega_{k+1} (harmonic.first_harmonic on the 4 x 4
+    reduced response: no solve of the full model) is a Newton-like step towards omega_h, and at the
+    fixed point the reduced frequency is the full model's. Each step costs the forced pair's two
+    shifted solves at omega_k; a scan of the full model's response would cost about twenty."""
+    omega_pair = basis.modes[0][1].eigenvalue.imag
+    omega = omega_pair
+    for _ in range(HARMONIC_ITERATIONS):
+        forced = with_forced_pair(system, basis, shifted_solver, omega)
+        reduced = first_harmonic(system, reduced_response(system, forced, reduced_linear(system, forced)), omega_pair)
+        if abs(reduced.omega - omega) <= HARMONIC_TOL * omega:
+            return forced
+        omega = reduced.omega
+    raise ModeSelectionError(f"basis 'forced:harmonic': the forced pair's frequency did not settle in "
+                             f"{HARMONIC_ITERATIONS} steps (last {omega:.6g}); take --basis forced")
+
+
 def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: str = "auto",
               basis_at: float | None = None, *, eigensolver: Eigensolver | None = None,
               selection: SelectionParams = SelectionParams(), differences: DifferenceParams = DifferenceParams(),
@@ -211,11 +235,7 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     b = make_basis(construction, eig, retained)
     if "forced" in added:
         shifted = getattr(eigensolver, "structural_shifted", None)
-        omega = None  # the flutter pair's frequency
-        if "harmonic" in added:  # the full model's first-harmonic cycle at the construction velocity
-            omega = first_harmonic(construction, full_response(construction, shifted),
-                                   b.modes[0][1].eigenvalue.imag).omega
-        b = with_forced_pair(construction, b, shifted, omega)
+        b = (forced_at_harmonic if "harmonic" in added else with_forced_pair)(construction, b, shifted)
     t_eig = time.perf_counter() - t_eig
     L = reduced_linear(system, b)
     if "forced" in added:  # its poles at the construction velocity: L itself where that is the march's

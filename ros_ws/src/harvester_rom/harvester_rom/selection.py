@@ -39,7 +39,8 @@ the *eligible* pairs are the structural, not flap-dominated pairs with Im lambda
                  eligible pair, so it is defined where the paper's is not
     forced:harmonic  the same with the forced pair at the full model's first-harmonic cycle
                  frequency (harmonic.py) instead of the flutter pair's: the reduced model's first-
-                 harmonic cycle is then the full model's; about twenty more shifted solves
+                 harmonic cycle is then the full model's (a fixed point of a few forced pairs:
+                 model.forced_at_harmonic)
 
 A retained mode whose far-field participation exceeds far_field_max is refused (ModeSelectionError):
 it is a mode of the boundary, not of the section.  The flow model's wake far field has a family of
