@@ -89,10 +89,9 @@ def test_at_the_first_harmonic_frequency_the_reduced_first_harmonic_cycle_is_the
     harmonic = build_rom(AT, 8.0, "forced:harmonic")
     full, reduced = harmonic.first_harmonic()
     assert harmonic.basis.forced_shift.imag == pytest.approx(full.omega, rel=2e-9)
-    for key, value in full.as_dict().items():
-        assert getattr(reduced, key) == pytest.approx(value, rel=1e-8, abs=1e-8), key
+    assert max(map(abs, reduced.errors_pct(full).values())) < 1e-6  # percent (the phase: degrees)
     full, reduced = build_rom(AT, 8.0, "forced").first_harmonic()
-    assert reduced.xi / full.xi - 1.0 < -0.1
+    assert reduced.errors_pct(full)["xi"] < -10.0
 
 
 def test_the_forced_pair_at_the_first_harmonic_frequency_carries_the_cycle_at_u8():

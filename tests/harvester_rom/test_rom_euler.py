@@ -332,10 +332,9 @@ def test_the_forced_pair_at_the_first_harmonic_frequency_on_the_wake_far_field(w
     rom = build_rom(at, 7.0, "forced:harmonic")
     full, reduced = rom.first_harmonic()
     assert rom.basis.forced_shift.imag == pytest.approx(full.omega, rel=2e-9)
-    for key, value in full.as_dict().items():
-        assert getattr(reduced, key) == pytest.approx(value, rel=1e-7, abs=1e-7), key
+    assert max(map(abs, reduced.errors_pct(full).values())) < 1e-5  # percent (the phase: degrees)
     full, reduced = build_rom(at, 7.0, "forced").first_harmonic()
-    assert reduced.xi / full.xi - 1.0 < -1e-3
+    assert reduced.errors_pct(full)["xi"] < -0.1
 
 
 def test_a_growing_forced_pair_is_refused():
