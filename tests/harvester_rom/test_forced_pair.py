@@ -113,3 +113,11 @@ def test_no_first_harmonic_cycle_below_the_boundary_is_refused():
     """U* 6 lies below strip theory's boundary 6.3246: no cycle, so no frequency for the forced pair."""
     with pytest.raises(InputError, match="^no first-harmonic cycle"):
         build_rom(AT, 6.0, "forced:harmonic")
+
+
+def test_the_frequency_does_not_cure_a_growing_forced_pole():
+    """Strip theory, pitch chi 1 r 1 at U* 7: the forced pair's pole grows at the flutter pair's
+    frequency (+0.0464) and at the cycle's (+0.0452, measured); refused in one line naming the basis."""
+    at = system_factory("strip", SectionParams(), Transducer("pitch", 1.0, 1.0))
+    with pytest.raises(InputError, match=r"^basis 'forced:harmonic': the forced pair has the growing pole \+0\.045"):
+        build_rom(at, 7.0, "forced:harmonic")

@@ -136,14 +136,15 @@ def with_forced_pair(system: CoupledSystem, basis: Basis, shifted_solver=None, o
                  eig=basis.eig, forced_shift=complex(sigma))
 
 
-def check_forced_poles(L: np.ndarray) -> None:
+def check_forced_poles(L: np.ndarray, name: str = "forced") -> None:
     """Refuse a forced pair with a growing pole (module doc), L = W A V at the construction velocity:
-    block triangular, since W's flutter rows are psi's, so the forced pair's poles are its last block's."""
+    block triangular, since W's flutter rows are psi's, so the forced pair's poles are its last block's;
+    name: the basis's, for the message."""
     poles = np.linalg.eigvals(L[2:, 2:])
     if poles.real.max() > 0.0:
         z = poles[np.argmax(poles.real)]
         raise ModeSelectionError(
-            f"basis 'forced': the forced pair has the growing pole {z.real:+.4f}{z.imag:+.4f}i in the reduced model, a "
+            f"basis {name!r}: the forced pair has the growing pole {z.real:+.4f}{z.imag:+.4f}i in the reduced model, a "
             f"pole of the interpolation that no mode of the full model has; march the full model (--model fom; a "
             f"reduced power map does so by itself), or take --basis pairs:1 (the flutter pair alone, which can be far "
             f"off), or paper where the far field truncates the wake (docs/rom_method.md, section 2)")

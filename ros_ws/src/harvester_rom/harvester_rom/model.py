@@ -239,7 +239,7 @@ def build_rom(system_at: Callable[[float], CoupledSystem], ustar: float, basis: 
     t_eig = time.perf_counter() - t_eig
     L = reduced_linear(system, b)
     if "forced" in added:  # its poles at the construction velocity: L itself where that is the march's
-        check_forced_poles(L if construction is system else reduced_linear(construction, b))
+        check_forced_poles(L if construction is system else reduced_linear(construction, b), basis)
     t_ten = time.perf_counter()
     if cubic == "spring":
         B_r, C_r, evals = np.zeros((b.m,) * 3), spring_tensor(system.b_nl, b.V, b.W), 0
