@@ -369,3 +369,22 @@ def test_the_forced_basis_on_the_paper_mesh():
     assert abs(r.power / f.power - 1.0) < 0.06
     assert abs(r.period / f.period - 1.0) < 0.02
     assert abs(r.phase_xi_alpha_deg - f.phase_xi_alpha_deg) < 5.0
+
+
+@pytest.mark.slow  # the paper mesh: one 3000-tau flow march at U* 8 (3 to 6 minutes) and the ROM build
+def test_the_forced_pair_at_the_first_harmonic_frequency_on_the_paper_mesh():
+    """96x32 with the default (wake) far field, U* 8, plunge, chi 0.2, r 1, beta 100, BDF2 dt 0.2 on
+    both models, the basis 'forced:harmonic' built at 8: the reduced cycle against the full one.
+    Measured: alpha +1.31, xi +2.47, v -5.71, <p> -4.54, period +2.05 %, phase +5.0 deg, where the
+    basis 'forced' gives +1.8, -11.4, +1.4, +16.5 % (docs/flow_rom_study.md)."""
+    from analysis.runs import rom_lco, run_lco
+
+    fl = EulerFlow(SEC, mach=0.10, mesh="96x32")
+    at = lambda u: CoupledSystem(SEC, TR, fl, u)  # noqa: E731
+    f = run_lco(at(8.0), "bdf2", 0.2).measure
+    r = rom_lco(build_rom(at, 8.0, "forced:harmonic"), "bdf2", 0.2).measure
+    assert f.status == r.status == "settled"
+    assert abs(r.alpha / f.alpha - 1.0) < 0.03
+    assert abs(r.xi / f.xi - 1.0) < 0.05
+    assert abs(r.v / f.v - 1.0) < 0.08
+    assert abs(r.power / f.power - 1.0) < 0.07
