@@ -70,13 +70,10 @@ class Harmonic:
         return differences(self.as_dict(), ref.as_dict())
 
 
-def full_response(system: CoupledSystem, shifted_solver=None):
-    """omega -> X(omega) = (i omega I - A)^-1 b_nl of the full model, by shifted_solver(system, sigma)
-    (default AeroModel.shifted_solver; b_nl vanishes in the aerodynamic states, so the flow model's
-    eigensolver's structural_shifted serves it too, on the continuation's centres)."""
+def full_response(system: CoupledSystem):
+    """omega -> X(omega) = (i omega I - A)^-1 b_nl of the full model."""
     b = system.b_nl.astype(complex)
-    shifted = shifted_solver or system.aero.shifted_solver
-    return lambda omega: -shifted(system, 1j * omega).solve(b)
+    return lambda omega: -system.aero.shifted_solver(system, 1j * omega).solve(b)
 
 
 def reduced_response(system: CoupledSystem, basis: Basis, L: np.ndarray):
