@@ -40,15 +40,38 @@ def run_pids(run_dir: Path) -> list[int]:
     return [int(p) for p in out.stdout.split() if int(p) != os.getpid()]
 
 
+def still_up(run_dir: Path) -> str:
+    """The processes of the run still up, each with its state and the last lines of its node's log:
+    what a failed wait for their end names."""
+    names = {}
+    try:
+        names = {n["pid"]: name for name, n in json.loads((run_dir / "run.json").read_text())["nodes"].items()}
+    except (OSError, ValueError, KeyError):
+        pass
+    lines = []
+    for pid in run_pids(run_dir):
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+            wchan = Path(f"/proc/{pid}/wchan").read_text()
+        except OSError:
+            continue
+        name = names.get(pid, "?")
+        log = run_dir / "logs" / f"{name}.log"
+        tail = log.read_text().strip().splitlines()[-3:] if log.is_file() else []
+        lines.append(f"{name} (pid {pid}, state {state}, wchan {wchan}): {tail}")
+    return "; ".join(lines) or "none"
+
+
 def node_pid(run_dir: Path, name: str) -> int:
     return json.loads((run_dir / "run.json").read_text())["nodes"][name]["pid"]
 
 
-def wait_for(predicate, timeout: float, what: str, step: float = 0.02) -> float:
-    """Seconds until predicate() held; AssertionError(what) after timeout."""
+def wait_for(predicate, timeout: float, what, step: float = 0.02) -> float:
+    """Seconds until predicate() held; AssertionError(what) after timeout (what: a string, or a
+    callable giving it then)."""
     t0 = time.monotonic()
     while not predicate():
-        assert time.monotonic() - t0 < timeout, f"{what} within {timeout:g} s"
+        assert time.monotonic() - t0 < timeout, f"{what() if callable(what) else what} within {timeout:g} s"
         time.sleep(step)
     return time.monotonic() - t0
 

@@ -9,7 +9,7 @@ import subprocess
 import time
 
 import pytest
-from lifecycle import BASE_DOMAIN, BIN, check_run_folder, node_pid, run_pids, wait_for, window_reached
+from lifecycle import BASE_DOMAIN, BIN, check_run_folder, node_pid, run_pids, still_up, wait_for, window_reached
 
 from aero_struct.nodes.runfolder import shm_names
 from aero_struct.nodes.structure_node import RECORDER_LAG
@@ -44,7 +44,7 @@ def test_a_killed_launcher_stops_every_node_and_the_run_folder_says_how_it_ended
         wait_for(lambda: window_reached(run_dir, 500 + RECORDER_LAG), 120, f"window {500 + RECORDER_LAG}")
         proc.send_signal(signal.SIGKILL)
         proc.wait(30)
-        took = wait_for(lambda: not run_pids(run_dir), 2 * PEER, "every node gone")
+        took = wait_for(lambda: not run_pids(run_dir), 2 * PEER, lambda: f"every node gone (up: {still_up(run_dir)})")
     finally:
         for pid in run_pids(run_dir):
             os.kill(pid, signal.SIGKILL)
@@ -95,7 +95,8 @@ def test_a_detached_run_is_followed_with_status_and_ended_with_stop(tmp_path):
         st = json.loads(stop.stdout)
         assert st["status"] == "interrupted" and st["cause"] == "the launcher received SIGTERM"
         assert not st["launcher"]["alive"] and not any(n["alive"] for n in st["nodes"].values())
-        wait_for(lambda: not run_pids(run_dir), 2 * PEER, "every process of the run gone")
+        wait_for(lambda: not run_pids(run_dir), 2 * PEER,
+                 lambda: f"every process of the run gone (up: {still_up(run_dir)})")
     finally:
         for pid in run_pids(run_dir):
             os.kill(pid, signal.SIGKILL)

@@ -121,3 +121,15 @@ def test_the_frequency_does_not_cure_a_growing_forced_pole():
     at = system_factory("strip", SectionParams(), Transducer("pitch", 1.0, 1.0))
     with pytest.raises(InputError, match=r"^basis 'forced:harmonic': the forced pair has the growing pole \+0\.045"):
         build_rom(at, 7.0, "forced:harmonic")
+
+
+def test_a_frequency_that_does_not_settle_is_refused(monkeypatch):
+    """U* 8 takes 4 steps of the fixed point (the test above); allowed 2, the basis is refused in
+    one line that names the last frequency and the basis to take instead, not built on an
+    unsettled shift."""
+    import harvester_rom.model as model
+
+    monkeypatch.setattr(model, "HARMONIC_ITERATIONS", 2)
+    with pytest.raises(InputError, match=r"^basis 'forced:harmonic': the forced pair's frequency did not settle "
+                                         r"in 2 steps \(last 0\.08\d+\); take --basis forced$"):
+        build_rom(AT, 8.0, "forced:harmonic")
