@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: the distributed co-simulation at the paper's construction point (strip theory,
-# U* = 7.0, plunge mounting, chi = 0.2, r = 1.0, 3000 tau, implicit coupling with IQN-ILS) with the
+# U* = 7.0, plunge mounting, chi = 0.2, r = 1.0, 3000 tau, implicit coupling by interface Newton) with the
 # live twin: structure_node, flow_node, rom_node (the reduced model, free) and the recorder as
 # separate ROS 2 processes, recorded to MCAP in results/demo_cosim/bag.  Then, from the recording
 # alone, the report (cycle, power, coupling; results/demo_cosim/report.png) and the twin against
