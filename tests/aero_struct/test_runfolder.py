@@ -1,25 +1,29 @@
 """Rung 6 without ROS: the run folder the launcher and the nodes share (aero_struct.nodes.runfolder):
 the owner watch, process identity, each node's end, the last node standing writing run.json, and
-the removal of the shared-memory files of ended processes."""
+the removal of the shared-memory files of ended processes, and a node's own limit on its teardown
+with the cleaner it leaves behind."""
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
 
 import pytest
 
+from aero_struct.nodes import shmclean
 from aero_struct.nodes.runfolder import (
+    OWN_TEARDOWN_S,
     PROGRESS_JSON,
     RUN_JSON,
     Owner,
     ProcessId,
     RunSession,
-    clean_shared_memory,
     finish_orphaned,
     node_ends,
     write_json,
 )
+from aero_struct.nodes.shmclean import clean_shared_memory
 from aero_struct.nodes.window import Stopped
 
 
@@ -160,3 +164,64 @@ def test_only_the_unused_shared_memory_files_new_since_the_start_are_removed(tmp
     assert removed == sorted(dead + port + port_no_lock)
     assert sorted(os.listdir(tmp_path)) == sorted([*old, *live, *mapped, *other])
     assert clean_shared_memory(old, tmp_path, settle_s=0.01) == sorted(mapped + live)  # their processes ended
+
+
+def test_a_node_whose_teardown_hangs_ends_itself_at_its_own_limit():
+    """RunSession.limit_teardown: SIGALRM, by its default action, OWN_TEARDOWN_S after it was armed,
+    whatever the process does (here a sleep with SIGINT and SIGTERM ignored, as a stuck teardown)."""
+    owner = _child()
+    code = ("import signal, time; from aero_struct.nodes.runfolder import RunSession; "
+            f"RunSession('flow_node', None, {owner.pid}).limit_teardown(); "
+            "[signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)]; "
+            "print('armed', flush=True); time.sleep(600)")
+    p = _child(code)
+    try:
+        assert p.stdout.readline().strip() == "armed"
+        t0 = time.monotonic()
+        p.wait(timeout=OWN_TEARDOWN_S + 30)
+        lived = time.monotonic() - t0
+    finally:
+        p.kill()
+        owner.kill()
+    assert p.returncode == -signal.SIGALRM
+    assert OWN_TEARDOWN_S - 0.5 < lived < OWN_TEARDOWN_S + 5.0, lived
+
+
+def _cleaner(node: subprocess.Popen, owner: subprocess.Popen, shm_dir, before=()) -> subprocess.Popen:
+    """shmclean.py as a node starts it (pidfds of the node and of its launcher passed down)."""
+    fds = os.pidfd_open(node.pid), os.pidfd_open(owner.pid)
+    try:
+        c = subprocess.Popen([sys.executable, "-I", "-S", shmclean.__file__, "--node-fd", str(fds[0]),
+                              "--owner-fd", str(fds[1]), "--wait", "60", "--shm-dir", str(shm_dir)],
+                             stdin=subprocess.PIPE, text=True, pass_fds=fds)
+        c.stdin.write(json.dumps(sorted(before)))
+        c.stdin.close()
+        return c
+    finally:
+        for fd in fds:
+            os.close(fd)
+
+
+def test_the_cleaner_waits_for_its_node_and_removes_the_files_only_once_the_launcher_is_gone(tmp_path):
+    dead = ["fastdds_0123456789abcdef", "fastdds_0123456789abcdef_el", "fastdds_port7415", "fastdds_port7415_el"]
+    old = ["fastdds_00000000000000aa"]  # there before the node started: kept
+    for name in dead + old:
+        (tmp_path / name).write_bytes(b"\0" * 4096)
+    node, owner = _child(), _child()
+    try:
+        alive = _cleaner(node, owner, tmp_path, old)  # the launcher alive: it removes them, not the cleaner
+        node.kill()
+        assert alive.wait(timeout=30) == 0
+        assert sorted(os.listdir(tmp_path)) == sorted(dead + old)
+        node = _child()
+        orphan = _cleaner(node, owner, tmp_path, old)
+        owner.kill()
+        owner.wait()
+        time.sleep(0.5)
+        assert orphan.poll() is None and sorted(os.listdir(tmp_path)) == sorted(dead + old)  # the node still runs
+        node.kill()
+        assert orphan.wait(timeout=30) == 0
+    finally:
+        node.kill()
+        owner.kill()
+    assert os.listdir(tmp_path) == old

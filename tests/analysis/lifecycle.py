@@ -9,27 +9,38 @@ from pathlib import Path
 
 import numpy as np
 
-from aero_struct.nodes.runfolder import shm_names
+from aero_struct.nodes.shmclean import shm_names
 from analysis import recording
 
 BIN = Path(sys.executable).parent
 BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID", "100"))
-#: launch() in a process of its own, as `aeroharvest cosim` runs it, optionally with a flow_node that
-#: delays one answer (faulty_flow.py): python -c LAUNCHER RUN_DIR DOMAIN PEER_TIMEOUT T_END [AT SECONDS]
+#: launch() in a process of its own, as `aeroharvest cosim` runs it, optionally with commands in place of
+#: some nodes' (launch(commands=...)): python -c LAUNCHER RUN_DIR DOMAIN PEER_TIMEOUT T_END [COMMANDS_JSON]
 LAUNCHER = """
-import sys
+import json, sys
 from aero_struct import SectionParams
 from aero_struct.nodes.structure_node import StructureConfig
 from analysis.launch import launch
 from euler_flow.nodes.flow_node import FlowConfig
 run_dir, dom, peer, t_end = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
 sec = SectionParams().as_dict()
-cmds = {}
-if len(sys.argv) > 5:
-    cmds["flow_node"] = [sys.executable, sys.argv[7], "--fault", "delay", "--at", sys.argv[5], "--seconds", sys.argv[6]]
+cmds = json.loads(sys.argv[5]) if len(sys.argv) > 5 else {}
 rec = launch(__import__("pathlib").Path(run_dir), StructureConfig(section=sec, t_end=t_end, peer_timeout=peer),
              FlowConfig(section=sec, peer_timeout=peer), dom, quiet=True, commands=cmds)
 sys.exit(0 if rec["status"] == "ok" else 1)
+"""
+#: flow_node whose rclpy teardown never returns (NodeRuntime.close hangs, its DDS participant alive,
+#: SIGINT and SIGTERM ignored): what a node stuck in rclpy's teardown looks like from outside
+HANGING_FLOW = """
+import signal, sys, time
+from aero_struct.nodes import runtime
+def hang(self):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    time.sleep(600)
+runtime.NodeRuntime.close = hang
+from euler_flow.nodes.flow_node import main
+sys.exit(main(sys.argv[1:]))
 """
 FAULTY_FLOW = Path(__file__).with_name("faulty_flow.py")
 
@@ -83,10 +94,16 @@ def window_reached(run_dir: Path, n: int) -> bool:
         return False
 
 
-def start_launcher(run_dir: Path, dom: int, peer: float, t_end: float, delay: tuple | None = None) -> subprocess.Popen:
+def start_launcher(run_dir: Path, dom: int, peer: float, t_end: float, delay: tuple | None = None,
+                   flow: list[str] | None = None) -> subprocess.Popen:
+    """The launcher in a process of its own; delay (AT, SECONDS): flow_node delays its answer at
+    window AT by SECONDS (faulty_flow.py); flow: flow_node's command instead."""
     args = [sys.executable, "-c", LAUNCHER, str(run_dir), str(dom), f"{peer:g}", f"{t_end:g}"]
     if delay is not None:
-        args += [str(delay[0]), f"{delay[1]:g}", str(FAULTY_FLOW)]
+        flow = [sys.executable, str(FAULTY_FLOW), "--fault", "delay", "--at", str(delay[0]),
+                "--seconds", f"{delay[1]:g}"]
+    if flow is not None:
+        args.append(json.dumps({"flow_node": flow}))
     return subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
 

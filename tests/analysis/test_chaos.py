@@ -18,7 +18,7 @@ from lifecycle import BASE_DOMAIN, check_run_folder, node_pid, run_pids, start_l
 
 from aero_struct import SectionParams, StripTheory, Transducer
 from aero_struct.cosim import FlowPartition, StructurePartition, run_in_process
-from aero_struct.nodes.runfolder import shm_names
+from aero_struct.nodes.shmclean import shm_names
 from analysis import recording
 
 pytestmark = pytest.mark.ros

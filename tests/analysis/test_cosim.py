@@ -186,7 +186,9 @@ def test_a_node_that_hangs_after_writing_its_end_is_killed_and_judged_by_that_en
     record = launch(run_dir, *configs(t_end=20.0), domain_id=domain(19), quiet=True,
                     commands={"recorder": [sys.executable, "-c", HANGING_RECORDER]})
     rec = record["nodes"]["recorder"]
-    assert rec["exit_code"] == -signal.SIGKILL and rec["killed_after_end"] and rec["outcome"] == "ok", rec
+    # killed by the launcher TEARDOWN_S after its end, or by its own limit a second later if the launcher looked late
+    assert rec["exit_code"] in (-signal.SIGKILL, -signal.SIGALRM), rec
+    assert rec["killed_after_end"] and rec["outcome"] == "ok", rec
     assert record["status"] == "ok" and record["failure"] is None, record
     assert not any(n["killed_after_end"] for name, n in record["nodes"].items() if name != "recorder")
     assert record["end"]["recording"] == "closed by the recorder"

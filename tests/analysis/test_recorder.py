@@ -38,7 +38,7 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 from aero_struct.nodes import protocol as P  # noqa: E402
-from aero_struct.nodes.runfolder import clean_shared_memory, shm_names  # noqa: E402
+from aero_struct.nodes.shmclean import clean_shared_memory, shm_names  # noqa: E402
 
 
 def domain(offset: int) -> int:

@@ -6,12 +6,25 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
-from lifecycle import BASE_DOMAIN, BIN, check_run_folder, node_pid, run_pids, still_up, wait_for, window_reached
+from lifecycle import (
+    BASE_DOMAIN,
+    BIN,
+    HANGING_FLOW,
+    check_run_folder,
+    node_pid,
+    run_pids,
+    start_launcher,
+    still_up,
+    wait_for,
+    window_reached,
+)
 
-from aero_struct.nodes.runfolder import shm_names
+from aero_struct.nodes.runfolder import OWN_TEARDOWN_S, ProcessId, node_ends
+from aero_struct.nodes.shmclean import shm_names
 from aero_struct.nodes.structure_node import RECORDER_LAG
 from analysis import recording
 
@@ -67,6 +80,34 @@ def test_a_killed_launcher_stops_every_node_and_the_run_folder_says_how_it_ended
     assert res["run_end"] == {"status": "failed", "cause": run["failure"]["cause"],
                               "last_window": run["end"]["last_window"]}
     print(f"launcher SIGKILL: every node gone {took:.2f} s after; last committed window {run['end']['last_window']}")
+
+
+def test_a_node_stuck_in_its_teardown_after_the_launcher_was_killed_ends_itself_and_leaves_nothing(tmp_path):
+    """flow_node's rclpy teardown never returns (HANGING_FLOW: its DDS participant alive, SIGINT and
+    SIGTERM ignored), and no launcher is left to kill it: its own limit ends it OWN_TEARDOWN_S after
+    its end (SIGALRM), and the cleaner it started then removes the shared memory its participant
+    held.  Before that limit such a node stayed up for good."""
+    run_dir, before = tmp_path / "run", shm_names()
+    proc = start_launcher(run_dir, domain(3), PEER, 3000.0, flow=[sys.executable, "-c", HANGING_FLOW])
+    try:
+        wait_for(lambda: window_reached(run_dir, 300), 120, "window 300")
+        flow = ProcessId.of(node_pid(run_dir, "flow_node"))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(30)
+        wait_for(lambda: "flow_node" in node_ends(run_dir), 2 * PEER, "flow_node's end written")
+        wait_for(lambda: not flow.alive(), OWN_TEARDOWN_S + PEER, lambda: f"flow_node gone (up: {still_up(run_dir)})")
+        gone = time.time()
+        wait_for(lambda: not run_pids(run_dir), PEER,
+                 lambda: f"every process of the run gone (up: {still_up(run_dir)})")
+    finally:
+        for pid in run_pids(run_dir):
+            os.kill(pid, signal.SIGKILL)
+    lived = gone - node_ends(run_dir)["flow_node"]["ended"]
+    assert OWN_TEARDOWN_S - 0.2 < lived < OWN_TEARDOWN_S + 5.0, lived  # its own limit, not more (+ a slow poll)
+    run = check_run_folder(run_dir, before)  # no shared-memory file left: the cleaner removed the participant's
+    assert run["status"] == "failed" and run["failure"]["node"] == "launcher"
+    assert {name: n["outcome"] for name, n in run["nodes"].items()} == dict.fromkeys(run["nodes"], "stopped")
+    assert run["nodes"]["flow_node"]["exit_code"] == 3  # judged by its end
 
 
 def test_a_detached_run_is_followed_with_status_and_ended_with_stop(tmp_path):

@@ -8,9 +8,9 @@ own end), progress.json and run.json (aero_struct.nodes.runfolder: status, cause
 window, each process), checkpoints/ (structure_node's and flow_node's, for analysis.resume) and,
 once resumed, history/.  A node that fails stops the run: the others are interrupted (SIGINT, then
 SIGCONT for a stopped one; SIGKILL after GRACE_S) and the recorder closes its bag; a node still
-alive TEARDOWN_S after writing its end is killed and judged by that end; a recording
-whose recorder was killed is finalised from its complete chunks; what killed processes left in
-/dev/shm is removed.  SIGINT, SIGTERM or SIGHUP of the launcher ends the run the same way.  When
+alive TEARDOWN_S after writing its end is killed and judged by that end (as is one that its own
+limit ended, runfolder.RunSession.limit_teardown); a recording whose recorder was killed is
+finalised from its complete chunks; what killed processes left in /dev/shm is removed.  SIGINT, SIGTERM or SIGHUP of the launcher ends the run the same way.  When
 the launcher itself is killed, the nodes notice (their --owner) and stop, and the last of them
 writes run.json.  `--detach` runs the launcher in a session of its own (start_detached).
 """
@@ -34,17 +34,9 @@ import yaml
 from aero_struct.checks import InputError
 from aero_struct.nodes import protocol
 from aero_struct.nodes.parameters import parameter_file
-from aero_struct.nodes.runfolder import (
-    RUN_JSON,
-    ProcessId,
-    clean_shared_memory,
-    last_window,
-    node_ends,
-    read_json,
-    shm_names,
-    write_json,
-)
+from aero_struct.nodes.runfolder import RUN_JSON, TEARDOWN_S, ProcessId, last_window, node_ends, read_json, write_json
 from aero_struct.nodes.runtime import EXIT_SIGNAL, domain_from_env
+from aero_struct.nodes.shmclean import clean_shared_memory, shm_names
 from aero_struct.nodes.structure_node import StructureConfig
 from euler_flow.nodes.flow_node import FlowConfig
 from harvester_rom.nodes.rom_node import RomConfig
@@ -61,9 +53,10 @@ EXECUTABLES = {"recorder": "aeroharvest-recorder", "rom_node": "aeroharvest-rom"
 LAUNCH_JSON = "params/launch.json"
 #: How long the other nodes get to finish after structure_node ended, or to stop after a failure.
 GRACE_S = 20.0
-#: How long a node may take to exit after writing its end (rclpy's teardown) before it is killed; a
-#: node killed so is judged by the end it wrote (its bag closed, its checkpoint written before).
-TEARDOWN_S = 5.0
+#: Signals that end a node after it wrote its end, on which it is judged by that end: the launcher's
+#: SIGKILL after TEARDOWN_S, and the node's own SIGALRM after OWN_TEARDOWN_S (runfolder.RunSession
+#: .limit_teardown), should the launcher be too slow to look.
+AFTER_END = (-signal.SIGKILL, -signal.SIGALRM)
 
 
 class LaunchError(RuntimeError):
@@ -153,15 +146,20 @@ class NodeProcess:
             self.end = end
             self.signal(signal.SIGKILL)
 
+    def limited(self, end: dict | None) -> None:
+        """A node that its own teardown limit ended (SIGALRM) after it had written end is judged by that end."""
+        if end is not None and self.poll() == -signal.SIGALRM:
+            self.end = end
+
     @property
     def code(self) -> int | None:
-        """The exit code the run is judged by: the process's, or for a node killed by the launcher
-        after writing its end (hung in its teardown), the exit code that end gives."""
+        """The exit code the run is judged by: the process's, or for a node killed after writing its
+        end (hung in its teardown: AFTER_END), the exit code that end gives."""
         code = self.poll()
-        return self.end["exit_code"] if code == -signal.SIGKILL and self.end is not None else code
+        return self.end["exit_code"] if code in AFTER_END and self.end is not None else code
 
     def killed_after_end(self) -> bool:
-        return self.end is not None and self.proc.returncode == -signal.SIGKILL
+        return self.end is not None and self.proc.returncode in AFTER_END
 
     def finish(self) -> None:
         self._thread.join(timeout=5)
@@ -353,6 +351,7 @@ def supervise(run_dir: Path) -> dict:
                 ends = node_ends(run_dir)
                 for n in nodes:
                     own = n.own_end(ends)
+                    n.limited(own)
                     if own is not None and time.time() > own["ended"] + TEARDOWN_S:
                         n.kill(own)
                 failed = [n for n in nodes if n.code not in (0, None)]
@@ -380,6 +379,8 @@ def supervise(run_dir: Path) -> dict:
             n.poll()
             n.finish()
         ends = node_ends(run_dir)
+        for n in nodes:
+            n.limited(n.own_end(ends))
         repaired, recorded = _finish_recording(run_dir / "bag", "recorder" not in ends)
         removed = clean_shared_memory(shm_before)
     signals = interrupts.names

@@ -13,28 +13,35 @@ A node started by the launcher is given ``--owner PID`` (the launcher) and ``--r
 watches its owner through a pidfd (no PID reuse can fool it): when the owner is gone it stops
 with ``stopped: the launcher (pid N) is gone``, and the last node of the run to exit writes the
 final run.json itself (:meth:`RunSession.end`), so a run folder always says how its run ended.
-:func:`clean_shared_memory` removes what processes killed during a run left in /dev/shm.
+:func:`clean_shared_memory` (shmclean.py) removes what processes killed during a run left in
+/dev/shm.  A node ends within OWN_TEARDOWN_S of writing its end whatever rclpy's teardown does, and
+leaves no shared memory behind when its launcher is gone (:meth:`RunSession.limit_teardown`).
 """
 from __future__ import annotations
 
 import fcntl
 import json
 import os
-import re
 import select
+import signal
+import subprocess
+import sys
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import shmclean
+from .shmclean import shm_names
 from .window import Stopped
 
 RUN_JSON, PROGRESS_JSON, STATUS_DIR = "run.json", "progress.json", "status"
-SHM_DIR = Path("/dev/shm")
-#: Fast DDS shared-memory files: a participant's segment (fastdds_<16 characters>, its lock _el)
-#: and a port (fastdds_portN, its locks _el/_sl and the semaphore sem.fastdds_portN_mutex).
-_SEGMENT = re.compile(r"^fastdds_([0-9a-z]{16})(_el|_sl)?$")
-_PORT = re.compile(r"^(?:sem\.)?fastdds_port(\d{1,5})(_el|_sl|_mutex)?$")
+#: How long a node may take to exit after writing its end (rclpy's teardown) before the launcher
+#: kills it; a node killed so is judged by the end it wrote (its bag closed, its checkpoint written before).
+TEARDOWN_S = 5.0
+#: A node's own limit on the same, a second after the launcher's: what ends a teardown that does not
+#: return when no launcher is left to kill it (RunSession.limit_teardown).
+OWN_TEARDOWN_S = TEARDOWN_S + 1.0
 
 
 def write_json(path: Path, obj) -> None:
@@ -90,19 +97,19 @@ class ProcessId:
 
 
 class Owner:
-    """The process whose end ends this one (the launcher), watched through a pidfd."""
+    """The process whose end ends this one (the launcher), watched through a pidfd (fd)."""
 
     def __init__(self, pid: int):
         self.pid = int(pid)
         try:
-            self._fd = os.pidfd_open(self.pid)
+            self.fd = os.pidfd_open(self.pid)
         except ProcessLookupError:
-            self._fd = None  # gone before we looked
+            self.fd = None  # gone before we looked
 
     def gone(self) -> bool:
-        if self._fd is None:
+        if self.fd is None:
             return True
-        return bool(select.select([self._fd], [], [], 0)[0])  # a pidfd reads ready once the process has ended
+        return bool(select.select([self.fd], [], [], 0)[0])  # a pidfd reads ready once the process has ended
 
 
 @contextmanager
@@ -144,6 +151,7 @@ class RunSession:
         self.name, self.clock = name, clock
         self.run_dir = None if run_dir is None else Path(run_dir)
         self.owner = None if owner is None else Owner(owner)
+        self.shm_before = set() if owner is None else shm_names()  # before this node's participant
         self._checked = self._written = -float("inf")
 
     def owner_gone(self) -> bool:
@@ -176,6 +184,34 @@ class RunSession:
             if self.owner_gone():
                 finish_orphaned(self.run_dir, self.name)
 
+    def limit_teardown(self) -> None:
+        """For a node started by the launcher, once its end is written: SIGALRM ends the process
+        OWN_TEARDOWN_S from now whatever it is doing (its default action, so no Python need run: a
+        teardown stuck holding the interpreter's lock ends too; the launcher judges such a node by its
+        end), and a cleaner (shmclean.py, a process of its own) waits for this process to end and, if
+        the launcher is gone by then, removes the shared-memory files that no live process uses.
+        Without it, a node whose teardown did not return after its launcher had been killed stayed
+        up for good.  Call it from the main thread."""
+        if self.owner is None:
+            return
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)
+        signal.setitimer(signal.ITIMER_REAL, OWN_TEARDOWN_S)
+        me = os.pidfd_open(os.getpid())
+        owner = self.owner.fd
+        fds = (me,) if owner is None else (me, owner)
+        cmd = [sys.executable, "-I", "-S", shmclean.__file__, "--node-fd", str(me),
+               "--owner-fd", str(-1 if owner is None else owner), "--wait", str(OWN_TEARDOWN_S + 2.0),
+               *(["--run-dir", str(self.run_dir)] if self.run_dir is not None else [])]
+        try:
+            cleaner = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, pass_fds=fds,
+                                       start_new_session=True, text=True)
+            cleaner.stdin.write(json.dumps(sorted(self.shm_before)))
+            cleaner.stdin.close()
+        except OSError as err:  # the launcher, if alive, still removes them
+            print(f"{self.name}: cannot start the shared-memory cleaner: {err}", file=sys.stderr, flush=True)
+        finally:
+            os.close(me)
+
 
 def finish_orphaned(run_dir: Path, by: str) -> bool:
     """Write the final run.json of a run whose launcher is gone, once every node has ended (its end
@@ -198,80 +234,3 @@ def finish_orphaned(run_dir: Path, by: str) -> bool:
                end={"cause": cause, "last_window": last_window(ends), "written_by": by, "time": time.time()})
     write_json(run_file, run)
     return True
-
-
-def shm_names(shm_dir: Path = SHM_DIR) -> set[str]:
-    """The names of the Fast DDS files in shm_dir now."""
-    try:
-        return {n for n in os.listdir(shm_dir) if _SEGMENT.match(n) or _PORT.match(n)}
-    except FileNotFoundError:
-        return set()
-
-
-def _locked_by_someone(path: Path) -> bool:
-    """Whether a live process holds a lock on path (Fast DDS's own test: try to take it)."""
-    try:
-        with open(path, "ab") as f:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        return True
-    return False
-
-
-def _mapped(shm_dir: Path) -> set[str]:
-    """The names of the files in shm_dir that a live process has mapped (from /proc/*/maps)."""
-    prefix = f"{shm_dir}/"
-    names = set()
-    for maps in Path("/proc").glob("[0-9]*/maps"):
-        try:
-            text = maps.read_text()
-        except OSError:
-            continue  # ended meanwhile, or not ours to read
-        for line in text.splitlines():
-            path = line.split(maxsplit=5)[-1] if line.count(" ") >= 5 else ""
-            if path.startswith(prefix):
-                names.add(path[len(prefix):].removesuffix(" (deleted)"))
-    return names
-
-
-def clean_shared_memory(before: set[str], shm_dir: Path = SHM_DIR, settle_s: float = 1.0) -> list[str]:
-    """Remove the Fast DDS shared-memory files that appeared since `before` (shm_names at the run's
-    start) and that no live process uses: a segment or port none of whose files a live process has
-    mapped and none of whose lock files (`_el`, `_sl`) a live process holds (Fast DDS's own test,
-    as `fastdds shm clean` makes it).  A group whose lock file changed less than settle_s ago is
-    looked at again after settle_s (a participant being created locks and maps its files a moment
-    after it makes them; the survivors of a killed participant touch its files as they close).
-    Returns the names removed."""
-    removed, young = _clean_pass(before, shm_dir, settle_s)
-    if young:
-        time.sleep(settle_s)
-        removed += _clean_pass(before, shm_dir, settle_s)[0]
-    return sorted(removed)
-
-
-def _clean_pass(before: set[str], shm_dir: Path, settle_s: float) -> tuple[list[str], int]:
-    """(names removed, groups left because they are younger than settle_s)."""
-    groups: dict[tuple, list[str]] = {}
-    for name in shm_names(shm_dir) - set(before):
-        m = _SEGMENT.match(name) or _PORT.match(name)
-        groups.setdefault((m.re is _PORT, m.group(1)), []).append(name)
-    mapped = _mapped(shm_dir) if groups else set()
-    removed, young = [], 0
-    now = time.time()
-    for (is_port, key), names in groups.items():
-        locks = [shm_dir / f"fastdds_{'port' if is_port else ''}{key}{s}" for s in ("_el", "_sl")]
-        try:
-            if any(now - lk.stat().st_ctime < settle_s for lk in locks if lk.exists()):
-                young += 1
-                continue
-        except FileNotFoundError:
-            continue  # its owner removed it meanwhile
-        if mapped.intersection(names) or any(lk.exists() and _locked_by_someone(lk) for lk in locks):
-            continue
-        for name in names:
-            try:
-                (shm_dir / name).unlink()
-                removed.append(name)
-            except FileNotFoundError:
-                pass
-    return removed, young

@@ -327,7 +327,8 @@ def node_main(prog: str, name: str, doc: str, config_cls, node_cls, argv: list[s
 
     try:
         return run_node(name, body, session, lambda: node[0].last_window if node else None)
-    finally:  # after the node's end is written: rclpy's teardown is the part that can crash
+    finally:  # after the node's end is written: rclpy's teardown is the part that can crash or hang
+        session.limit_teardown()
         if rt:
             rt[0].close()
 

@@ -271,6 +271,7 @@ class Recorder:
             sys.stderr.flush()
             outcome = {0: "ok", EXIT_FAULT: "stopped", EXIT_SIGNAL: "signal"}.get(rc, "error")
             session.end(outcome, {"ok": "", "signal": "stopped by a signal"}.get(outcome, reason), rc, self.last_window)
+            session.limit_teardown()
             rt.close()
         return rc
 

@@ -1,0 +1,137 @@
+"""The Fast DDS shared-memory files a run leaves in /dev/shm, and their removal; the standard
+library alone, so that it also runs as a script (``python -I -S shmclean.py``) in the moment a
+node ends.
+
+A participant killed with SIGKILL (or ended by its own teardown limit, runfolder.RunSession
+.limit_teardown) leaves its segment and ports behind; a clean exit leaves nothing.  The launcher
+removes them once every node has ended.  A node whose launcher is gone starts this file as a script
+as it ends: it waits for the node's process to end (a pidfd passed to it), and then, if the launcher
+is gone too (its pidfd, likewise), removes them itself::
+
+    python -I -S shmclean.py --node-fd N --owner-fd M --wait S [--run-dir DIR]   (stdin: JSON list of
+                                                                                   the names before)
+
+--run-dir only names the run in the process's command line, as every process of a run does.
+"""
+from __future__ import annotations
+
+import argparse
+import fcntl
+import json
+import os
+import re
+import select
+import sys
+import time
+from pathlib import Path
+
+SHM_DIR = Path("/dev/shm")
+#: Fast DDS shared-memory files: a participant's segment (fastdds_<16 characters>, its lock _el)
+#: and a port (fastdds_portN, its locks _el/_sl and the semaphore sem.fastdds_portN_mutex).
+_SEGMENT = re.compile(r"^fastdds_([0-9a-z]{16})(_el|_sl)?$")
+_PORT = re.compile(r"^(?:sem\.)?fastdds_port(\d{1,5})(_el|_sl|_mutex)?$")
+
+
+def shm_names(shm_dir: Path = SHM_DIR) -> set[str]:
+    """The names of the Fast DDS files in shm_dir now."""
+    try:
+        return {n for n in os.listdir(shm_dir) if _SEGMENT.match(n) or _PORT.match(n)}
+    except FileNotFoundError:
+        return set()
+
+
+def _locked_by_someone(path: Path) -> bool:
+    """Whether a live process holds a lock on path (Fast DDS's own test: try to take it)."""
+    try:
+        with open(path, "ab") as f:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    return False
+
+
+def _mapped(shm_dir: Path) -> set[str]:
+    """The names of the files in shm_dir that a live process has mapped (from /proc/*/maps)."""
+    prefix = f"{shm_dir}/"
+    names = set()
+    for maps in Path("/proc").glob("[0-9]*/maps"):
+        try:
+            text = maps.read_text()
+        except OSError:
+            continue  # ended meanwhile, or not ours to read
+        for line in text.splitlines():
+            path = line.split(maxsplit=5)[-1] if line.count(" ") >= 5 else ""
+            if path.startswith(prefix):
+                names.add(path[len(prefix):].removesuffix(" (deleted)"))
+    return names
+
+
+def clean_shared_memory(before: set[str], shm_dir: Path = SHM_DIR, settle_s: float = 1.0) -> list[str]:
+    """Remove the Fast DDS shared-memory files that appeared since `before` (shm_names at the run's
+    start) and that no live process uses: a segment or port none of whose files a live process has
+    mapped and none of whose lock files (`_el`, `_sl`) a live process holds (Fast DDS's own test,
+    as `fastdds shm clean` makes it).  A group whose lock file changed less than settle_s ago is
+    looked at again after settle_s (a participant being created locks and maps its files a moment
+    after it makes them; the survivors of a killed participant touch its files as they close).
+    Returns the names removed."""
+    removed, young = _clean_pass(before, shm_dir, settle_s)
+    if young:
+        time.sleep(settle_s)
+        removed += _clean_pass(before, shm_dir, settle_s)[0]
+    return sorted(removed)
+
+
+def _clean_pass(before: set[str], shm_dir: Path, settle_s: float) -> tuple[list[str], int]:
+    """(names removed, groups left because they are younger than settle_s)."""
+    groups: dict[tuple, list[str]] = {}
+    for name in shm_names(shm_dir) - set(before):
+        m = _SEGMENT.match(name) or _PORT.match(name)
+        groups.setdefault((m.re is _PORT, m.group(1)), []).append(name)
+    mapped = _mapped(shm_dir) if groups else set()
+    removed, young = [], 0
+    now = time.time()
+    for (is_port, key), names in groups.items():
+        locks = [shm_dir / f"fastdds_{'port' if is_port else ''}{key}{s}" for s in ("_el", "_sl")]
+        try:
+            if any(now - lk.stat().st_ctime < settle_s for lk in locks if lk.exists()):
+                young += 1
+                continue
+        except FileNotFoundError:
+            continue  # its owner removed it meanwhile
+        if mapped.intersection(names) or any(lk.exists() and _locked_by_someone(lk) for lk in locks):
+            continue
+        for name in names:
+            try:
+                (shm_dir / name).unlink()
+                removed.append(name)
+            except FileNotFoundError:
+                pass
+    return removed, young
+
+
+def clean_after(node_fd: int, owner_fd: int | None, wait_s: float, before: set[str],
+                shm_dir: Path = SHM_DIR) -> list[str] | None:
+    """Once the process of pidfd node_fd has ended (at most wait_s seconds from now): the files
+    clean_shared_memory removes if the process of pidfd owner_fd has ended too (None: it had before
+    anyone looked), else None (the owner, the launcher, removes them after every node)."""
+    select.select([node_fd], [], [], wait_s)
+    if owner_fd is not None and not select.select([owner_fd], [], [], 0)[0]:
+        return None
+    return clean_shared_memory(before, shm_dir)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="shmclean.py", description=__doc__.split("\n")[0])
+    ap.add_argument("--node-fd", type=int, required=True)
+    ap.add_argument("--owner-fd", type=int, default=-1, help="-1: the owner had ended before anyone looked")
+    ap.add_argument("--wait", type=float, required=True)
+    ap.add_argument("--shm-dir", type=Path, default=SHM_DIR)
+    ap.add_argument("--run-dir", default=None)
+    a = ap.parse_args(argv)
+    before = set(json.loads(sys.stdin.read() or "[]"))
+    clean_after(a.node_fd, None if a.owner_fd < 0 else a.owner_fd, a.wait, before, a.shm_dir)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
