@@ -10,9 +10,10 @@ once resumed, history/.  A node that fails stops the run: the others are interru
 SIGCONT for a stopped one; SIGKILL after GRACE_S) and the recorder closes its bag; a node still
 alive TEARDOWN_S after writing its end is killed and judged by that end (as is one that its own
 limit ended, runfolder.RunSession.limit_teardown); a recording whose recorder was killed is
-finalised from its complete chunks; what killed processes left in /dev/shm is removed.  SIGINT, SIGTERM or SIGHUP of the launcher ends the run the same way.  When
-the launcher itself is killed, the nodes notice (their --owner) and stop, and the last of them
-writes run.json.  `--detach` runs the launcher in a session of its own (start_detached).
+finalised from its complete chunks; what killed processes left in /dev/shm is removed.  SIGINT,
+SIGTERM or SIGHUP of the launcher ends the run the same way.  When the launcher itself is killed,
+the nodes notice (their --owner) and stop, and the last of them writes run.json.  `--detach` runs
+the launcher in a session of its own (start_detached).
 """
 from __future__ import annotations
 
