@@ -318,7 +318,10 @@ def test_a_sigkill_loses_at_most_the_open_chunk_and_repair_keeps_the_rest(tmp_pa
     finally:
         pub.close()
         rec.kill()
-        clean_shared_memory(before, settle_s=0.0)  # what the killed recorder left
+        # what the killed recorder left: this process, its publisher closed, keeps the recorder's
+        # segment mapped (Fast DDS's view of what it read), so its mappings do not count
+        clean_shared_memory(before, settle_s=0.0, ignore=frozenset({os.getpid()}))
+    assert shm_names() - before == set()
     info = recording.info(bag_dir)
     assert info["chunks"] == on_disk["chunks"] == total // K == 40
     assert info["message_count"] == K * (total // K) and total - info["message_count"] == total % K == 18

@@ -50,11 +50,14 @@ def _locked_by_someone(path: Path) -> bool:
     return False
 
 
-def _mapped(shm_dir: Path) -> set[str]:
-    """The names of the files in shm_dir that a live process has mapped (from /proc/*/maps)."""
+def _mapped(shm_dir: Path, ignore: frozenset[int] = frozenset()) -> set[str]:
+    """The names of the files in shm_dir that a live process but those in ignore has mapped (from
+    /proc/*/maps)."""
     prefix = f"{shm_dir}/"
     names = set()
     for maps in Path("/proc").glob("[0-9]*/maps"):
+        if int(maps.parent.name) in ignore:
+            continue
         try:
             text = maps.read_text()
         except OSError:
@@ -66,28 +69,32 @@ def _mapped(shm_dir: Path) -> set[str]:
     return names
 
 
-def clean_shared_memory(before: set[str], shm_dir: Path = SHM_DIR, settle_s: float = 1.0) -> list[str]:
+def clean_shared_memory(before: set[str], shm_dir: Path = SHM_DIR, settle_s: float = 1.0,
+                        ignore: frozenset[int] = frozenset()) -> list[str]:
     """Remove the Fast DDS shared-memory files that appeared since `before` (shm_names at the run's
     start) and that no live process uses: a segment or port none of whose files a live process has
     mapped and none of whose lock files (`_el`, `_sl`) a live process holds (Fast DDS's own test,
     as `fastdds shm clean` makes it).  A group whose lock file changed less than settle_s ago is
     looked at again after settle_s (a participant being created locks and maps its files a moment
     after it makes them; the survivors of a killed participant touch its files as they close).
-    Returns the names removed."""
-    removed, young = _clean_pass(before, shm_dir, settle_s)
+    ignore: processes whose mappings do not count, one that has closed its participants (Fast DDS
+    keeps the segments a participant read from mapped until its process ends).  Returns the names
+    removed."""
+    removed, young = _clean_pass(before, shm_dir, settle_s, ignore)
     if young:
         time.sleep(settle_s)
-        removed += _clean_pass(before, shm_dir, settle_s)[0]
+        removed += _clean_pass(before, shm_dir, settle_s, ignore)[0]
     return sorted(removed)
 
 
-def _clean_pass(before: set[str], shm_dir: Path, settle_s: float) -> tuple[list[str], int]:
+def _clean_pass(before: set[str], shm_dir: Path, settle_s: float,
+                ignore: frozenset[int]) -> tuple[list[str], int]:
     """(names removed, groups left because they are younger than settle_s)."""
     groups: dict[tuple, list[str]] = {}
     for name in shm_names(shm_dir) - set(before):
         m = _SEGMENT.match(name) or _PORT.match(name)
         groups.setdefault((m.re is _PORT, m.group(1)), []).append(name)
-    mapped = _mapped(shm_dir) if groups else set()
+    mapped = _mapped(shm_dir, ignore) if groups else set()
     removed, young = [], 0
     now = time.time()
     for (is_port, key), names in groups.items():
