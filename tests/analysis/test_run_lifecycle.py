@@ -108,6 +108,7 @@ def test_a_node_stuck_in_its_teardown_after_the_launcher_was_killed_ends_itself_
     assert run["status"] == "failed" and run["failure"]["node"] == "launcher"
     assert {name: n["outcome"] for name, n in run["nodes"].items()} == dict.fromkeys(run["nodes"], "stopped")
     assert run["nodes"]["flow_node"]["exit_code"] == 3  # judged by its end
+    print(f"flow_node stuck in its teardown: gone {lived:.2f} s after its end, nothing left")
 
 
 def test_a_detached_run_is_followed_with_status_and_ended_with_stop(tmp_path):
