@@ -191,12 +191,7 @@ def _cleaner(node: subprocess.Popen, owner: subprocess.Popen, shm_dir, before=()
     """shmclean.py as a node starts it (pidfds of the node and of its launcher passed down)."""
     fds = os.pidfd_open(node.pid), os.pidfd_open(owner.pid)
     try:
-        c = subprocess.Popen([sys.executable, "-I", "-S", shmclean.__file__, "--node-fd", str(fds[0]),
-                              "--owner-fd", str(fds[1]), "--wait", "60", "--shm-dir", str(shm_dir)],
-                             stdin=subprocess.PIPE, text=True, pass_fds=fds)
-        c.stdin.write(json.dumps(sorted(before)))
-        c.stdin.close()
-        return c
+        return shmclean.start_cleaner(*fds, 60.0, set(before), shm_dir=shm_dir)
     finally:
         for fd in fds:
             os.close(fd)

@@ -24,7 +24,6 @@ import json
 import os
 import select
 import signal
-import subprocess
 import sys
 import time
 from contextlib import contextmanager
@@ -197,16 +196,8 @@ class RunSession:
         signal.signal(signal.SIGALRM, signal.SIG_DFL)
         signal.setitimer(signal.ITIMER_REAL, OWN_TEARDOWN_S)
         me = os.pidfd_open(os.getpid())
-        owner = self.owner.fd
-        fds = (me,) if owner is None else (me, owner)
-        cmd = [sys.executable, "-I", "-S", shmclean.__file__, "--node-fd", str(me),
-               "--owner-fd", str(-1 if owner is None else owner), "--wait", str(OWN_TEARDOWN_S + 2.0),
-               *(["--run-dir", str(self.run_dir)] if self.run_dir is not None else [])]
         try:
-            cleaner = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, pass_fds=fds,
-                                       start_new_session=True, text=True)
-            cleaner.stdin.write(json.dumps(sorted(self.shm_before)))
-            cleaner.stdin.close()
+            shmclean.start_cleaner(me, self.owner.fd, OWN_TEARDOWN_S + 2.0, self.shm_before, self.run_dir)
         except OSError as err:  # the launcher, if alive, still removes them
             print(f"{self.name}: cannot start the shared-memory cleaner: {err}", file=sys.stderr, flush=True)
         finally:

@@ -21,6 +21,7 @@ import json
 import os
 import re
 import select
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -116,15 +117,29 @@ def _clean_pass(before: set[str], shm_dir: Path, settle_s: float,
     return removed, young
 
 
-def clean_after(node_fd: int, owner_fd: int | None, wait_s: float, before: set[str],
-                shm_dir: Path = SHM_DIR) -> list[str] | None:
-    """Once the process of pidfd node_fd has ended (at most wait_s seconds from now): the files
-    clean_shared_memory removes if the process of pidfd owner_fd has ended too (None: it had before
-    anyone looked), else None (the owner, the launcher, removes them after every node)."""
+def clean_after(node_fd: int, owner_fd: int | None, wait_s: float, before: set[str], shm_dir: Path = SHM_DIR) -> None:
+    """Once the process of pidfd node_fd has ended (at most wait_s seconds from now), clean_shared_memory
+    if the process of pidfd owner_fd has ended too (None: it had before anyone looked); otherwise the
+    owner, the launcher, removes the files after every node."""
     select.select([node_fd], [], [], wait_s)
-    if owner_fd is not None and not select.select([owner_fd], [], [], 0)[0]:
-        return None
-    return clean_shared_memory(before, shm_dir)
+    if owner_fd is None or select.select([owner_fd], [], [], 0)[0]:
+        clean_shared_memory(before, shm_dir)
+
+
+def start_cleaner(node_fd: int, owner_fd: int | None, wait_s: float, before: set[str], run_dir=None,
+                  shm_dir: Path | None = None) -> subprocess.Popen:
+    """This file as a script, in a process (and session) of its own, for clean_after(node_fd,
+    owner_fd, wait_s, before): the pidfds passed down, the names before on its stdin."""
+    fds = (node_fd,) if owner_fd is None else (node_fd, owner_fd)
+    cmd = [sys.executable, "-I", "-S", __file__, "--node-fd", str(node_fd),
+           "--owner-fd", str(-1 if owner_fd is None else owner_fd), "--wait", str(wait_s),
+           *(["--shm-dir", str(shm_dir)] if shm_dir is not None else []),
+           *(["--run-dir", str(run_dir)] if run_dir is not None else [])]
+    cleaner = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, pass_fds=fds,
+                               start_new_session=True, text=True)
+    cleaner.stdin.write(json.dumps(sorted(before)))
+    cleaner.stdin.close()
+    return cleaner
 
 
 def main(argv: list[str] | None = None) -> int:
