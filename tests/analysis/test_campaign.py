@@ -113,18 +113,55 @@ def test_one_process_and_a_pool_give_the_same_results_and_new_code_recomputes(tm
     assert campaign.sweep(path, tmp_path / "one", jobs=1)["ran"] == 3  # a change of the code: every case again
 
 
-def test_the_code_version_is_the_computing_code_not_the_tables(tmp_path, monkeypatch):
-    """A case's result comes through analysis.cli: the campaign and table modules are left out of
-    the code version, every other source file is in it."""
+def test_the_code_version_is_the_computing_code_not_the_tables_or_the_nodes(tmp_path, monkeypatch):
+    """A case's result comes through analysis.cli: the campaign and table modules, the run tooling
+    and the ROS 2 nodes are left out of the code version, every other source file is in it."""
     import analysis
 
     root = Path(analysis.__file__).parent
-    assert all((root / name).exists() for name in campaign.ORCHESTRATION)
-    version, left_out = campaign.code_version(), campaign.ORCHESTRATION
-    monkeypatch.setattr(campaign, "ORCHESTRATION", ())
+    assert all((root / name).exists() for name in campaign.ORCHESTRATION + campaign.RUN_TOOLING)
+    sources = campaign.case_sources()
+    assert "analysis/runs.py" in sources and "euler_flow/residual.py" in sources
+    assert not any("/nodes/" in name or name.startswith(("analysis/recording/", "analysis/launch.py"))
+                   for name in sources)
+    version = campaign.code_version()
+    for name, left_out in (("ORCHESTRATION", ()), ("RUN_TOOLING", ())):
+        with monkeypatch.context() as m:
+            m.setattr(campaign, name, left_out)
+            assert campaign.code_version() != version
+    monkeypatch.setattr(campaign, "ORCHESTRATION", (*campaign.ORCHESTRATION, "runs.py"))  # a module that computes
     assert campaign.code_version() != version
-    monkeypatch.setattr(campaign, "ORCHESTRATION", (*left_out, "runs.py"))  # a module that computes cases is in it
-    assert campaign.code_version() != version
+
+
+#: every case command, with the options that import more (--plot, --history, the reduced model,
+#: the flow model's eigen-analysis and march on its smallest mesh)
+CASE_COMMANDS = (["flutter"], ["modes"],
+                 ["lco", "--t-end", "1000", "--plot", "{tmp}/r.png", "--history", "{tmp}/h.npz"],
+                 ["lco", "--model", "rom", "--t-end", "1000"], ["project", "--t-end", "1000"], ["rom"],
+                 ["flutter", "--aero", "euler", "--mesh", "16x6"],
+                 ["lco", "--aero", "euler", "--mesh", "16x6", "--t-end", "20", "--window", "20"])
+
+
+def test_every_module_a_case_imports_is_in_the_code_version(tmp_path):
+    """What the code version leaves out is never imported by a case: every command run in one fresh
+    interpreter, then the packages' modules it holds are all among case_sources(), and rclpy is
+    not loaded at all."""
+    script = f"""
+import contextlib, io, json, sys
+from analysis.cli import main
+for argv in {[[a.replace("{tmp}", str(tmp_path)) for a in c] for c in CASE_COMMANDS]!r}:
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main([*argv, "--json"]) in (0, None), argv
+print(json.dumps([m.__file__ for n, m in sys.modules.items() if n.split(".")[0] in {campaign.PACKAGES!r}]))
+print("rclpy" in sys.modules)
+"""
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    files, rclpy = out.stdout.strip().splitlines()[-2:]
+    hashed = {path.resolve() for path in campaign.case_sources().values()}
+    imported = {Path(f).resolve() for f in json.loads(files)}
+    assert len(imported) > 40 and not imported - hashed, sorted(map(str, imported - hashed))
+    assert rclpy == "False"
 
 
 class _Terminal(io.StringIO):

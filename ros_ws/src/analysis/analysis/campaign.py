@@ -23,8 +23,8 @@ the command would.  A SPEC (YAML, read with yaml.safe_load):
 
 DIR/cases/HASH.json holds one finished case (its options, the code version, status, wall time, the
 error line of a failed case, the result); HASH is a hash of the command, its options and the code
-version (a hash of the source of the analysis packages), so a rerun skips what is done and a change
-of the code recomputes every case (the files of the older code stay, unread).  DIR/results.csv and
+version (a hash of the source that computes cases: `case_sources`), so a rerun skips what is done
+and a change of that code recomputes every case (the files of the older code stay, unread).  DIR/results.csv and
 DIR/results.jsonl hold one row per case of the SPEC.
 
 Executors: a local process pool (`--jobs`, one BLAS thread a worker), a running Dask scheduler
@@ -71,21 +71,37 @@ PACKAGES = ("aero_struct", "euler_flow", "harvester_rom", "analysis")
 #: table or a figure does not recompute hours of cases
 ORCHESTRATION = ("campaign.py", "powermap.py", "reproduce.py", "reproduce_tables.py", "reproduce_figures.py",
                  "paper_values.py", "flutter_test.py", "identify.py", "bifurcation.py")
+#: the modules and folders of analysis that run and read co-simulations (the launcher, the
+#: recordings, their reports, resume and stop) or studies run by hand, and every package's
+#: nodes/ (the ROS 2 nodes): no case imports them (test_campaign.py runs every command and
+#: looks), so they are left out of the code version too, and work on the nodes recomputes nothing
+RUN_TOOLING = ("launch.py", "recording", "replay.py", "report.py", "resume.py", "runstate.py", "farfield_study.py",
+               "study.py")
 
 
-def code_version() -> str:
-    """A hash of every Python source file of PACKAGES but analysis's ORCHESTRATION (12 hexadecimal
-    digits)."""
+def case_sources() -> dict[str, Path]:
+    """The source files the code version hashes, by their names from the packages' folder
+    (analysis/cli/case.py): every Python file of PACKAGES but those under a nodes/ folder and
+    analysis's ORCHESTRATION and RUN_TOOLING."""
     import importlib
 
-    h = hashlib.sha256()
+    sources = {}
     for name in PACKAGES:
         root = Path(importlib.import_module(name).__file__).parent
         for path in sorted(root.rglob("*.py")):
-            if name == "analysis" and path.parent == root and path.name in ORCHESTRATION:
+            top = path.relative_to(root).parts[0]
+            if top == "nodes" or (name == "analysis" and top in ORCHESTRATION + RUN_TOOLING):
                 continue
-            h.update(str(path.relative_to(root.parent)).encode())
-            h.update(path.read_bytes())
+            sources[str(path.relative_to(root.parent))] = path
+    return sources
+
+
+def code_version() -> str:
+    """A hash of case_sources(), their paths and contents (12 hexadecimal digits)."""
+    h = hashlib.sha256()
+    for name, path in case_sources().items():
+        h.update(name.encode())
+        h.update(path.read_bytes())
     return h.hexdigest()[:12]
 
 
