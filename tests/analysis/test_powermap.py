@@ -113,6 +113,23 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, args, words):
     assert len(lines) == 1 and words in lines[0], out.stderr
 
 
+def test_a_failed_cell_makes_the_command_exit_1_with_the_count(tmp_path):
+    """A softening pitch spring (beta_alpha = -100) has no stable cycle past the boundary: the cell
+    is unstable, its march runs away and fails; the map is written, the cell marked failed and not
+    marched again, and the command ends with the count and exit code 1."""
+    out = subprocess.run([str(BIN / "aeroharvest"), "powermap", "--chi", "0.2", "--r", "1", "--set", "beta_alpha=-100",
+                          "--refine", "0", "--jobs", "1", "--out", str(tmp_path / "o")],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 1, out.stderr
+    assert out.stderr.strip().splitlines()[-1].startswith("aeroharvest: powermap: 1 of 1 cells failed"), out.stderr
+    with open(tmp_path / "o" / "powermap.csv") as f:
+        row = next(csv.DictReader(f))
+    assert row["status"] == "failed" and row["power_common"] == "" and float(row["ustar_f"]) < 7.0
+    with open(tmp_path / "o" / "lco" / "results.csv") as f:
+        assert "march failed" in next(csv.DictReader(f))["error"]
+    assert not (tmp_path / "o" / "lco_long").exists()
+
+
 def test_the_command_names_the_cells_marched_on_the_full_model(tmp_path):
     ok = subprocess.run([str(BIN / "aeroharvest"), "powermap", "--model", "rom", "--basis", "forced", "--chi", "0.2",
                          "--r", "1", "--ustar", "10", "--refine", "0", "--out", str(tmp_path / "o")],
