@@ -46,26 +46,63 @@ def monolithic():
     return run_lco(system_factory("strip", SEC, TR)(7.0), "bdf2", 0.2).measure
 
 
+def in_process(n: int, coupling: str, accel: str) -> np.ndarray:
+    """The committed (q, q', v) of cosim.run_in_process: the same partitions as the nodes', no ROS."""
+    from aero_struct import StripTheory
+    from aero_struct.cosim import FlowPartition, StructurePartition, run_in_process
+
+    aero = StripTheory(SEC)
+    part = StructurePartition(SEC, TR, 7.0, aero.structural_terms(), 0.2, 0.01)
+    return run_in_process(part, FlowPartition(aero, 0.2), n, coupling, accel)[0]
+
+
+def committed(run_dir: Path) -> np.ndarray:
+    st = recording.committed_states(run_dir / "bag")
+    return np.column_stack([st.q, st.qd, st.v])
+
+
 @pytest.fixture(scope="module")
 def implicit_run(tmp_path_factory):
+    """The module's 3000-tau run, on the default acceleration (interface Newton)."""
     run_dir = tmp_path_factory.mktemp("implicit") / "run"
-    record = launch(run_dir, *configs(), domain_id=domain(0), quiet=True)
+    record = launch(run_dir, *configs(accel="newton"), domain_id=domain(0), quiet=True)
     assert record["status"] == "ok", record
     return run_dir, record
 
 
-def test_implicit_cosimulation_reproduces_the_monolithic_cycle(implicit_run, monolithic):
+def test_implicit_cosimulation_reproduces_the_monolithic_cycle_and_its_in_process_run(implicit_run, monolithic):
+    """accel newton over ROS: the flow's interface Jacobian in every Loads, the accepted shift in the
+    next window's first Motion.  The messages carry float64 exactly, so the distributed run is the
+    in-process one (cosim.run_in_process) bit for bit; about one exchange a window."""
     run_dir, record = implicit_run
     res = analyse(run_dir)
     assert res["complete"] and res["gaps"] == 0 and res["windows"] == 15000
     assert res["status"] == "settled"
-    for key in KEYS:  # the acceptance: 1e-6 relative (measured without ROS: <= 1.6e-7)
-        assert res[key] == pytest.approx(getattr(monolithic, key), rel=1e-6), key
-    assert res["coupling_iterations_max"] <= 4 and res["interface_residual_max"] <= 1e-10
+    for key in KEYS:  # strip theory's flow is linear: its Jacobian is exact (measured 1.5e-13 in process)
+        assert res[key] == pytest.approx(getattr(monolithic, key), rel=1e-9), key
+    assert res["coupling_iterations_mean"] < 1.02 and res["coupling_iterations_max"] <= 2
+    np.testing.assert_array_equal(committed(run_dir), in_process(15000, "implicit", "newton"))
     for name, node in record["nodes"].items():
         assert node["exit_code"] == 0 and node["pid"] > 0, name
     saved = json.loads((run_dir / "run.json").read_text())
     assert saved["status"] == "ok" and set(saved["nodes"]) == {"recorder", "flow_node", "structure_node"}
+
+
+@pytest.mark.parametrize("coupling, accel", [("implicit", "iqn-ils"), ("explicit", "none")])
+def test_the_other_couplings_distributed_are_their_in_process_runs(tmp_path, coupling, accel):
+    """IQN-ILS (its columns reused across windows) and explicit coupling (one exchange, the loads
+    extrapolated) over ROS: 300 tau, bit for bit the in-process run, whose agreement with the
+    monolithic march test_cosim_core.py measures (IQN-ILS to 1e-8 over 120 tau; explicit to second
+    order in dt)."""
+    record = launch(tmp_path / "run", *configs(t_end=300.0, coupling=coupling, accel=accel), quiet=True,
+                    domain_id=domain(1 if coupling == "explicit" else 8))
+    assert record["status"] == "ok", record
+    np.testing.assert_array_equal(committed(tmp_path / "run"), in_process(1500, coupling, accel))
+    its = recording.committed_states(tmp_path / "run" / "bag").coupling_iterations[1:]
+    if coupling == "explicit":
+        assert its.max() == 1
+    else:  # the reused quasi-Newton columns: about two exchanges a window (test_cosim_core.py)
+        assert 1.9 < its.mean() < 2.1 and its.max() <= 4
 
 
 def test_the_recording_has_one_state_per_window_and_opens_with_rosbags_and_mcap(implicit_run):
@@ -88,17 +125,6 @@ def test_the_recording_has_one_state_per_window_and_opens_with_rosbags_and_mcap(
     counts = {summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()}
     assert counts["/aeroharvest/state"] == 15001
     assert counts["/aeroharvest/motion"] == counts["/aeroharvest/loads"]  # every exchange recorded
-
-
-def test_explicit_coupling_against_the_monolithic_march(tmp_path, monolithic):
-    record = launch(tmp_path / "run", *configs(coupling="explicit", accel="none"), domain_id=domain(1), quiet=True)
-    assert record["status"] == "ok", record
-    res = analyse(tmp_path / "run")
-    assert res["coupling_iterations_max"] == 1
-    # one exchange per window with extrapolated loads: measured 1.3e-5 (alpha) to 2.5e-4 (power)
-    for key in KEYS:
-        assert res[key] == pytest.approx(getattr(monolithic, key), rel=1e-3), key
-    assert abs(res["power"] / monolithic.power - 1.0) > 1e-6  # and it is not the implicit answer
 
 
 @pytest.mark.parametrize("namespace", [None, "case_r"])
@@ -245,27 +271,6 @@ def test_the_euler_backend_of_flow_node_reproduces_the_monolithic_march(tmp_path
     # on plunge displacements of 0.01 after 200 windows)
     np.testing.assert_allclose(st.q, mono.q, rtol=0, atol=1e-6)
     np.testing.assert_allclose(st.v, mono.v, rtol=0, atol=1e-6)
-
-
-def test_interface_newton_distributed_is_its_in_process_run_and_the_monolithic_cycle(tmp_path, monolithic):
-    """accel newton over ROS: the flow's interface Jacobian in every Loads, the accepted shift in the
-    next window's first Motion.  The messages carry float64 exactly, so the distributed run is the
-    in-process one (cosim.run_in_process) bit for bit; about one exchange a window."""
-    from aero_struct import StripTheory
-    from aero_struct.cosim import FlowPartition, StructurePartition, run_in_process
-
-    record = launch(tmp_path / "run", *configs(accel="newton"), domain_id=domain(8), quiet=True)
-    assert record["status"] == "ok", record
-    res = analyse(tmp_path / "run")
-    assert res["complete"] and res["gaps"] == 0 and res["status"] == "settled"
-    for key in KEYS:  # strip theory's flow is linear: its Jacobian is exact (measured 1.5e-13 in process)
-        assert res[key] == pytest.approx(getattr(monolithic, key), rel=1e-9), key
-    assert res["coupling_iterations_mean"] < 1.02 and res["coupling_iterations_max"] <= 2
-    aero = StripTheory(SEC)
-    part = StructurePartition(SEC, TR, 7.0, aero.structural_terms(), 0.2, 0.01)
-    states, _ = run_in_process(part, FlowPartition(aero, 0.2), 15000, "implicit", "newton")
-    st = recording.committed_states(tmp_path / "run" / "bag")
-    np.testing.assert_array_equal(np.column_stack([st.q, st.qd, st.v]), states)
 
 
 def test_interface_newton_on_the_euler_backend(tmp_path):
