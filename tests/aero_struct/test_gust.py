@@ -12,7 +12,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from aero_struct import CoupledSystem, SectionParams, StripTheory, Transducer
-from aero_struct.gust import KARMAN_A, parse_gust
+from aero_struct.gust import KARMAN_A, parse_gust, scan
 from aero_struct.integrate import march_bdf2, march_heun
 from aero_struct.section import normalisation
 from aero_struct.strip import KUSSNER_EPS, KUSSNER_PSI
@@ -106,6 +106,20 @@ def test_turbulence_has_the_spectrum_s_variance_and_one_signal_per_seed(kind):
     assert np.array_equal(at, g(np.array([5000.3, 12.7])))
     assert not np.array_equal(y[:1000], parse_gust(f"{kind}:sigma=0.004,scale=20,seed=8")(np.arange(0.0, 500.0, 0.5)))
     assert parse_gust(f"{kind}:sigma=0.004,scale=20,seed=7,start=100")(99.9) == 0.0
+
+
+@pytest.mark.parametrize("kind", ["dryden", "vonkarman"])
+def test_the_samplers_scan_is_the_recursion(kind):
+    """gust.scan (the doubling scan the sampler draws a block with) against the loop x_k = Phi x_(k-1)
+    + m_k on 5000 random rows, for each filter's Phi (Dryden's a Jordan block): measured 2.4e-14 and
+    9.9e-15 of the largest state, round-off of a different summation order."""
+    Phi = parse_gust(f"{kind}:sigma=0.004,scale=20,seed=7")._sampled.Phi
+    m = np.random.default_rng(0).standard_normal((5000, Phi.shape[0]))
+    ref = [m[0]]
+    for row in m[1:]:
+        ref.append(Phi @ ref[-1] + row)
+    ref = np.array(ref)
+    assert np.abs(scan(Phi, m) - ref).max() <= 1e-12 * np.abs(ref).max()
 
 
 def test_the_von_karman_fit_against_its_spectrum():

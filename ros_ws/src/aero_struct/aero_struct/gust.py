@@ -152,13 +152,21 @@ class _Samples:
         """The samples that cover [0, t] and one beyond."""
         while (len(self.y) - 1) * SAMPLE_DT <= t:
             noise = self.rng.standard_normal((BLOCK, self.x.size)) @ self.Lq.T
-            x, out = self.x, np.empty(BLOCK)
-            for i in range(BLOCK):
-                x = self.Phi @ x + noise[i]
-                out[i] = self.C @ x
-            self.x = x
-            self.y.extend(out.tolist())
+            x = scan(self.Phi, np.vstack([self.x, noise]))[1:]
+            self.x = x[-1]
+            self.y.extend((x @ self.C).tolist())
         return np.array(self.y)
+
+
+def scan(Phi: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """The recursion x_0 = m_0, x_k = Phi x_(k-1) + m_k over the rows of m, by the doubling scan
+    (Hillis and Steele): after the pass of stride d, row k holds sum_(k-2d < j <= k) Phi^(k-j) m_j,
+    so log2(len(m)) vectorised passes replace a loop over the rows (equal to it to round-off)."""
+    x, P, d = m.copy(), Phi, 1
+    while d < len(x):
+        x[d:] = x[d:] + x[:-d] @ P.T
+        P, d = P @ P, 2 * d
+    return x
 
 
 def parse_gust(spec: str | None) -> Gust | None:
