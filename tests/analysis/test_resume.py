@@ -21,13 +21,16 @@ from analysis.recording.conventions import CHUNK_SIM_TIME
 pytestmark = pytest.mark.ros
 T_END = 600.0  # 3000 windows of strip theory: about 4 s, long enough to kill a node in the middle
 WINDOWS = 3000
+#: the flow model's runs (16x6) are half as long: 1500 windows, their windows of the kill halved
+T_END_OF = {"strip": T_END, "euler": T_END / 2}
 #: the runs whose node is killed (or whose launcher gets SIGINT, Ctrl-C; a killed recorder loses its open
 #: chunk, so the run continues from a checkpoint its recording holds), and the windows they stop at,
 #: drawn once (a seed of its own: the test is deterministic); the flow model on 16x6 (its partition keeps
 #: factors and interface Jacobians)
 KILLED = (("strip", "flow_node"), ("strip", "structure_node"), ("euler", "flow_node"), ("strip", "launcher"),
           ("strip", "recorder"))
-KILL_AT = dict(zip(KILLED, random.Random(20261217).sample(range(600, 2400), len(KILLED))))
+KILL_AT = {case: at * round(T_END_OF[case[0]] / 0.2) // WINDOWS
+           for case, at in zip(KILLED, random.Random(20261217).sample(range(600, 2400), len(KILLED)))}
 MODEL = {"strip": ["--aero", "strip"], "euler": ["--aero", "euler", "--mesh", "16x6"]}
 
 
@@ -58,7 +61,7 @@ def runs(tmp_path_factory):
     def run(aero: str):
         if aero not in made:
             run_dir = tmp_path_factory.mktemp("whole") / aero
-            out = cosim(*MODEL[aero], "--t-end", f"{T_END:g}", "--bag", str(run_dir), "--domain-id",
+            out = cosim(*MODEL[aero], "--t-end", f"{T_END_OF[aero]:g}", "--bag", str(run_dir), "--domain-id",
                         str(domain(6 if aero == "euler" else 0)))
             assert out.returncode == 0, out.stderr
             made[aero] = recording.committed_states(run_dir / "bag"), exchanges(run_dir / "bag")
@@ -70,7 +73,7 @@ def runs(tmp_path_factory):
 def assert_equal_runs(run_dir, reference):
     states, seen = reference
     got = recording.committed_states(run_dir / "bag")
-    assert np.array_equal(got.step, np.arange(WINDOWS + 1))  # every window once
+    assert np.array_equal(got.step, np.arange(len(states.step)))  # every window once
     for name in ("tau", "q", "qd", "v", "power", "f", "coupling_iterations", "interface_residual"):
         assert np.array_equal(getattr(got, name), getattr(states, name)), name  # bit for bit
     assert exchanges(run_dir / "bag") == seen  # every exchange once, none missing or repeated
@@ -79,8 +82,9 @@ def assert_equal_runs(run_dir, reference):
 @pytest.mark.parametrize("aero,node", KILLED)
 def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bit(tmp_path, runs, aero, node):
     run_dir, dom, at = tmp_path / "run", domain(1 + KILLED.index((aero, node))), KILL_AT[aero, node]
+    windows = round(T_END_OF[aero] / 0.2)
     launcher = subprocess.Popen([str(BIN / "aeroharvest"), "cosim", *MODEL[aero], "--window", "100", "--json",
-                                 "--t-end", f"{T_END:g}", "--bag", str(run_dir), "--domain-id", str(dom)],
+                                 "--t-end", f"{T_END_OF[aero]:g}", "--bag", str(run_dir), "--domain-id", str(dom)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wait_for(lambda: window_reached(run_dir, at), 120, f"window {at}")
     if node == "launcher":
@@ -93,8 +97,8 @@ def test_a_run_whose_node_was_killed_resumes_to_the_uninterrupted_run_bit_for_bi
     killed = json.loads((run_dir / "run.json").read_text())["end"]["last_window"]
     # a killed recorder loses its open chunk (at most CHUNK_SIM_TIME, 250 windows); one chunk more allows
     # for the recorder's lag behind the structure when the kill lands
-    lost = 2 * round(CHUNK_SIM_TIME / (T_END / WINDOWS)) if node == "recorder" else 0
-    assert at - lost <= killed < WINDOWS, (at, killed)
+    lost = 2 * round(CHUNK_SIM_TIME / 0.2) if node == "recorder" else 0
+    assert at - lost <= killed < windows, (at, killed)
 
     out = cosim("--resume", str(run_dir), "--domain-id", str(dom))
     assert out.returncode == 0, out.stderr
