@@ -46,13 +46,13 @@ def monolithic():
     return run_lco(system_factory("strip", SEC, TR)(7.0), "bdf2", 0.2).measure
 
 
-def in_process(n: int, coupling: str, accel: str) -> np.ndarray:
+def in_process(n: int, coupling: str, accel: str, ustar: float = 7.0) -> np.ndarray:
     """The committed (q, q', v) of cosim.run_in_process: the same partitions as the nodes', no ROS."""
     from aero_struct import StripTheory
     from aero_struct.cosim import FlowPartition, StructurePartition, run_in_process
 
     aero = StripTheory(SEC)
-    part = StructurePartition(SEC, TR, 7.0, aero.structural_terms(), 0.2, 0.01)
+    part = StructurePartition(SEC, TR, ustar, aero.structural_terms(), 0.2, 0.01)
     return run_in_process(part, FlowPartition(aero, 0.2), n, coupling, accel)[0]
 
 
@@ -347,9 +347,9 @@ def test_cosim_refuses_a_gust_the_twin_cannot_take(tmp_path):
 
 def test_two_namespaced_cosimulations_share_a_domain(tmp_path):
     """`cosim --namespace`: two runs at once on one domain, /case_a at U* 7 and /case_b at U* 7.5,
-    each equal to the same run alone (root namespace, a domain of its own) bit for bit, and each
-    recording holds its own run only: one state per window, its own nodes' RunInfo with its own U*,
-    its namespace in the run's metadata."""
+    each equal bit for bit to the same run alone, which is its in-process run (the module's 3000-tau
+    run shows it: test_implicit_cosimulation_...), and each recording holds its own run only: one
+    state per window, its own nodes' RunInfo with its own U*, its namespace in the run's metadata."""
     from aero_struct.nodes import protocol
 
     cases = {"case_a": 7.0, "case_b": 7.5}
@@ -363,15 +363,10 @@ def test_two_namespaced_cosimulations_share_a_domain(tmp_path):
     for p in procs:
         _, err = p.communicate(timeout=300)
         assert p.returncode == 0, err
-    for k, (ns, u) in enumerate(cases.items()):  # one after the other, each alone on its domain
-        p = cosim(f"{ns}_alone", u, domain(22 + k))
-        _, err = p.communicate(timeout=300)
-        assert p.returncode == 0, err
     for ns, u in cases.items():
-        shared, alone = (recording.committed_states(tmp_path / name / "bag") for name in (ns, f"{ns}_alone"))
+        shared = recording.committed_states(tmp_path / ns / "bag")
         np.testing.assert_array_equal(shared.step, np.arange(1001))
-        np.testing.assert_array_equal(shared.q, alone.q)
-        np.testing.assert_array_equal(shared.v, alone.v)
+        np.testing.assert_array_equal(committed(tmp_path / ns), in_process(1000, "implicit", "newton", u))
         infos = [(m.node, json.loads(m.parameters_json)) for _, _, m in
                  recording.read_messages(tmp_path / ns / "bag", topics=[protocol.RUN_INFO])]
         assert sorted(n for n, _ in infos) == ["flow_node", "recorder", "structure_node"]  # its own, once each
