@@ -24,8 +24,8 @@ the command would.  A SPEC (YAML, read with yaml.safe_load):
 DIR/cases/HASH.json holds one finished case (its options, the code version, status, wall time, the
 error line of a failed case, the result); HASH is a hash of the command, its options and the code
 version (a hash of the source that computes cases: `case_sources`), so a rerun skips what is done
-and a change of that code recomputes every case (the files of the older code stay, unread).  DIR/results.csv and
-DIR/results.jsonl hold one row per case of the SPEC.
+and a change of that code recomputes every case (the files of the older code stay, unread).
+DIR/results.csv and DIR/results.jsonl hold one row per case of the SPEC.
 
 Executors: a local process pool (`--jobs`, one BLAS thread a worker), a running Dask scheduler
 (`--scheduler tcp://HOST:PORT`), or the SPEC's cluster.  Every case is computed by the same code
