@@ -11,7 +11,17 @@ contract's eigen-analysis), registry (the models by name).
 """
 import aero_struct  # noqa: F401  first, so that it sets the BLAS threads before numpy loads
 
-from .model import EulerFlow
 from .params import FlowParams, MeshParams, MotionParams
 
 __all__ = ["EulerFlow", "FlowParams", "MeshParams", "MotionParams"]
+
+
+def __getattr__(name: str):
+    """EulerFlow on first use (PEP 562): the model's modules (numba, the residual, the sparse LU)
+    take about a second to import, which flow_node on strip theory, a node of this package, and the
+    command line's strip-theory cases need not pay."""
+    if name == "EulerFlow":
+        from .model import EulerFlow
+
+        return EulerFlow
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
