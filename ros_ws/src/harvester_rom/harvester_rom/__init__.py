@@ -11,18 +11,28 @@ import aero_struct  # noqa: F401  first, so that it sets the BLAS threads before
 
 __version__ = "0.1.0"
 
-from .basis import Basis, Outputs, make_basis, outputs, project_history
-from .eigen import Eigenpairs, eigenpairs
-from .harmonic import Harmonic, HarmonicBalanceError
-from .model import ReducedModel, RomRun, build_rom
-from .selection import BASES, ModeInfo, ModeSelectionError, SelectionParams, classify, select, state_weights
-from .shape import OrbitShape, eigenvector_shape, orbit_shape
-from .tensors import DifferenceParams, reduced_tensors
+#: the package's names and the module of each, imported on first use (PEP 562 __getattr__): the
+#: command line and the nodes that do not build a reduced model need not import its modules (the
+#: compiled marches' numba, scipy's optimisers), about 0.7 s of every command's start
+_NAMES = {
+    "basis": ("Basis", "Outputs", "make_basis", "outputs", "project_history"),
+    "eigen": ("Eigenpairs", "eigenpairs"),
+    "harmonic": ("Harmonic", "HarmonicBalanceError"),
+    "model": ("ReducedModel", "RomRun", "build_rom"),
+    "selection": ("BASES", "ModeInfo", "ModeSelectionError", "SelectionParams", "classify", "select", "state_weights"),
+    "shape": ("OrbitShape", "eigenvector_shape", "orbit_shape"),
+    "tensors": ("DifferenceParams", "reduced_tensors"),
+}
+_MODULE_OF = {name: module for module, names in _NAMES.items() for name in names}
 
-__all__ = [
-    "BASES", "Basis", "DifferenceParams", "Eigenpairs", "Harmonic", "HarmonicBalanceError",
-    "ModeInfo", "ModeSelectionError", "OrbitShape",
-    "Outputs", "ReducedModel", "RomRun", "SelectionParams", "build_rom", "classify",
-    "eigenpairs", "eigenvector_shape", "make_basis", "orbit_shape", "outputs",
-    "project_history", "reduced_tensors", "select", "state_weights",
-]
+
+def __getattr__(name: str):
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from importlib import import_module
+
+    return getattr(import_module(f".{module}", __name__), name)
+
+
+__all__ = sorted(_MODULE_OF)

@@ -33,12 +33,7 @@ from .basis import Basis, Outputs, check_forced_poles, make_basis, outputs, with
 from .eigen import Eigensolver, eigenpairs
 from .harmonic import CubicTerms, Harmonic, cubic_terms, first_harmonic, full_response, reduced_response
 from .selection import FewPairsError, ModeSelectionError, SelectionParams, classify, default_basis, parse_basis, select
-from .tensors import DifferenceParams, power_sums, reduced_tensors, spring_tensor
-
-#: What the reduced cubic holds: "residual", the directional differences of F (the paper's method),
-#: or "spring", the cubic pitch spring's part alone (B_r = 0), which separates what the flow's own
-#: cubic terms do to the reduced march from what the basis does.
-CUBICS = ("residual", "spring")
+from .tensors import CUBICS, DifferenceParams, power_sums, reduced_tensors, spring_tensor
 
 
 @dataclass

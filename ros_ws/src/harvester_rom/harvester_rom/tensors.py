@@ -18,6 +18,11 @@ from typing import Callable
 
 import numpy as np
 
+#: What the reduced cubic holds: "residual", the directional differences of F (the paper's method),
+#: or "spring", the cubic pitch spring's part alone (B_r = 0), which separates what the flow's own
+#: cubic terms do to the reduced march from what the basis does.
+CUBICS = ("residual", "spring")
+
 
 @dataclass(frozen=True)
 class DifferenceParams:

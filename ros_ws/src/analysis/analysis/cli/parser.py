@@ -12,7 +12,7 @@ from aero_struct.cosim import ACCELERATIONS, COUPLINGS
 from aero_struct.integrate import SCHEMES
 from euler_flow.params import FAR_FIELDS
 from euler_flow.registry import AERO_MODELS
-from harvester_rom.model import CUBICS
+from harvester_rom.tensors import CUBICS
 
 from .. import __version__
 
