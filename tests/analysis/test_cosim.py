@@ -46,14 +46,15 @@ def monolithic():
     return run_lco(system_factory("strip", SEC, TR)(7.0), "bdf2", 0.2).measure
 
 
-def in_process(n: int, coupling: str, accel: str, ustar: float = 7.0) -> np.ndarray:
-    """The committed (q, q', v) of cosim.run_in_process: the same partitions as the nodes', no ROS."""
+def in_process(n: int, coupling: str, accel: str, ustar: float = 7.0) -> tuple[np.ndarray, np.ndarray]:
+    """The committed (q, q', v) and the exchanges of each window of cosim.run_in_process: the same
+    partitions as the nodes', no ROS."""
     from aero_struct import StripTheory
     from aero_struct.cosim import FlowPartition, StructurePartition, run_in_process
 
     aero = StripTheory(SEC)
     part = StructurePartition(SEC, TR, ustar, aero.structural_terms(), 0.2, 0.01)
-    return run_in_process(part, FlowPartition(aero, 0.2), n, coupling, accel)[0]
+    return run_in_process(part, FlowPartition(aero, 0.2), n, coupling, accel)
 
 
 def committed(run_dir: Path) -> np.ndarray:
@@ -81,7 +82,7 @@ def test_implicit_cosimulation_reproduces_the_monolithic_cycle_and_its_in_proces
     for key in KEYS:  # strip theory's flow is linear: its Jacobian is exact (measured 1.5e-13 in process)
         assert res[key] == pytest.approx(getattr(monolithic, key), rel=1e-9), key
     assert res["coupling_iterations_mean"] < 1.02 and res["coupling_iterations_max"] <= 2
-    np.testing.assert_array_equal(committed(run_dir), in_process(15000, "implicit", "newton"))
+    np.testing.assert_array_equal(committed(run_dir), in_process(15000, "implicit", "newton")[0])
     for name, node in record["nodes"].items():
         assert node["exit_code"] == 0 and node["pid"] > 0, name
     saved = json.loads((run_dir / "run.json").read_text())
@@ -97,12 +98,10 @@ def test_the_other_couplings_distributed_are_their_in_process_runs(tmp_path, cou
     record = launch(tmp_path / "run", *configs(t_end=300.0, coupling=coupling, accel=accel), quiet=True,
                     domain_id=domain(1 if coupling == "explicit" else 8))
     assert record["status"] == "ok", record
-    np.testing.assert_array_equal(committed(tmp_path / "run"), in_process(1500, coupling, accel))
-    its = recording.committed_states(tmp_path / "run" / "bag").coupling_iterations[1:]
-    if coupling == "explicit":
-        assert its.max() == 1
-    else:  # the reused quasi-Newton columns: about two exchanges a window (test_cosim_core.py)
-        assert 1.9 < its.mean() < 2.1 and its.max() <= 4
+    states, its = in_process(1500, coupling, accel)
+    np.testing.assert_array_equal(committed(tmp_path / "run"), states)
+    # the same exchanges, window by window (explicit: one each; IQN-ILS about two, test_cosim_core.py)
+    np.testing.assert_array_equal(recording.committed_states(tmp_path / "run" / "bag").coupling_iterations[1:], its)
 
 
 def test_the_recording_has_one_state_per_window_and_opens_with_rosbags_and_mcap(implicit_run):
@@ -366,7 +365,7 @@ def test_two_namespaced_cosimulations_share_a_domain(tmp_path):
     for ns, u in cases.items():
         shared = recording.committed_states(tmp_path / ns / "bag")
         np.testing.assert_array_equal(shared.step, np.arange(1001))
-        np.testing.assert_array_equal(committed(tmp_path / ns), in_process(1000, "implicit", "newton", u))
+        np.testing.assert_array_equal(committed(tmp_path / ns), in_process(1000, "implicit", "newton", u)[0])
         infos = [(m.node, json.loads(m.parameters_json)) for _, _, m in
                  recording.read_messages(tmp_path / ns / "bag", topics=[protocol.RUN_INFO])]
         assert sorted(n for n, _ in infos) == ["flow_node", "recorder", "structure_node"]  # its own, once each
